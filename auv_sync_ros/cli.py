@@ -1,0 +1,68 @@
+"""The ``auv-sync`` command line.
+
+Each subcommand lives in :mod:`auv_sync_ros.commands` as a module with ``NAME``, ``HELP``,
+``add_arguments(parser)`` and ``run(args) -> int``. Expected failures (:class:`AuvSyncError`)
+become one line on stderr and exit code 2; Ctrl-C exits 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from auv_sync_ros import __version__
+from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError
+
+# Order is the order of ``auv-sync --help``.
+COMMANDS = (
+    "run",
+    "simulate",
+    "compare",
+    "launch",
+    "replay",
+    "analyze",
+    "bag",
+    "bench",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="auv-sync",
+        description="OSM-ADP master-slave synchronization of two AUVs: simulate, run the ROS 2 graph, "
+        "record, replay and analyse.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name in COMMANDS:
+        module = importlib.import_module(f"auv_sync_ros.commands.{name}")
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args))
+    except AuvSyncError as exc:
+        print(f"auv-sync {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"auv-sync {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,39 @@
+"""ament_python build of auv_sync_ros (colcon) and the editable install of the dev venv (pip)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "auv_sync_ros"
+
+# One console script per node (ros2 run auv_sync_ros <node>) plus the user-facing CLI.
+NODES = {
+    "plant": "auv_sync_ros.nodes.plant:main",
+    "controller": "auv_sync_ros.nodes.controller:main",
+    "monitor": "auv_sync_ros.nodes.monitor:main",
+    "clock": "auv_sync_ros.nodes.clock:main",
+    "recorder": "auv_sync_ros.nodes.recorder:main",
+}
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    package_data={package_name: ["py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
+        (f"share/{package_name}", ["package.xml"]),
+        (f"share/{package_name}/config", sorted(glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.json"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="auv_sync_ros maintainers",
+    maintainer_email="maintainers@auv-sync.invalid",
+    description="OSM-ADP master-slave synchronization control of two AUVs as ROS 2 nodes.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [f"{name} = {target}" for name, target in NODES.items()]
+        + ["auv-sync = auv_sync_ros.cli:main"],
+    },
+)

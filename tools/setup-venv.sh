@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Create or reuse .venv at the repository root and install the project into it.
+# Idempotent: a stamp file records the requirements already installed, so reruns take a second.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="$root/.venv"
+py="${PYTHON:-python3}"
+if [ ! -x "$venv/bin/python" ]; then
+  echo "setup: creating $venv" >&2
+  "$py" -m venv "$venv"
+fi
+stamp="$venv/.auv_sync_ros-installed"
+want="$(cat "$root/requirements.txt" "$root/setup.py" | sha256sum | cut -d' ' -f1)"
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+  echo "setup: installing requirements into $venv (first run takes about a minute)" >&2
+  "$venv/bin/python" -m pip install --disable-pip-version-check -q -r "$root/requirements.txt"
+  "$venv/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$root"
+  echo "$want" > "$stamp"
+fi
