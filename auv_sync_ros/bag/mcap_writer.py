@@ -178,13 +178,13 @@ class McapWriter:
         self._chunk = _OpenChunk()
         self._closed = False
         if _resume is None:
-            self._f: BinaryIO = open(self.path, "xb")  # noqa: SIM115 - kept open until close()
+            self._f: BinaryIO = open(self.path, "xb")
             self._pos = 0
             self._crc = 0
             self._write(MAGIC + _record(OP_HEADER, _string(profile) + _string(library)))
             self._f.flush()
         else:
-            self._f = open(self.path, "r+b")  # noqa: SIM115
+            self._f = open(self.path, "r+b")
             self._f.truncate(_resume.data_end)
             self._f.seek(_resume.data_end)
             self._pos = _resume.data_end
@@ -289,13 +289,14 @@ class McapWriter:
             flat = ch.index[cid]
             index_offsets[cid] = index_start + len(out)
             entries = struct.pack(f"<{len(flat)}Q", *flat)
-            out += _REC.pack(OP_MESSAGE_INDEX, 2 + 4 + len(entries)) + _U16.pack(cid) + _U32.pack(len(entries))
-            out += entries
+            out += _REC.pack(OP_MESSAGE_INDEX, 2 + 4 + len(entries))
+            out += _U16.pack(cid) + _U32.pack(len(entries)) + entries
         self._write(out)
         # The chunk is on disk (in the page cache) before we go on: a SIGKILL now loses nothing of it.
         self._f.flush()
         self.chunks.append(
-            ChunkInfo(ch.start_time, ch.end_time, chunk_offset, chunk_length, index_offsets, len(out), len(body))
+            ChunkInfo(ch.start_time, ch.end_time, chunk_offset, chunk_length, index_offsets, len(out),
+                      len(body))
         )
         self.message_count += ch.count
         if self.start_time is None or ch.start_time < self.start_time:
@@ -321,9 +322,9 @@ class McapWriter:
             return
         self.flush_chunk()
         metadata_index = bytearray()
-        for name, data in self._metadata:
+        for name, entries in self._metadata:
             off = self._pos
-            rec = _record(OP_METADATA, _string(name) + _string_map(data))
+            rec = _record(OP_METADATA, _string(name) + _string_map(entries))
             self._write(rec)
             metadata_index += _record(OP_METADATA_INDEX, _U64.pack(off) + _U64.pack(len(rec)) + _string(name))
         self._write(_record(OP_DATA_END, _U32.pack(self._crc)))
@@ -356,7 +357,8 @@ class McapWriter:
                                + _U64.pack(len(data)))
             summary += data
         summary_offset_start = summary_start + len(summary)
-        footer_head = _REC.pack(OP_FOOTER, 8 + 8 + 4) + _U64.pack(summary_start) + _U64.pack(summary_offset_start)
+        footer_head = (_REC.pack(OP_FOOTER, 8 + 8 + 4) + _U64.pack(summary_start)
+                       + _U64.pack(summary_offset_start))
         summary_crc = zlib.crc32(bytes(summary) + bytes(offsets) + footer_head)
         self._write(bytes(summary) + bytes(offsets) + footer_head + _U32.pack(summary_crc) + MAGIC)
         self._f.flush()
@@ -542,7 +544,8 @@ def scan(path: Path) -> ScanResult:
 
     while True:
         if pos + 9 > n:
-            problem = f"file ends inside a record header at byte {pos}" if pos < n else "file ends without footer"
+            problem = (f"file ends inside a record header at byte {pos}" if pos < n
+                       else "file ends without footer")
             break
         op, length = _REC.unpack_from(mv, pos)
         end = pos + 9 + length

@@ -23,6 +23,7 @@ QosDict = dict[str, Any]
 
 
 def qos_dict(
+    *,
     history: str = "keep_last",
     depth: int = 10,
     reliability: str = "reliable",
@@ -144,6 +145,7 @@ def metadata_dict(
     relative_file_paths: Sequence[str],
     starting_time_ns: int,
     duration_ns: int,
+    *,
     custom_data: Mapping[str, str] | None = None,
     ros_distro: str | None = None,
     storage_identifier: str = "mcap",

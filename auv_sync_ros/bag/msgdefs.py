@@ -16,7 +16,7 @@ import json
 import os
 import re
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from auv_sync_ros.errors import BagError
@@ -58,7 +58,7 @@ def _find(type_name: str, ext: str) -> Path:
     )
 
 
-@lru_cache(maxsize=None)
+@cache
 def _msg_text(type_name: str) -> str:
     return _find(type_name, ".msg").read_text(encoding="utf-8")
 
@@ -73,7 +73,7 @@ def _dependencies(text: str, package: str) -> list[str]:
     return sorted(deps)
 
 
-@lru_cache(maxsize=None)
+@cache
 def full_definition(type_name: str) -> str:
     """The concatenated ros2msg definition rosbag2 stores for ``type_name`` (e.g. ``nav_msgs/msg/Odometry``).
 
@@ -97,7 +97,7 @@ def full_definition(type_name: str) -> str:
     return walk(type_name)
 
 
-@lru_cache(maxsize=None)
+@cache
 def type_hash(type_name: str) -> str:
     """RIHS01 type description hash of ``type_name`` ('' if rosidl installed no ``.json`` for it)."""
     try:

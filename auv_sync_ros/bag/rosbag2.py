@@ -102,9 +102,8 @@ class Rosbag2Writer:
     def write(self, channel_id: int, log_time_ns: int, data: bytes, publish_time_ns: int | None = None,
               sequence: int = 0) -> None:
         """Store one serialized message (CDR bytes as received)."""
-        self.mcap.write_message(
-            channel_id, log_time_ns, log_time_ns if publish_time_ns is None else publish_time_ns, data, sequence
-        )
+        pub = log_time_ns if publish_time_ns is None else publish_time_ns
+        self.mcap.write_message(channel_id, log_time_ns, pub, data, sequence)
 
     def flush(self) -> None:
         """Close the open chunk and flush it to disk (bounds what a SIGKILL can lose)."""
@@ -125,7 +124,7 @@ class Rosbag2Writer:
             topics.append(t.info)
         start = self.mcap.start_time or 0
         duration = (self.mcap.end_time or 0) - start
-        info = metadata_dict(topics, [self.file_name], start, duration, self.custom_data)
+        info = metadata_dict(topics, [self.file_name], start, duration, custom_data=self.custom_data)
         self.mcap.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(info).rstrip("\n")})
         self.mcap.close()
         write_metadata(self.bag_dir, info)
