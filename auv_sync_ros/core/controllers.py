@@ -1,0 +1,480 @@
+"""OSM-ADP (paper Section 3.2) and the conventional single-critic ADP baseline (Section 3.1).
+
+Both controllers share one interface, :class:`Controller`: a pure ``step(t, x_master, x_slave, state)``
+that returns the slave's body wrench with every diagnostic and the controller state (the critic
+weights) for the next sample. The ROS controller node and the offline simulator call exactly this.
+
+Error model (note §3, Eqs. (7)-(8))::
+
+    E1 = eta_S - eta_M,  E2 = eta_dot_S - eta_dot_M,  E2_dot = tau + (a_S - a_M)
+
+with the designed input ``tau = R_S M_S^-1 tau_v,S - R_M M_M^-1 tau_v,M`` and the slave's body command
+``tau_v,S = M_S R_S^-1 (tau + R_M M_M^-1 tau_v,M)``. The controllers are model-based: ``a_M`` and the
+master's input term need the master's model and its input ``tau_v,M``.
+
+Sampling: the controller runs every ``dt`` with zero-order hold on the plant; the weight law is
+integrated with forward Euler at the sample, ``W_{k+1} = W_k + dt W_dot(t_k)`` (the update uses the
+command of the same sample). Exactly as the ROS graph runs it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple, Protocol
+
+from auv_sync_ros.core.performance import Z_MAX
+from auv_sync_ros.core.vehicle import (
+    Vec5,
+    VehicleParams,
+    _scalar,
+    _vec5,
+    body_input_for,
+    earth_terms,
+    input_gain,
+)
+from auv_sync_ros.errors import ConfigError
+
+_LN2 = math.log(2.0)
+
+ControllerName = Literal["osm_adp", "adp"]
+CONTROLLERS: tuple[ControllerName, ...] = ("osm_adp", "adp")
+
+
+def _vec(key: str, value: Sequence[float], n: int, *, positive: bool = False) -> tuple[float, ...]:
+    try:
+        items = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"must be a list of {n} numbers") from None
+    if len(items) != n:
+        raise ConfigError(key, f"must have {n} elements, got {len(items)}")
+    for i, v in enumerate(items):
+        if not math.isfinite(v):
+            raise ConfigError(f"{key}[{i}]", f"must be finite, got {v}")
+        if positive and v <= 0.0:
+            raise ConfigError(f"{key}[{i}]", f"must be > 0, got {v}")
+    return items
+
+
+@dataclass(frozen=True)
+class OsmAdpParams:
+    """Gains of OSM-ADP (paper Section 4; diagonal matrices given by their diagonals).
+
+    Parameters
+    ----------
+    K : 5 floats
+        Sliding-surface gain, ``s = K E1 + E2`` (1/s), Eq. (17).
+    Q1, R1 : 5 floats
+        State and input weights of the cost ``U = S^T Q1 S + Phi(tau)``, Eq. (21).
+    gamma : 5 floats
+        Input bound, ``|tau_i| < gamma_i`` (m/s² for x, y, z; rad/s² for theta, psi).
+    rho0, rho_inf : 5 floats
+        Initial and final performance bound, Eq. (18), ``0 < rho_inf < rho0`` (units of s).
+    mu : 5 floats
+        Convergence rate of the bound (1/s).
+    k1 : float
+        Learning rate of the weight law, Eq. (31), ``>= 0``.
+    W0 : 5 floats
+        Initial critic weights.
+    sdot : {"paper", "exact"}
+        ``paper`` drops the ``-M s rho_dot / rho`` term of dS/dt as the paper does (default);
+        ``exact`` keeps it.
+    weight_limit : float
+        Weights beyond ``±weight_limit`` (or non-finite) are refused: the update is skipped and
+        flagged (adaptation frozen for that sample).
+    """
+
+    K: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
+    Q1: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
+    R1: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
+    gamma: Vec5 = (10.0, 10.0, 10.0, 5.0, 5.0)
+    rho0: Vec5 = (3.0, 3.0, 3.0, 3.0, 3.0)
+    rho_inf: Vec5 = (0.2, 0.2, 0.2, 0.2, 0.2)
+    mu: Vec5 = (0.5, 0.5, 0.5, 0.5, 0.5)
+    k1: float = 0.5
+    W0: Vec5 = (5.0, 5.0, 5.0, 5.0, 5.0)
+    sdot: str = "paper"
+    weight_limit: float = 1.0e4
+
+    def __post_init__(self) -> None:
+        p = "osm_adp"
+        for name in ("K", "Q1", "R1", "gamma", "rho0", "rho_inf", "mu"):
+            object.__setattr__(self, name, _vec5(f"{p}.{name}", getattr(self, name), positive=True))
+        object.__setattr__(self, "W0", _vec5(f"{p}.W0", self.W0))
+        object.__setattr__(self, "k1", _scalar(f"{p}.k1", self.k1, nonneg=True))
+        object.__setattr__(
+            self, "weight_limit", _scalar(f"{p}.weight_limit", self.weight_limit, positive=True)
+        )
+        for i, (r0, ri) in enumerate(zip(self.rho0, self.rho_inf, strict=True)):
+            if ri >= r0:
+                raise ConfigError(f"{p}.rho_inf[{i}]", f"must be < {p}.rho0[{i}] ({r0}), got {ri}")
+        if self.sdot not in ("paper", "exact"):
+            raise ConfigError(f"{p}.sdot", f"must be 'paper' or 'exact', got {self.sdot!r}")
+
+
+@dataclass(frozen=True)
+class AdpParams:
+    """Gains of the conventional single-critic ADP baseline (paper Sections 3.1 and 4).
+
+    Parameters
+    ----------
+    Q : 10 floats
+        Diagonal of Q in ``U = E^T Q E + tau^T R tau``, ``E = [E1; E2]``.
+    R : 5 floats
+        Diagonal of R.
+    gamma : 5 floats
+        Hard saturation of tau, ``|tau_i| <= gamma_i`` (clipping, the scheme the paper contrasts with).
+    k1 : float
+        Learning rate (0.5 in the paper).
+    W0 : 10 floats
+        Initial weights of ``sigma(E) = [E1_i^2/2 + E2_i^2/2, E1_i E2_i]``.
+    weight_limit : float
+        As in :class:`OsmAdpParams`.
+    """
+
+    Q: tuple[float, ...] = (1.0,) * 10
+    R: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
+    gamma: Vec5 = (10.0, 10.0, 10.0, 5.0, 5.0)
+    k1: float = 0.5
+    W0: tuple[float, ...] = (5.0,) * 10
+    weight_limit: float = 1.0e4
+
+    def __post_init__(self) -> None:
+        p = "adp"
+        object.__setattr__(self, "Q", _vec(f"{p}.Q", self.Q, 10, positive=True))
+        object.__setattr__(self, "R", _vec5(f"{p}.R", self.R, positive=True))
+        object.__setattr__(self, "gamma", _vec5(f"{p}.gamma", self.gamma, positive=True))
+        object.__setattr__(self, "W0", _vec(f"{p}.W0", self.W0, 10))
+        object.__setattr__(self, "k1", _scalar(f"{p}.k1", self.k1, nonneg=True))
+        object.__setattr__(
+            self, "weight_limit", _scalar(f"{p}.weight_limit", self.weight_limit, positive=True)
+        )
+
+
+class ControllerState(NamedTuple):
+    """What a controller carries from one sample to the next: the critic weights."""
+
+    weights: tuple[float, ...]
+
+
+class StepResult(NamedTuple):
+    """Output of one controller sample (all vectors in DOF order x, y, z, theta, psi).
+
+    Attributes
+    ----------
+    wrench : 5 floats
+        Slave body wrench ``[X, Y, Z, M, N]`` (N, N·m), clipped to the wrench limit.
+    tau : 5 floats
+        Earth-frame acceleration-level input (m/s², rad/s²).
+    e1, e2 : 5 floats
+        ``E1`` (m, rad) and ``E2`` (m/s, rad/s).
+    s, rho, S : 5 floats
+        Sliding surface, performance bound rho(t), mapped surface ``artanh(s / rho)``.
+    cost : float
+        Instantaneous cost U (the paper's Table 3 "value function").
+    critic : float
+        Critic output J = W^T phi.
+    hjb : float
+        HJB residual H.
+    state : ControllerState
+        Weights for the next sample.
+    guard : bool
+        Some |s_i| reached the envelope and the mapping was clamped.
+    saturated : bool
+        The body wrench hit its limit on some DOF.
+    weights_rejected : bool
+        The weight update was refused (non-finite or beyond the weight limit) and W held.
+    """
+
+    wrench: Vec5
+    tau: Vec5
+    e1: Vec5
+    e2: Vec5
+    s: Vec5
+    rho: Vec5
+    S: Vec5
+    cost: float
+    critic: float
+    hjb: float
+    state: ControllerState
+    guard: bool = False
+    saturated: bool = False
+    weights_rejected: bool = False
+
+
+class Controller(Protocol):
+    """Interface shared by :class:`OsmAdp` and :class:`Adp`."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def dt(self) -> float:
+        """Sample period (s) the weight law is integrated with."""
+        ...
+
+    def initial_state(self) -> ControllerState: ...
+
+    def step(
+        self,
+        t: float,
+        x_master: Sequence[float],
+        x_slave: Sequence[float],
+        state: ControllerState,
+        *,
+        adapt: bool = True,
+    ) -> StepResult: ...
+
+
+@dataclass(frozen=True)
+class Plants:
+    """The model the controllers are built on: both vehicles, the master's body input, the wrench limit."""
+
+    master: VehicleParams
+    slave: VehicleParams
+    master_input: Vec5
+    wrench_limit: Vec5
+
+
+def _errors(plants: Plants, x_m: Sequence[float], x_s: Sequence[float]) -> tuple[Vec5, Vec5, Vec5, Vec5]:
+    """E1, E2, the drift difference a_S - a_M, and the master's input acceleration R_M M_M^-1 tau_v,M."""
+    vm, am = earth_terms(x_m, plants.master)
+    vs, as_ = earth_terms(x_s, plants.slave)
+    return (
+        (x_s[0] - x_m[0], x_s[1] - x_m[1], x_s[2] - x_m[2], x_s[3] - x_m[3], x_s[4] - x_m[4]),
+        (vs[0] - vm[0], vs[1] - vm[1], vs[2] - vm[2], vs[3] - vm[3], vs[4] - vm[4]),
+        (as_[0] - am[0], as_[1] - am[1], as_[2] - am[2], as_[3] - am[3], as_[4] - am[4]),
+        input_gain(x_m, plants.master, plants.master_input),
+    )
+
+
+def _body_wrench(plants: Plants, x_s: Sequence[float], tau: Sequence[float], f_m: Vec5) -> tuple[Vec5, bool]:
+    """The slave's body command ``M_S R_S^-1 (tau + f_m)``, clipped to the wrench limit (flagged)."""
+    raw = body_input_for(
+        x_s,
+        plants.slave,
+        (tau[0] + f_m[0], tau[1] + f_m[1], tau[2] + f_m[2], tau[3] + f_m[3], tau[4] + f_m[4]),
+    )
+    lim = plants.wrench_limit
+    for v, m in zip(raw, lim, strict=True):
+        if not -m < v < m:
+            break
+    else:
+        return raw, False
+    clipped = tuple(min(max(v, -m), m) for v, m in zip(raw, lim, strict=True))
+    return (clipped[0], clipped[1], clipped[2], clipped[3], clipped[4]), True
+
+
+def _update(
+    w: Sequence[float], k1: float, hjb: float, omega: Sequence[float], dt: float, limit: float
+) -> tuple[tuple[float, ...], bool]:
+    """Normalized gradient step ``W + dt * (-k1 H omega / (1 + omega^T omega)^2)``, Eq. (31).
+
+    A step that would leave a weight non-finite or beyond ``±limit`` is refused (W held, flagged):
+    adaptation freezes for that sample instead of poisoning every later command.
+    """
+    oo = 1.0
+    for o in omega:
+        oo += o * o
+    g = -k1 * hjb / (oo * oo) * dt
+    new = [wi + g * oi for wi, oi in zip(w, omega, strict=True)]
+    for v in new:
+        if not -limit <= v <= limit:  # also catches NaN
+            return tuple(w), True
+    return tuple(new), False
+
+
+@dataclass(frozen=True)
+class OsmAdp:
+    """Optimal-sliding-mode ADP controller (paper Section 3.2, Eqs. (17)-(31); note §4).
+
+    Per DOF i (all matrices diagonal)::
+
+        s = K E1 + E2,  z = s / rho(t),  S = artanh(z),  M_i = 1 / (rho (1 - z^2))
+        Theta = M S W / (gamma r),  tau = -gamma tanh(Theta)                      (28)
+        U = S^T Q1 S + sum gamma^2 r (2 Theta tanh(Theta) + ln sech^2(Theta))      (21), (24)
+        h = K E2 + a_S - a_M,  Mbar = 2 S M
+        H = S^T Q1 S + W^T Mbar h + sum r gamma^2 ln sech^2(Theta)                (29)
+        omega = dH/dW = Mbar (h + tau),  W_dot = -k1 H omega / (1 + omega^T omega)^2   (31)
+
+    With ``sdot="exact"``, ``h`` also carries ``-s rho_dot / rho``.
+    """
+
+    params: OsmAdpParams
+    plants: Plants
+    dt: float
+    name: str = field(default="osm_adp")
+    _dof: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
+
+    def initial_state(self) -> ControllerState:
+        return ControllerState(tuple(self.params.W0))
+
+    def __post_init__(self) -> None:
+        p = self.params
+        # Per-DOF constants of the hot loop, computed once.
+        dof = tuple(
+            (p.K[i], p.gamma[i], p.Q1[i], p.rho0[i] - p.rho_inf[i], p.rho_inf[i], p.mu[i],
+             p.gamma[i] ** 2 * p.R1[i], 1.0 / (p.gamma[i] * p.R1[i]))
+            for i in range(5)
+        )  # fmt: skip
+        object.__setattr__(self, "_dof", dof)
+
+    def step(
+        self,
+        t: float,
+        x_master: Sequence[float],
+        x_slave: Sequence[float],
+        state: ControllerState,
+        *,
+        adapt: bool = True,
+    ) -> StepResult:
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave)
+        w = state.weights
+        exact = self.params.sdot == "exact"
+        rows = []
+        cost = critic = hjb = 0.0
+        guard = False
+        exp, atanh, tanh, log1p = math.exp, math.atanh, math.tanh, math.log1p
+        for a, b, d, wi, (k, g, q, drho, rinf, mu, g2r, inv_gr) in zip(e1, e2, da, w, self._dof, strict=True):
+            si = k * a + b
+            decay = drho * exp(-mu * t)
+            rh = decay + rinf
+            z = si / rh
+            if z >= Z_MAX or z <= -Z_MAX:
+                # Envelope guard (note §6): clamp z so artanh stays finite and the command bounded.
+                z = Z_MAX if z > 0.0 else -Z_MAX
+                guard = True
+            Si = atanh(z)
+            mi = 1.0 / (rh * (1.0 - z * z))
+            th = mi * Si * wi * inv_gr
+            tt = tanh(th)
+            ax = abs(th)
+            ls = -2.0 * (ax + log1p(exp(-2.0 * ax)) - _LN2)  # ln sech^2, stable for large |th|
+            taui = -g * tt
+            hi = k * b + d
+            if exact:
+                hi += si * mu * decay / rh  # -s rho_dot / rho
+            mbar = 2.0 * Si * mi
+            qs = q * Si * Si
+            cost += qs + g2r * (2.0 * th * tt + ls)
+            critic += wi * Si * Si
+            hjb += qs + wi * mbar * hi + g2r * ls
+            rows.append((si, rh, Si, taui, mbar * (hi + taui)))
+        s_out, r_out, S_out, tau, omega = zip(*rows, strict=True)
+        rejected = False
+        if adapt:
+            w_next, rejected = _update(w, self.params.k1, hjb, omega, self.dt, self.params.weight_limit)
+        else:
+            w_next = tuple(w)
+        wrench, sat = _body_wrench(self.plants, x_slave, tau, f_m)
+        return StepResult(
+            wrench,
+            tau,
+            e1,
+            e2,
+            s_out,
+            r_out,
+            S_out,
+            cost,
+            critic,
+            hjb,
+            ControllerState(w_next),
+            guard,
+            sat,
+            rejected,
+        )
+
+
+@dataclass(frozen=True)
+class Adp:
+    """Conventional single-critic ADP on the error state (paper Section 3.1; note §5).
+
+    ::
+
+        sigma(E) = [E1_i^2/2 + E2_i^2/2 (i = 1..5), E1_i E2_i (i = 1..5)],  J = W^T sigma
+        tau_i = clip(-(W_i E2_i + W_{5+i} E1_i) / (2 r_i), ±gamma_i)               (16)
+        U = E^T Q E + tau^T R tau,  omega = grad_sigma E_dot,  H = U + W^T omega
+        W_dot = -k1 H omega / (1 + omega^T omega)^2
+
+    ``s``, ``rho`` and ``S`` are reported with the OSM-ADP surface and bound (``surface``) so both
+    methods can be drawn against the same envelope; they do not enter this control law.
+    """
+
+    params: AdpParams
+    plants: Plants
+    dt: float
+    surface: OsmAdpParams
+    name: str = field(default="adp")
+    _dof: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
+
+    def initial_state(self) -> ControllerState:
+        return ControllerState(tuple(self.params.W0))
+
+    def __post_init__(self) -> None:
+        p, sp = self.params, self.surface
+        dof = tuple(
+            (p.gamma[i], p.R[i], sp.K[i], sp.rho0[i] - sp.rho_inf[i], sp.rho_inf[i], sp.mu[i])
+            for i in range(5)
+        )
+        object.__setattr__(self, "_dof", dof)
+
+    def step(
+        self,
+        t: float,
+        x_master: Sequence[float],
+        x_slave: Sequence[float],
+        state: ControllerState,
+        *,
+        adapt: bool = True,
+    ) -> StepResult:
+        p = self.params
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave)
+        w = state.weights
+        rows = []
+        cost = critic = 0.0
+        guard = False
+        exp, atanh = math.exp, math.atanh
+        for i, (a, b, d) in enumerate(zip(e1, e2, da, strict=True)):
+            wa, wb = w[i], w[5 + i]
+            g, r, k, drho, rinf, mu = self._dof[i]
+            taui = -(wa * b + wb * a) / (2.0 * r)
+            taui = g if taui > g else (-g if taui < -g else taui)
+            bd = taui + d
+            cost += p.Q[i] * a * a + p.Q[5 + i] * b * b + r * taui * taui
+            critic += wa * 0.5 * (a * a + b * b) + wb * a * b
+            # Diagnostics only: the OSM-ADP surface and bound, for drawing both methods alike.
+            si = k * a + b
+            rh = drho * exp(-mu * t) + rinf
+            z = si / rh
+            if z >= Z_MAX or z <= -Z_MAX:
+                z = Z_MAX if z > 0.0 else -Z_MAX
+                guard = True
+            rows.append((taui, a * b + b * bd, b * b + a * bd, si, rh, atanh(z)))
+        tau, om_a, om_b, s_out, r_out, S_out = zip(*rows, strict=True)
+        omega = om_a + om_b
+        hjb = cost
+        for wi, oi in zip(w, omega, strict=True):
+            hjb += wi * oi
+        rejected = False
+        if adapt:
+            w_next, rejected = _update(w, p.k1, hjb, omega, self.dt, p.weight_limit)
+        else:
+            w_next = tuple(w)
+        wrench, sat = _body_wrench(self.plants, x_slave, tau, f_m)
+        return StepResult(
+            wrench,
+            tau,
+            e1,
+            e2,
+            s_out,
+            r_out,
+            S_out,
+            cost,
+            critic,
+            hjb,
+            ControllerState(w_next),
+            guard,
+            sat,
+            rejected,
+        )

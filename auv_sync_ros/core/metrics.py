@@ -1,0 +1,60 @@
+"""Performance metrics of a run: the ``metrics.json`` schema.
+
+Per-DOF values are lists in DOF order (x, y, z, theta, psi). Thresholds: settling 0.05 and
+"fine" settling 0.005 on |E1_i| (m or rad); steady state = mean |E1_i| over the last 20 s.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from auv_sync_ros.core.sim import Trajectory
+
+SETTLING_THRESHOLD = 0.05
+SETTLING_THRESHOLD_FINE = 0.005
+STEADY_STATE_WINDOW_S = 20.0
+
+
+def settling_times(t: np.ndarray, err: np.ndarray, threshold: float) -> list[float | None]:
+    """Per column: the time after which ``|err|`` stays below ``threshold``; None if it never does."""
+    out: list[float | None] = []
+    for i in range(err.shape[1]):
+        above = np.flatnonzero(np.abs(err[:, i]) >= threshold)
+        if above.size == 0:
+            out.append(float(t[0]))
+        elif above[-1] == len(t) - 1:
+            out.append(None)
+        else:
+            out.append(float(t[above[-1] + 1]))
+    return out
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def compute_metrics(traj: Trajectory, wall_time_s: float | None = None) -> dict[str, Any]:
+    """Metrics of ``traj`` (see module docstring); JSON-serialisable, no NaN (None instead)."""
+    t = traj.t
+    window = t >= t[-1] - STEADY_STATE_WINDOW_S - 1e-9
+    ratio = np.abs(traj.s) / traj.rho
+    return {
+        "controller": traj.controller,
+        "duration_s": float(t[-1] - t[0]),
+        "dt_s": float(traj.dt),
+        "samples": len(traj),
+        "settling_time_s": settling_times(t, traj.e1, SETTLING_THRESHOLD),
+        "settling_time_fine_s": settling_times(t, traj.e1, SETTLING_THRESHOLD_FINE),
+        "steady_state_abs_error": [float(v) for v in np.mean(np.abs(traj.e1[window]), axis=0)],
+        "max_abs_tau": [float(v) for v in np.max(np.abs(traj.tau), axis=0)],
+        "max_abs_wrench_s": [float(v) for v in np.max(np.abs(traj.wrench_s), axis=0)],
+        "total_variation_tau": [float(v) for v in np.sum(np.abs(np.diff(traj.tau, axis=0)), axis=0)],
+        "max_sliding_ratio": float(np.max(ratio)),
+        "envelope_violations": int(np.count_nonzero(np.any(ratio >= 1.0, axis=1))),
+        "cost_initial": _finite(float(traj.cost[0])),
+        "cost_final": _finite(float(traj.cost[-1])),
+        "wall_time_s": None if wall_time_s is None else float(wall_time_s),
+    }

@@ -1,0 +1,201 @@
+"""Offline simulation of the closed loop, sampled exactly as the ROS graph runs it.
+
+At sample k (t_k = k dt) the controller reads both states, computes the slave's wrench, and both
+plants integrate ``[t_k, t_k + dt)`` with RK4 under zero-order hold (``plant_substeps`` steps each).
+The controller step and the plant step are the functions the ROS nodes call.
+"""
+
+from __future__ import annotations
+
+import time
+from array import array
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auv_sync_ros.core.scenario import Scenario, make_controller
+from auv_sync_ros.core.vehicle import body_rhs, body_to_earth, check_state, rk4_step
+from auv_sync_ros.errors import AuvSyncError
+
+Array = NDArray[np.float64]
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A closed-loop run, one row per controller sample k = 0..N at ``t_k = k dt``.
+
+    Attributes
+    ----------
+    controller : str
+        ``osm_adp`` or ``adp``.
+    dt : float
+        Sample period (s).
+    t : (N+1,) array
+        Time (s).
+    eta_m, nu_m, eta_s, nu_s : (N+1, 5) arrays
+        Poses (m, rad; psi unwrapped) and body velocities (m/s, rad/s) of AUV-M and AUV-S.
+    e1, e2 : (N+1, 5) arrays
+        ``E1 = eta_s - eta_m`` and ``E2 = eta_dot_s - eta_dot_m``.
+    tau : (N+1, 5) array
+        Earth-frame acceleration-level input.
+    wrench_s : (N+1, 5) array
+        Slave body wrench (N, N·m).
+    s, rho, S : (N+1, 5) arrays
+        Sliding surface, performance bound, mapped surface.
+    weights : (N+1, n_w) array
+        Critic weights used at each sample.
+    cost, critic, hjb : (N+1,) arrays
+        U, J and H.
+    guard : (N+1,) bool array
+        Envelope guard active.
+    """
+
+    controller: str
+    dt: float
+    t: Array
+    eta_m: Array
+    nu_m: Array
+    eta_s: Array
+    nu_s: Array
+    e1: Array
+    e2: Array
+    tau: Array
+    wrench_s: Array
+    s: Array
+    rho: Array
+    S: Array
+    weights: Array
+    cost: Array
+    critic: Array
+    hjb: Array
+    guard: NDArray[np.bool_]
+
+    def save_npz(self, path: str | Path) -> None:
+        """Write every field to ``path`` (``numpy.savez``; strings as 0-d arrays)."""
+        arrays: dict[str, Any] = {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)}
+        np.savez(Path(path), allow_pickle=False, **arrays)
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> Trajectory:
+        """Read a file written by :meth:`save_npz`."""
+        try:
+            with np.load(Path(path)) as z:
+                data = {f.name: z[f.name] for f in fields(cls)}
+        except (OSError, KeyError, ValueError) as exc:
+            raise AuvSyncError(f"{path}: not a trajectory file ({exc})") from None
+        data["controller"] = str(data["controller"])
+        data["dt"] = float(data["dt"])
+        return cls(**data)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+
+def simulate(
+    scenario: Scenario,
+    controller: str = "osm_adp",
+    progress: Progress | None = None,
+) -> Trajectory:
+    """Run ``scenario`` in closed loop with ``controller`` and return the sampled trajectory.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : {"osm_adp", "adp"}
+    progress : callable, optional
+        ``progress(k, N)`` called about 100 times during the run.
+
+    Raises
+    ------
+    ModelError
+        If a vehicle pitches to the model's theta limit (the run cannot continue).
+    """
+    ctrl = make_controller(controller, scenario)
+    xm, xs = scenario.x0_master, scenario.x0_slave
+    check_state(xm, "master initial state")
+    check_state(xs, "slave initial state")
+    n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
+    h = dt / sub
+    um = scenario.master_input
+    pm, ps = scenario.master, scenario.slave
+    state = ctrl.initial_state()
+    nw = len(state.weights)
+    # One flat float buffer, row-major: array('d').extend of tuples is C speed, and numpy then
+    # views it without converting 20,000 Python tuples.
+    buf = array("d")
+    ext = buf.extend
+    every = max(1, n // 100)
+    for k in range(n + 1):
+        t = k * dt
+        res = ctrl.step(t, xm, xs, state)
+        ext(xm)
+        ext(xs)
+        ext(res.e1)
+        ext(res.e2)
+        ext(res.tau)
+        ext(res.wrench)
+        ext(res.s)
+        ext(res.rho)
+        ext(res.S)
+        ext(state.weights)
+        ext((res.cost, res.critic, res.hjb, 1.0 if res.guard else 0.0))
+        if k == n:
+            break
+        for j in range(sub):
+            tj = t + j * h
+            xm = rk4_step(body_rhs, tj, xm, um, h, pm)
+            xs = rk4_step(body_rhs, tj, xs, res.wrench, h, ps)
+        if abs(xm[3]) >= 1.5 or abs(xs[3]) >= 1.5:
+            check_state(xm, f"master state at t = {t + dt:.2f} s")
+            check_state(xs, f"slave state at t = {t + dt:.2f} s")
+        state = res.state
+        if progress is not None and k % every == 0:
+            progress(k, n)
+    if progress is not None:
+        progress(n, n)
+    return _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw)
+
+
+def _to_trajectory(name: str, dt: float, m: Array, nw: int) -> Trajectory:
+    """Split the row buffer of :func:`simulate` into the Trajectory's arrays (copies, so they own memory)."""
+    cols = {}
+    i = 0
+    for key, width in (("xm", 10), ("xs", 10), ("e1", 5), ("e2", 5), ("tau", 5), ("wrench_s", 5), ("s", 5),
+                       ("rho", 5), ("S", 5), ("weights", nw), ("scalars", 4)):  # fmt: skip
+        cols[key] = m[:, i : i + width].copy()
+        i += width
+    sc = cols.pop("scalars")
+    xm, xs = cols.pop("xm"), cols.pop("xs")
+    return Trajectory(
+        controller=name,
+        dt=dt,
+        t=np.arange(m.shape[0], dtype=float) * dt,
+        eta_m=xm[:, :5],
+        nu_m=xm[:, 5:],
+        eta_s=xs[:, :5],
+        nu_s=xs[:, 5:],
+        cost=sc[:, 0].copy(),
+        critic=sc[:, 1].copy(),
+        hjb=sc[:, 2].copy(),
+        guard=sc[:, 3] > 0.5,
+        **cols,
+    )
+
+
+def earth_rates(eta: Array, nu: Array) -> Array:
+    """``eta_dot = R(eta) nu`` row by row, for trajectories rebuilt from recorded states."""
+    return np.array([body_to_earth(tuple(a) + tuple(b))[5:] for a, b in zip(eta, nu, strict=True)])
+
+
+def timed_simulate(
+    scenario: Scenario, controller: str = "osm_adp", progress: Progress | None = None
+) -> tuple[Trajectory, float]:
+    """:func:`simulate` and its wall time (s)."""
+    t0 = time.perf_counter()
+    traj = simulate(scenario, controller, progress)
+    return traj, time.perf_counter() - t0
