@@ -1,0 +1,320 @@
+"""``recorder`` node: record graph topics into a rosbag2 MCAP bag.
+
+Parameters
+----------
+bag_path : string
+    rosbag2 directory to create (must not exist).
+topics : string array
+    Topics to record; default every topic of :data:`auv_sync_ros.ros.topics.TOPIC_TYPES`. An entry
+    ``"*"`` also records any other topic discovered on the graph (except ``/rosout`` and
+    ``/parameter_events``), polled every ``discovery_period`` seconds.
+chunk_size : int
+    MCAP chunk size in bytes (default 1 MiB).
+flush_period : double
+    Wall-clock seconds after which an open chunk is closed and flushed even if not full (bounds
+    what a SIGKILL loses; default 1.0).
+use_sim_time : bool
+    As for every node; the launcher sets it true, so log times are sim times.
+
+What is stored: the serialized CDR bytes exactly as received (``raw=True``, no
+re-serialization); log time = receive time on the node's ROS clock; publish time = the
+middleware's source timestamp; each topic's offered QoS (queried from the graph when its first
+message arrives). Subscriptions are RELIABLE, KEEP_ALL, with each known topic's durability, so a
+reliable publisher never loses a sample to the recorder.
+
+On SIGINT/SIGTERM the node drains what the middleware still holds, closes the bag, prints
+``auv_sync_ros.stats {json}`` and exits 0. Bad parameters exit 2 with one line on stderr.
+
+Only rclpy, message packages and the stdlib-only writer are imported: the node runs in a native
+ROS 2 install.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from auv_sync_ros.bag import mcap_writer
+from auv_sync_ros.bag.metadata import INFINITE_NS, QosDict, qos_dict
+from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError, BagError, ParameterError
+from auv_sync_ros.ros import topics as topic_table
+
+NODE_NAME = "recorder"
+WILDCARD = "*"
+EXCLUDED_BY_WILDCARD = frozenset({"/rosout", "/parameter_events"})
+
+
+def _import_type(type_name: str) -> Any:
+    pkg, ns, name = type_name.split("/")
+    module = __import__(f"{pkg}.{ns}", fromlist=[name])
+    return getattr(module, name)
+
+
+def _duration_ns(d: Duration) -> int:
+    ns = int(d.nanoseconds)
+    # rclpy reports "infinite" as 0x7FFF... or as the Foxy-era 2147483647 s + 4294967295 ns.
+    return INFINITE_NS if ns >= INFINITE_NS or ns < 0 else ns
+
+
+def qos_to_dict(q: QoSProfile) -> QosDict:
+    """An rclpy QoSProfile as a v9 metadata QoS mapping."""
+    return qos_dict(
+        history=q.history.name.lower(),
+        depth=int(q.depth),
+        reliability=q.reliability.name.lower(),
+        durability=q.durability.name.lower(),
+        deadline_ns=_duration_ns(q.deadline),
+        lifespan_ns=_duration_ns(q.lifespan),
+        liveliness=q.liveliness.name.lower(),
+        liveliness_lease_duration_ns=_duration_ns(q.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(q.avoid_ros_namespace_conventions),
+    )
+
+
+def _durability_for(topic: str) -> DurabilityPolicy:
+    # Known topics: the durability their publishers offer (a transient-local reader would not match a
+    # volatile writer). Unknown (wildcard) topics: volatile, which matches every writer.
+    try:
+        from auv_sync_ros.ros.qos import QOS_BY_TOPIC
+
+        return QOS_BY_TOPIC[topic].durability
+    except (ImportError, KeyError):
+        return DurabilityPolicy.VOLATILE
+
+
+def subscription_qos(topic: str) -> QoSProfile:
+    """RELIABLE, KEEP_ALL reader with the topic's durability: nothing a reliable writer sends is dropped."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=_durability_for(topic),
+    )
+
+
+class _Topic:
+    __slots__ = ("channel", "count", "name", "qos", "type_name")
+
+    def __init__(self, name: str, type_name: str) -> None:
+        self.name = name
+        self.type_name = type_name
+        self.channel: int | None = None
+        self.count = 0
+        self.qos: list[QosDict] | None = None
+
+
+class Recorder:
+    """The recording logic, bound to an rclpy node (kept apart from ``main`` for tests and benchmarks).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Node that owns the subscriptions; its clock gives the log times.
+    bag_path : pathlib.Path
+        Bag directory to create.
+    topics : sequence of str
+        Topic names (``"*"`` for discovery); types come from the topic table or, for discovered
+        topics, from the graph.
+    chunk_size : int
+        MCAP chunk size (bytes).
+    flush_period : float
+        Wall seconds after which an open chunk is flushed.
+    """
+
+    def __init__(self, node: Node, bag_path: Path, topics: Sequence[str], chunk_size: int,
+                 flush_period: float, discovery_period: float = 1.0) -> None:
+        self.node = node
+        self.writer = Rosbag2Writer(bag_path, chunk_size)
+        self._topics: dict[str, _Topic] = {}
+        self._subs: list[Any] = []
+        self._clock = node.get_clock()
+        self.wildcard = WILDCARD in topics
+        self.flush_period = flush_period
+        self._last_flush = time.monotonic()
+        self.closed = False
+        for name in topics:
+            if name == WILDCARD:
+                continue
+            type_name = topic_table.TOPIC_TYPES.get(name)
+            if type_name is None:
+                raise ParameterError(
+                    "topics", f"{name} is not a graph topic (known: {', '.join(topic_table.TOPIC_TYPES)}; "
+                    f"use '*' to record discovered topics)"
+                )
+            self._subscribe(name, type_name)
+        node.create_timer(min(flush_period, 0.5), self._on_timer)
+        if self.wildcard:
+            node.create_timer(discovery_period, self._discover)
+
+    # -- subscriptions --------------------------------------------------------------------------
+
+    def _subscribe(self, name: str, type_name: str) -> None:
+        try:
+            msg_type = _import_type(type_name)
+        except (ImportError, AttributeError, ValueError):
+            self.node.get_logger().warning(f"not recording {name}: message type {type_name} is not installed")
+            return
+        topic = _Topic(name, type_name)
+        self._topics[name] = topic
+        writer = self.writer
+        clock = self._clock
+
+        def on_message(data: bytes, info: dict[str, Any]) -> None:
+            # Receive time on the ROS clock first: it is the log time the bag is indexed by.
+            now = clock.now().nanoseconds
+            if topic.channel is None:
+                topic.channel = self._open_channel(topic)
+            writer.write(topic.channel, now, data, int(info.get("source_timestamp", now)),
+                         int(info.get("publication_sequence_number", 0)))
+            topic.count += 1
+
+        self._subs.append(
+            self.node.create_subscription(msg_type, name, on_message, subscription_qos(name), raw=True)
+        )
+
+    def _offered_qos(self, name: str) -> list[QosDict]:
+        try:
+            infos = self.node.get_publishers_info_by_topic(name)
+        except Exception:  # graph query failed (shutting down): record no profiles rather than die
+            return []
+        return [qos_to_dict(i.qos_profile) for i in infos]
+
+    def _open_channel(self, topic: _Topic) -> int:
+        if topic.qos is None or not topic.qos:
+            topic.qos = self._offered_qos(topic.name)
+        return self.writer.add_topic(topic.name, topic.type_name, topic.qos)
+
+    def _discover(self) -> None:
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self._topics or name in EXCLUDED_BY_WILDCARD or not types:
+                continue
+            self._subscribe(name, types[0])
+
+    def _on_timer(self) -> None:
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_period and self.writer.mcap.pending_messages:
+            self.writer.flush()
+            self._last_flush = now
+        # Learn the offered QoS while the publishers are alive (they may be gone at close).
+        for t in self._topics.values():
+            if t.qos is None or not t.qos:
+                q = self._offered_qos(t.name)
+                if q:
+                    t.qos = q
+
+    # -- results --------------------------------------------------------------------------------
+
+    def received(self) -> dict[str, int]:
+        """Messages recorded per topic."""
+        return {t.name: t.count for t in self._topics.values()}
+
+    def close(self) -> dict[str, Any]:
+        """Register topics that never got a message, then close the bag; returns the metadata."""
+        for t in self._topics.values():
+            if t.channel is None:
+                t.channel = self._open_channel(t)
+        self.closed = True
+        return self.writer.close()
+
+
+def _params(node: Node) -> tuple[Path, list[str], int, float]:
+    node.declare_parameter("bag_path", "")
+    node.declare_parameter("topics", list(topic_table.TOPIC_TYPES))
+    node.declare_parameter("chunk_size", mcap_writer.DEFAULT_CHUNK_SIZE)
+    node.declare_parameter("flush_period", 1.0)
+    bag = node.get_parameter("bag_path")
+    if bag.type_ != Parameter.Type.STRING or not bag.value:
+        raise ParameterError("bag_path", "must be set to a directory to create (string)")
+    topics_p = node.get_parameter("topics")
+    if topics_p.type_ != Parameter.Type.STRING_ARRAY or not topics_p.value:
+        raise ParameterError("topics", "must be a non-empty string array")
+    chunk = node.get_parameter("chunk_size")
+    if chunk.type_ != Parameter.Type.INTEGER or not 1024 <= int(chunk.value) <= 1 << 30:
+        raise ParameterError("chunk_size", "must be an integer in [1024, 2^30] bytes")
+    fp = node.get_parameter("flush_period")
+    if fp.type_ not in (Parameter.Type.DOUBLE, Parameter.Type.INTEGER) or not 0.01 <= float(fp.value) <= 3600:
+        raise ParameterError("flush_period", "must be a number in [0.01, 3600] s")
+    return Path(str(bag.value)), list(topics_p.value), int(chunk.value), float(fp.value)
+
+
+def print_stats(received: dict[str, int], bag: str) -> None:
+    """The shutdown stats line of the ARCHITECTURE contract (stdout, one line)."""
+    line = {"node": NODE_NAME, "published": {}, "received": received, "bag": bag}
+    print("auv_sync_ros.stats " + json.dumps(line, sort_keys=True), flush=True)
+
+
+def drain(executor: Any, recorder: Recorder, quiet_s: float = 0.3, max_s: float = 10.0) -> None:
+    """Spin until nothing arrived for ``quiet_s`` (or ``max_s`` passed): empty the middleware queues."""
+    deadline = time.monotonic() + max_s
+    last_total = -1
+    quiet_since = time.monotonic()
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        total = sum(recorder.received().values())
+        if total != last_total:
+            last_total = total
+            quiet_since = time.monotonic()
+        elif time.monotonic() - quiet_since >= quiet_s:
+            return
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``recorder`` (``ros2 run auv_sync_ros recorder --ros-args -p bag_path:=...``)."""
+    stop = {"flag": False}
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stop["flag"] = True
+
+    # Our own handlers: rclpy's would tear the context down before we could drain and close the bag.
+    rclpy.init(args=list(sys.argv if argv is None else argv), signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = Node(NODE_NAME)
+    recorder: Recorder | None = None
+    code = 0
+    try:
+        bag_path, topics, chunk, flush_period = _params(node)
+        recorder = Recorder(node, bag_path, topics, chunk, flush_period)
+        node.get_logger().info(f"recording {len(recorder.received())} topics into {bag_path}")
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop["flag"]:
+            executor.spin_once(timeout_sec=0.1)
+        drain(executor, recorder)
+        recorder.close()
+        print_stats(recorder.received(), str(bag_path))
+    except AuvSyncError as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr)
+        code = EXIT_USAGE
+        if recorder is not None and not recorder.closed:
+            try:
+                recorder.close()
+            except (AuvSyncError, OSError):
+                pass
+    except OSError as exc:
+        print(f"recorder: error: {BagError(str(exc))}", file=sys.stderr)
+        code = EXIT_USAGE
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
