@@ -40,7 +40,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def prepare_out_dir(path: str | Path) -> Path:
-    """Check that ``path`` can be created as (or is) a writable directory; create it. Call after validation."""
+    """Create ``path`` as a writable directory (or check it is one). Call only after validation."""
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise ConfigError("--out", f"{out} exists and is not a directory")

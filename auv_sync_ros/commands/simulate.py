@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from auv_sync_ros.commands.common import add_scenario_arguments, prepare_out_dir, scenario_from_args, write_json
+from auv_sync_ros.commands.common import (
+    add_scenario_arguments,
+    prepare_out_dir,
+    scenario_from_args,
+    write_json,
+)
 from auv_sync_ros.core import DOF_NAMES, compute_metrics, timed_simulate
 from auv_sync_ros.progress import ProgressBar
 
