@@ -65,7 +65,8 @@ def start_recorder(bag: Path, env: dict[str, str], topics: Sequence[str] | None 
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def stop(proc: subprocess.Popen[str], sig: int = signal.SIGINT, timeout: float = 30.0) -> tuple[int, str, str]:
+def stop(proc: subprocess.Popen[str], sig: int = signal.SIGINT,
+         timeout: float = 30.0) -> tuple[int, str, str]:
     """Send ``sig``, wait, return (exit code, stdout, stderr); kills the process if it hangs."""
     if proc.poll() is None:
         proc.send_signal(sig)

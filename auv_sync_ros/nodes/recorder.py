@@ -184,7 +184,9 @@ class Recorder:
             topic.count += 1
 
         self._subs.append(
-            self.node.create_subscription(msg_type, name, on_message, subscription_qos(name), raw=True)
+            # rclpy passes MessageInfo to a two-argument callback; its stubs only know one argument.
+            self.node.create_subscription(msg_type, name, on_message, subscription_qos(name),  # type: ignore[arg-type]
+                                          raw=True)
         )
 
     def _offered_qos(self, name: str) -> list[QosDict]:
