@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from auv_sync_ros.core.vehicle import DOF_NAMES
 from auv_sync_ros.errors import ConfigError
@@ -66,7 +67,7 @@ _FIELDS: dict[str, int | None] = {
 # Input checks and helpers
 
 
-def _check_runs(runs: Mapping[str, Trajectory]) -> None:
+def check_runs(runs: Mapping[str, Trajectory]) -> None:
     """Reject runs the figures cannot draw, with one line naming the run and the field."""
     if not runs:
         raise ConfigError("runs", "at least one run is needed to draw figures")
@@ -188,9 +189,11 @@ def _masters(runs: Mapping[str, Trajectory]) -> list[tuple[str, Trajectory]]:
     return [(f"AUV-M ({label_of(n)})", r) for n, r in runs.items()]
 
 
-def _finish(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
-    return path
+def _style(ax: Axes) -> None:
+    """Grid and a few ticks: tick objects dominate matplotlib's drawing time, and 5-6 read better."""
+    ax.xaxis.set_major_locator(MaxNLocator(6))
+    ax.yaxis.set_major_locator(MaxNLocator(5))
+    ax.grid(True, alpha=0.3)
 
 
 def _margins(fig: Figure, *, top: float = 0.75, bottom: float = 0.55, left: float = 0.85, right: float = 0.2,
@@ -248,7 +251,7 @@ def _fig_planes(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Figur
             ax.plot(r.eta_m[0, 0], r.eta_m[0, col], "o", color="black")
         ax.set_xlabel(_EARTH_POS[0])
         ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
+        _style(ax)
     ax_b.invert_yaxis()  # z down: deeper is lower on the page
     ax_a.set_title("(a) ξ-η view (plan, o = start)")
     ax_b.set_title("(b) ξ-ζ view (side; ζ axis inverted, up is up)")
@@ -290,7 +293,7 @@ def _fig_timeseries(
                       label=who, linewidth=1.1)
             if zero_line:
                 ax.axhline(0.0, color="grey", linewidth=0.6)
-            ax.grid(True, alpha=0.3)
+            _style(ax)
             if c == 0:
                 ax.set_ylabel(ylabel)
         if row == 0:
@@ -339,7 +342,7 @@ def _fig_weights(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Figu
             _plot(ax, r.t, w[:, i], label=f"W{i + 1}", linewidth=1.0)
         ax.set_title(f"{label_of(name)}: {w.shape[1]} critic weights")
         ax.set_ylabel("weight [-]")
-        ax.grid(True, alpha=0.3)
+        _style(ax)
         ax.legend(loc="center right", fontsize="x-small", ncol=2 if w.shape[1] > 5 else 1)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("Fig. 17  Critic weights")
@@ -395,7 +398,7 @@ def _fig_envelope(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Fig
                 _plot(ax, r.t, np.asarray(r.s)[:, i], t_max, color=colors[name],
                       label=f"s{i + 1} ({label_of(name)})", linewidth=1.1)
             ax.axhline(0.0, color="grey", linewidth=0.6)
-            ax.grid(True, alpha=0.3)
+            _style(ax)
             if c == 0:
                 ax.set_ylabel(f"s{i + 1} ({DOF_NAMES[i]}) [{units[i]}]")
     axes[0, 0].legend(loc="upper right", fontsize="small")
@@ -489,6 +492,43 @@ FIGURE_CAPTIONS = {
 """One-line caption of each figure, used by the report."""
 
 
+def iter_figures(runs: Mapping[str, Trajectory]) -> Iterator[tuple[str, Figure]]:
+    """Build the figure set one figure at a time, without writing anything.
+
+    Parameters
+    ----------
+    runs : Mapping[str, Trajectory]
+        As for :func:`write_figure_set`.
+
+    Yields
+    ------
+    (str, Figure)
+        File stem (one of :data:`FIGURE_NAMES`, in order) and the finished figure.
+
+    Raises
+    ------
+    ConfigError
+        If ``runs`` is empty or a run lacks a field or has inconsistent shapes.
+    """
+    check_runs(runs)
+    colors = _colors(list(runs))
+    builders: dict[str, Callable[[], Figure]] = {
+        "fig04_trajectory_3d": lambda: _fig_trajectory_3d(runs, colors),
+        "fig05_planes": lambda: _fig_planes(runs, colors),
+        "fig16_peak_wrench": lambda: _fig_peak_wrench(runs, colors),
+        "fig17_weights": lambda: _fig_weights(runs, colors),
+        "fig18_cost": lambda: _fig_cost(runs, colors),
+        "fig19_sliding_envelope": lambda: _fig_envelope(runs, colors),
+    }
+    for stem, spec in _timeseries_specs():
+        builders[stem] = functools.partial(_fig_timeseries, runs, colors, **spec)
+    for stem in FIGURE_NAMES:
+        # NaN samples (gaps in a recorded run) are drawn as gaps; their comparison warnings are noise.
+        with np.errstate(invalid="ignore"):
+            fig = builders[stem]()
+        yield stem, fig
+
+
 def write_figure_set(runs: Mapping[str, Trajectory], out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write the paper's figure set (Figs. 4-19) for the given runs as PNG files.
 
@@ -503,7 +543,7 @@ def write_figure_set(runs: Mapping[str, Trajectory], out_dir: str | os.PathLike[
     Returns
     -------
     list of Path
-        The written files, in the order of :data:`FIGURE_NAMES`.
+        The written files ``<out_dir>/<stem>.png``, in the order of :data:`FIGURE_NAMES`.
 
     Raises
     ------
@@ -511,23 +551,11 @@ def write_figure_set(runs: Mapping[str, Trajectory], out_dir: str | os.PathLike[
         If ``runs`` is empty, a run lacks a field or has inconsistent shapes, or ``out_dir`` cannot be
         written. Raised before any file is written.
     """
-    _check_runs(runs)
+    check_runs(runs)
     out = check_out_dir(out_dir)
-    colors = _colors(list(runs))
-    builders: dict[str, Callable[[], Figure]] = {
-        "fig04_trajectory_3d": lambda: _fig_trajectory_3d(runs, colors),
-        "fig05_planes": lambda: _fig_planes(runs, colors),
-        "fig16_peak_wrench": lambda: _fig_peak_wrench(runs, colors),
-        "fig17_weights": lambda: _fig_weights(runs, colors),
-        "fig18_cost": lambda: _fig_cost(runs, colors),
-        "fig19_sliding_envelope": lambda: _fig_envelope(runs, colors),
-    }
-    for stem, spec in _timeseries_specs():
-        builders[stem] = functools.partial(_fig_timeseries, runs, colors, **spec)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    with np.errstate(invalid="ignore"):
-        for stem in FIGURE_NAMES:
-            written.append(_finish(builders[stem](), out / f"{stem}.png"))
+    for stem, fig in iter_figures(runs):
+        fig.savefig(out / f"{stem}.png", dpi=DPI)
+        written.append(out / f"{stem}.png")
     return written
-
