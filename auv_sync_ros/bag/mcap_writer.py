@@ -58,6 +58,10 @@ class McapFormatError(ValueError):
     """A file is not MCAP, or a record in it is malformed."""
 
 
+class McapUnsupportedError(McapFormatError):
+    """A valid MCAP feature the stdlib scanner does not handle (compressed chunks)."""
+
+
 def _string(s: str) -> bytes:
     b = s.encode("utf-8")
     return _U32.pack(len(b)) + b
@@ -494,10 +498,12 @@ def iter_records(buf: bytes | memoryview) -> Iterator[tuple[int, int, memoryview
         pos += 9 + length
 
 
-def scan(path: Path) -> ScanResult:
+def scan(path: Path, collect: Collector | None = None) -> ScanResult:
     """Scan an MCAP file record by record, verifying every chunk's CRC.
 
     Never raises for a truncated or corrupt tail: it reports where the good data ends and why.
+    With ``collect`` (topic -> two empty lists), the messages of those topics in the complete
+    chunks are appended to the lists as they are met (file order).
 
     Raises
     ------
@@ -569,7 +575,10 @@ def scan(path: Path) -> ScanResult:
             good_end = pos
         if op == OP_CHUNK:
             try:
-                info, pcounts, new_schemas, new_channels = _parse_chunk(body, pos, end - pos)
+                info, pcounts, new_schemas, new_channels = _parse_chunk(body, pos, end - pos, channels,
+                                                                        collect)
+            except McapUnsupportedError:
+                raise
             except (McapFormatError, struct.error, UnicodeDecodeError) as exc:
                 problem = f"chunk at byte {pos} is corrupt: {exc}"
                 break
@@ -614,13 +623,18 @@ def scan(path: Path) -> ScanResult:
     return ScanResult(path, good_end, crc, complete, problem, schemas, channels, chunks, counts, t0, t1, n)
 
 
+Collector = dict[str, tuple[list[bytes], list[int]]]
+"""topic -> (serialized messages, log times), filled by :func:`scan` for the topics it is asked for."""
+
+
 def _parse_chunk(
-    body: memoryview, offset: int, length: int
+    body: memoryview, offset: int, length: int, channels_so_far: dict[int, ChannelInfo],
+    collect: Collector | None,
 ) -> tuple[ChunkInfo, dict[int, int], dict[int, SchemaInfo], dict[int, ChannelInfo]]:
     start, end, usize, crc = struct.unpack_from("<QQQI", body, 0)
     comp, pos = _read_string(body, 28)
     if comp:
-        raise McapFormatError(f"compressed chunks ({comp}) are not supported by the stdlib scanner")
+        raise McapUnsupportedError(f"compressed chunks ({comp}) are not supported by the stdlib scanner")
     (csize,) = _U64.unpack_from(body, pos)
     pos += 8
     records = body[pos:pos + csize]
@@ -631,15 +645,37 @@ def _parse_chunk(
     counts: dict[int, int] = {}
     schemas: dict[int, SchemaInfo] = {}
     channels: dict[int, ChannelInfo] = {}
-    for op, _, rb in iter_records(records):
+    sinks: dict[int, tuple[list[bytes], list[int]] | None] = {}
+    if collect is not None:
+        for cid, c in channels_so_far.items():
+            sinks[cid] = collect.get(c.topic)
+    rec = _REC.unpack_from
+    u16 = _U16.unpack_from
+    u64 = _U64.unpack_from
+    p = 0
+    n = len(records)
+    # A tight loop: this walks every message of a bag (100k for a 200-s run) in analysis.
+    while p + 9 <= n:
+        op, ln = rec(records, p)
+        b = p + 9
+        e = b + ln
+        if e > n:
+            raise McapFormatError("record runs past the end of its chunk")
         if op == OP_MESSAGE:
-            (cid,) = _U16.unpack_from(rb, 0)
+            (cid,) = u16(records, b)
             counts[cid] = counts.get(cid, 0) + 1
+            sink = sinks.get(cid)
+            if sink is not None:
+                sink[0].append(bytes(records[b + 22:e]))
+                sink[1].append(u64(records, b + 6)[0])
         elif op == OP_SCHEMA:
-            s = parse_schema(rb)
-            schemas[s.id] = s
+            sc = parse_schema(records[b:e])
+            schemas[sc.id] = sc
         elif op == OP_CHANNEL:
-            c = parse_channel(rb)
+            c = parse_channel(records[b:e])
             channels[c.id] = c
+            if collect is not None:
+                sinks[c.id] = collect.get(c.topic)
+        p = e
     info = ChunkInfo(start, end, offset, length, {}, 0, usize)
     return info, counts, schemas, channels

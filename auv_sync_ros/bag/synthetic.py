@@ -162,3 +162,62 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size: int = 1 << 20,
+                      drop: dict[str, set[int]] | None = None) -> dict[str, int]:
+    """Write a core Trajectory as the graph would have published it into a new bag.
+
+    One message per row k on each of ``/clock`` (optional), both odometry topics, the wrench and
+    the controller status (layout of :func:`auv_sync_ros.ros.conversions.status_layout`); log time =
+    stamp = t_k. ``drop`` maps a topic to row indices to leave out (for gap tests). Returns the
+    message count per topic.
+    """
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray
+
+    from auv_sync_ros.bag.metadata import qos_dict
+    from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+    from auv_sync_ros.ros import conversions as cv
+
+    drop = drop or {}
+    custom = {"controller": traj.controller, "source": "trajectory"}
+    w = Rosbag2Writer(bag_dir, chunk_size, custom_data=custom)
+    q = [qos_dict(depth=1000, durability="transient_local")]
+    names = [topic_table.ODOM_MASTER, topic_table.ODOM_SLAVE, topic_table.WRENCH_CMD,
+             topic_table.CONTROLLER_STATUS]
+    if clock:
+        names.insert(0, topic_table.CLOCK)
+    ch = {n: w.add_topic(n, topic_table.TOPIC_TYPES[n], q) for n in names}
+    nw = traj.weights.shape[1]
+    layout = cv.status_layout(nw)
+    om, os_, wm, sm, cm = Odometry(), Odometry(), WrenchStamped(), Float64MultiArray(), Clock()
+    sm.layout.dim = layout
+    for k in range(len(traj.t)):
+        ns = cv.seconds_to_ns(float(traj.t[k]))
+        stamp = cv.ns_to_stamp(ns)
+        xm = tuple(float(v) for v in (*traj.eta_m[k], *traj.nu_m[k]))
+        xs = tuple(float(v) for v in (*traj.eta_s[k], *traj.nu_s[k]))
+        msgs: list[tuple[str, Any]] = []
+        if clock:
+            cm.clock = stamp
+            msgs.append((topic_table.CLOCK, cm))
+        msgs.append((topic_table.ODOM_MASTER, cv.state_to_odometry(om, xm, stamp, topic_table.FRAME_WORLD,
+                                                                    topic_table.FRAME_MASTER)))
+        msgs.append((topic_table.ODOM_SLAVE, cv.state_to_odometry(os_, xs, stamp, topic_table.FRAME_WORLD,
+                                                                   topic_table.FRAME_SLAVE)))
+        msgs.append((topic_table.WRENCH_CMD, cv.wrench_to_msg(wm, traj.wrench_s[k], stamp,
+                                                               topic_table.FRAME_SLAVE)))
+        sm.data = [float(traj.t[k]), *traj.s[k], *traj.rho[k], *traj.S[k], *traj.tau[k], *traj.wrench_s[k],
+                   float(traj.cost[k]), float(traj.critic[k]), float(traj.hjb[k]),
+                   1.0 if traj.guard[k] else 0.0, 0.0, 1.0, *traj.weights[k]]
+        msgs.append((topic_table.CONTROLLER_STATUS, sm))
+        for name, m in msgs:
+            if k in drop.get(name, ()):
+                continue
+            w.write(ch[name], ns, serialize_message(m))
+    w.close()
+    return w.counts()
