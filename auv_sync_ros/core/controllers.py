@@ -37,6 +37,7 @@ from auv_sync_ros.core.vehicle import (
 from auv_sync_ros.errors import ConfigError
 
 _LN2 = math.log(2.0)
+_THETA_CAP = 18.0  # tanh(18) = 1 - 4.4e-16 < 1
 
 ControllerName = Literal["osm_adp", "adp"]
 CONTROLLERS: tuple[ControllerName, ...] = ("osm_adp", "adp")
@@ -185,6 +186,8 @@ class StepResult(NamedTuple):
         The body wrench hit its limit on some DOF.
     weights_rejected : bool
         The weight update was refused (non-finite or beyond the weight limit) and W held.
+    omega : n_w floats
+        ``dH/dW``, the regressor of the weight law.
     """
 
     wrench: Vec5
@@ -201,6 +204,7 @@ class StepResult(NamedTuple):
     guard: bool = False
     saturated: bool = False
     weights_rejected: bool = False
+    omega: tuple[float, ...] = ()
 
 
 class Controller(Protocol):
@@ -348,7 +352,8 @@ class OsmAdp:
             Si = atanh(z)
             mi = 1.0 / (rh * (1.0 - z * z))
             th = mi * Si * wi * inv_gr
-            tt = tanh(th)
+            # tanh rounds to exactly 1 past |x| ~ 19; capping keeps |tau| < gamma true in floating point.
+            tt = tanh(th if -_THETA_CAP < th < _THETA_CAP else math.copysign(_THETA_CAP, th))
             ax = abs(th)
             ls = -2.0 * (ax + log1p(exp(-2.0 * ax)) - _LN2)  # ln sech^2, stable for large |th|
             taui = -g * tt
@@ -383,6 +388,7 @@ class OsmAdp:
             guard,
             sat,
             rejected,
+            omega,
         )
 
 
@@ -477,4 +483,5 @@ class Adp:
             guard,
             sat,
             rejected,
+            omega,
         )
