@@ -69,7 +69,8 @@ def analyze_bag(bag_dir: str | Path, out_dir: str | Path, *, figures: bool = Tru
     }
 
 
-def _write_without_figures(runs: dict[str, Any], metrics: dict[str, Any], out: Path, source: str) -> list[Path]:
+def _write_without_figures(runs: dict[str, Any], metrics: dict[str, Any], out: Path,
+                           source: str) -> list[Path]:
     from auv_sync_ros.analysis.report import write_report
     from auv_sync_ros.commands.compare import METRICS_NAME, metrics_json
 
@@ -84,7 +85,7 @@ def _write_without_figures(runs: dict[str, Any], metrics: dict[str, Any], out: P
 def summary_table(metrics: dict[str, Any]) -> str:
     """A short plain-text table of the headline metrics (for the end of ``auv-sync run``/``analyze``)."""
     dofs = ("x", "y", "z", "theta", "psi")
-    rows = [("metric", *dofs)]
+    rows: list[tuple[str, ...]] = [("metric", *dofs)]
 
     def fmt(v: Any) -> str:
         return "-" if v is None else f"{v:.4g}"

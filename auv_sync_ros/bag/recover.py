@@ -80,7 +80,8 @@ def bag_info(bag: str | Path) -> dict[str, Any]:
         "end_ns": end,
         "duration_s": (end - start) / 1e9,
         "topics": [
-            {"name": t.name, "type": t.type, "count": t.message_count, "serialization_format": t.serialization_format}
+            {"name": t.name, "type": t.type, "count": t.message_count,
+             "serialization_format": t.serialization_format}
             for t in _topics(sr)
         ],
         "recoverable_bytes": sr.good_end,
@@ -105,7 +106,8 @@ def format_info(info: dict[str, Any]) -> str:
     ]
     width = max((len(t["name"]) for t in info["topics"]), default=0)
     for t in info["topics"]:
-        lines.append(f"  {t['name']:<{width}}  {t['type']:<36} count {t['count']:>8}  {t['serialization_format']}")
+        lines.append(f"  {t['name']:<{width}}  {t['type']:<36} count {t['count']:>8}  "
+                     f"{t['serialization_format']}")
     return "\n".join(lines)
 
 

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"report: {result['report']}")
     print(f"metrics: {result['metrics_path']}")
     if result["partial"]:
-        print("auv-sync analyze: error: the bag is damaged; the analysis above covers only what could be read",
-              file=sys.stderr)
+        print("auv-sync analyze: error: the bag is damaged; the analysis above covers only what "
+              "could be read", file=sys.stderr)
         return EXIT_USAGE
     return 0

@@ -11,7 +11,8 @@ HELP = "bag tools: `info BAG` (contents, integrity) and `recover BAG` (rebuild s
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("action", choices=("info", "recover"), help="info: describe; recover: repair in place")
+    parser.add_argument("action", choices=("info", "recover"),
+                        help="info: describe; recover: repair in place")
     parser.add_argument("bag", metavar="BAG", type=Path, help="rosbag2 directory (or its .mcap file)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
