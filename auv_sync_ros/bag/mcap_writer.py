@@ -200,6 +200,8 @@ class McapWriter:
             self.message_count = sum(_resume.channel_counts.values())
             self.start_time = _resume.start_time
             self.end_time = _resume.end_time
+            if self.chunks and not self.chunks[-1].index_offsets:
+                self._reindex(self.chunks[-1])
 
     # -- data section -------------------------------------------------------------------------
 
@@ -207,6 +209,30 @@ class McapWriter:
         self._f.write(data)
         self._pos += len(data)
         self._crc = zlib.crc32(data, self._crc)
+
+    def _reindex(self, chunk: ChunkInfo) -> None:
+        """Write message indexes for a chunk that lost its own (the file was cut just after it)."""
+        self._f.seek(chunk.offset)
+        body = self._f.read(chunk.length)[9:]
+        self._f.seek(self._pos)
+        (n,) = _U32.unpack_from(body, 28)
+        records = memoryview(body)[32 + n + 8:]
+        index: dict[int, list[int]] = {}
+        for op, off, rb in iter_records(records):
+            if op == OP_MESSAGE:
+                (cid,) = _U16.unpack_from(rb, 0)
+                (log_time,) = _U64.unpack_from(rb, 6)
+                index.setdefault(cid, []).extend((log_time, off))
+        start = self._pos
+        out = bytearray()
+        for cid in sorted(index):
+            flat = index[cid]
+            chunk.index_offsets[cid] = start + len(out)
+            entries = struct.pack(f"<{len(flat)}Q", *flat)
+            out += _REC.pack(OP_MESSAGE_INDEX, 2 + 4 + len(entries))
+            out += _U16.pack(cid) + _U32.pack(len(entries)) + entries
+        self._write(out)
+        chunk.index_length = len(out)
 
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
         """Register a schema; returns its id (1-based). The record goes into the next chunk."""
