@@ -155,13 +155,15 @@ def decimate_indices(y: np.ndarray, max_points: int = MAX_PLOT_POINTS) -> np.nda
         return np.arange(n)
     cols = y.reshape(n, -1)
     n_buckets = max(max_points // (2 * cols.shape[1]), 1)
-    size = n // n_buckets
-    body = cols[: n_buckets * size].reshape(n_buckets, size, cols.shape[1])
+    size = -(-n // n_buckets)
+    # Pad with copies of the last row so every sample is in a bucket; a pick inside the padding
+    # has the last row's value, so clamping it to n - 1 keeps the extreme.
+    body = np.pad(cols, ((0, n_buckets * size - n), (0, 0)), mode="edge").reshape(n_buckets, size, -1)
     offsets = (np.arange(n_buckets) * size)[:, None]
     picks = [np.array([0, n - 1])]
     picks.append((np.argmin(body, axis=1) + offsets).ravel())
     picks.append((np.argmax(body, axis=1) + offsets).ravel())
-    return np.unique(np.concatenate(picks))
+    return np.unique(np.minimum(np.concatenate(picks), n - 1))
 
 
 def _plot(ax: Axes, t: np.ndarray, y: np.ndarray, t_max: float | None = None, **kw: Any) -> None:
