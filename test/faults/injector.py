@@ -1,0 +1,384 @@
+"""External rclpy fault injector: publishes bad or stale messages into a running graph and watches it.
+
+The injector is an ordinary ROS 2 node living in the test process, on its own
+:class:`rclpy.context.Context` (so its domain is independent of any other rclpy use in the
+process) and spun by a private executor on a background thread. It talks to the graph only
+through the real topics, with the graph's own QoS profiles (:mod:`auv_sync_ros.ros.qos`), and
+through the standard parameter services (``rcl_interfaces/srv/SetParameters``), exactly as any
+third-party node would.
+
+What it records, with the wall-clock receive time of every sample:
+
+* ``/auv_s/wrench_cmd`` (the command the slave plant gets),
+* ``/auv_s/controller/status`` (split by label),
+* ``/diagnostics`` (every status, level as an int),
+* ``/clock`` (the latest ROS time of the graph).
+
+Bad inputs it builds: :func:`bad_odometry` (NaN, Inf, |theta| >= 90 deg, absurd position or
+speed, non-unit quaternion) and arbitrary wrenches (NaN, Inf, oversized).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[2]
+PROFILE = REPO / "config" / "fastdds_loopback.xml"
+
+
+def dds_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
+    """Loopback-only environment for a process of a graph on ``domain_id``.
+
+    Both profile variables are set: the Fast DDS 2.14 of the Jazzy wheels reads
+    ``FASTRTPS_DEFAULT_PROFILES_FILE`` and ignores the ``FASTDDS_`` spelling (measured with
+    ``ss -uanp``: with only ``FASTDDS_...`` the participant binds 0.0.0.0).
+    """
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def prepare_process_env() -> None:
+    """Make this process's own DDS participants loopback-only (call before the first rclpy.init).
+
+    Fast DDS reads the profile file once per process, when the first participant is created, so
+    the variables must be in ``os.environ`` before any rclpy context is initialised.
+    """
+    for key, value in dds_env(0).items():
+        if key != "ROS_DOMAIN_ID":
+            os.environ[key] = value
+
+
+# ---------------------------------------------------------------------------------------------
+# Diagnostic levels (diagnostic_msgs/DiagnosticStatus; `byte` arrives as bytes in rclpy).
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+
+
+def level_of(raw: Any) -> int:
+    """A DiagnosticStatus ``level`` as an int (rclpy gives ``bytes`` of length 1)."""
+    if isinstance(raw, (bytes, bytearray)):
+        return raw[0]
+    return int(raw)
+
+
+@dataclass(frozen=True)
+class Diag:
+    """One DiagnosticStatus as received."""
+
+    wall: float  # time.monotonic() at receipt (s)
+    name: str
+    hardware_id: str
+    level: int
+    message: str
+    values: dict[str, str]
+
+
+@dataclass(frozen=True)
+class Wrench:
+    """One WrenchStamped as received: body wrench [X, Y, Z, M, N] and its stamp."""
+
+    wall: float
+    stamp_ns: int
+    values: tuple[float, float, float, float, float]
+    torque_x: float
+
+    @property
+    def is_zero(self) -> bool:
+        """Every component exactly 0.0 (the explicit zero command of a stale input)."""
+        return all(v == 0.0 for v in self.values) and self.torque_x == 0.0
+
+
+@dataclass(frozen=True)
+class Status:
+    """One controller status, split by label."""
+
+    wall: float
+    fields: dict[str, list[float]]
+
+
+@dataclass
+class Recording:
+    """Everything the injector has received so far (append-only, guarded by ``lock``)."""
+
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    wrenches: list[Wrench] = field(default_factory=list)
+    statuses: list[Status] = field(default_factory=list)
+    diags: list[Diag] = field(default_factory=list)
+    clock_ns: int = -1
+
+
+# ---------------------------------------------------------------------------------------------
+# Bad odometry.
+
+BAD_ODOMETRY_KINDS = (
+    "nan", "inf", "theta90", "theta_ge_limit", "absurd_position", "absurd_speed", "non_unit_q",
+)
+"""Every kind :func:`bad_odometry` builds; each must be refused by the controller."""
+
+
+def bad_odometry(kind: str, x: Sequence[float], stamp_ns: int, frame: str, child: str) -> Any:
+    """An Odometry built from the good state ``x`` and then spoiled as ``kind`` says.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`BAD_ODOMETRY_KINDS`: ``nan`` (NaN in the position), ``inf`` (Inf in the
+        twist), ``theta90`` (pitch exactly 90 deg), ``theta_ge_limit`` (pitch 87 deg, past the
+        model's 85 deg limit), ``absurd_position`` (1e9 m), ``absurd_speed`` (1e4 m/s),
+        ``non_unit_q`` (quaternion scaled by 2).
+    x : 10 floats
+        The state to start from, ``(x, y, z, theta, psi, u, v, w, q, r)`` (m, rad, m/s, rad/s).
+    stamp_ns : int
+        Header stamp (ns of ROS time).
+    frame, child : str
+        ``header.frame_id`` and ``child_frame_id``.
+    """
+    from nav_msgs.msg import Odometry
+
+    from auv_sync_ros.ros.conversions import ns_to_stamp, state_to_odometry
+
+    s = list(x)
+    if kind == "theta90":
+        s[3] = math.pi / 2
+    elif kind == "theta_ge_limit":
+        s[3] = math.radians(87.0)
+    msg = state_to_odometry(Odometry(), s, ns_to_stamp(stamp_ns), frame, child)
+    if kind == "nan":
+        msg.pose.pose.position.y = math.nan
+    elif kind == "inf":
+        msg.twist.twist.linear.x = math.inf
+    elif kind == "absurd_position":
+        msg.pose.pose.position.x = 1.0e9
+    elif kind == "absurd_speed":
+        msg.twist.twist.linear.z = 1.0e4
+    elif kind == "non_unit_q":
+        o = msg.pose.pose.orientation
+        o.x, o.y, o.z, o.w = 2 * o.x, 2 * o.y, 2 * o.z, 2 * o.w
+    elif kind not in ("theta90", "theta_ge_limit"):
+        raise ValueError(f"unknown bad odometry kind {kind!r}")
+    return msg
+
+
+# ---------------------------------------------------------------------------------------------
+# The node.
+
+
+class FaultInjector:
+    """An rclpy node in the test process on ``domain_id`` that injects faults and records outputs.
+
+    Parameters
+    ----------
+    domain_id : int
+        ROS_DOMAIN_ID of the graph under test.
+    name : str
+        Node name (must be unique in the graph).
+    publish : iterable of str
+        Topics to create publishers for (``/auv_m/odom``, ``/auv_s/odom``, ``/auv_s/wrench_cmd``),
+        each with the graph's QoS profile for that topic.
+
+    Use as a context manager; :meth:`close` stops the spin thread and shuts the context down.
+    """
+
+    def __init__(self, domain_id: int, name: str = "fault_injector", publish: Iterable[str] = ()) -> None:
+        prepare_process_env()
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import WrenchStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64MultiArray
+
+        from auv_sync_ros.ros import topics
+        from auv_sync_ros.ros.qos import qos_for
+
+        self.domain_id = domain_id
+        self.rec = Recording()
+        self._ctx = Context()
+        rclpy.init(context=self._ctx, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self._ctx)
+        types = {topics.ODOM_MASTER: Odometry, topics.ODOM_SLAVE: Odometry, topics.WRENCH_CMD: WrenchStamped}
+        self._pubs = {t: self.node.create_publisher(types[t], t, qos_for(t)) for t in publish}
+        self.node.create_subscription(
+            WrenchStamped, topics.WRENCH_CMD, self._on_wrench, qos_for(topics.WRENCH_CMD)
+        )
+        self.node.create_subscription(
+            Float64MultiArray, topics.CONTROLLER_STATUS, self._on_status, qos_for(topics.CONTROLLER_STATUS)
+        )
+        self.node.create_subscription(
+            DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, qos_for(topics.DIAGNOSTICS)
+        )
+        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, qos_for(topics.CLOCK))
+        self._executor = SingleThreadedExecutor(context=self._ctx)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name=f"injector-{domain_id}", daemon=True)
+        self._thread.start()
+
+    # -- spinning -------------------------------------------------------------------------------
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while self._ctx.ok():
+                self._executor.spin_once(timeout_sec=0.05)
+        except (ExternalShutdownException, Exception):  # the context went away under us at close()
+            pass
+
+    def close(self) -> None:
+        """Stop spinning and shut the private context down (idempotent)."""
+        import rclpy
+
+        if self._ctx.ok():
+            rclpy.shutdown(context=self._ctx)
+        self._thread.join(timeout=5.0)
+        self._executor.shutdown(timeout_sec=1.0)
+        try:
+            self.node.destroy_node()
+        except Exception:  # already destroyed with its context
+            pass
+
+    def __enter__(self) -> FaultInjector:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- callbacks ------------------------------------------------------------------------------
+
+    def _on_wrench(self, msg: Any) -> None:
+        from auv_sync_ros.ros.conversions import msg_to_wrench, stamp_to_ns
+
+        w = Wrench(time.monotonic(), stamp_to_ns(msg.header.stamp), msg_to_wrench(msg), msg.wrench.torque.x)
+        with self.rec.lock:
+            self.rec.wrenches.append(w)
+
+    def _on_status(self, msg: Any) -> None:
+        from auv_sync_ros.ros.conversions import status_fields
+
+        s = Status(time.monotonic(), status_fields(msg))
+        with self.rec.lock:
+            self.rec.statuses.append(s)
+
+    def _on_diag(self, msg: Any) -> None:
+        now = time.monotonic()
+        items = [
+            Diag(now, st.name, st.hardware_id, level_of(st.level), st.message,
+                 {kv.key: kv.value for kv in st.values})
+            for st in msg.status
+        ]
+        with self.rec.lock:
+            self.rec.diags.extend(items)
+
+    def _on_clock(self, msg: Any) -> None:
+        from auv_sync_ros.ros.conversions import stamp_to_ns
+
+        with self.rec.lock:
+            self.rec.clock_ns = max(self.rec.clock_ns, stamp_to_ns(msg.clock))
+
+    # -- snapshots ------------------------------------------------------------------------------
+
+    def wrenches(self, since: float = -math.inf) -> list[Wrench]:
+        """Wrench commands received at or after wall time ``since`` (``time.monotonic()``)."""
+        with self.rec.lock:
+            return [w for w in self.rec.wrenches if w.wall >= since]
+
+    def statuses(self, since: float = -math.inf) -> list[Status]:
+        """Controller statuses received at or after ``since``."""
+        with self.rec.lock:
+            return [s for s in self.rec.statuses if s.wall >= since]
+
+    def diags(self, since: float = -math.inf, match: str = "") -> list[Diag]:
+        """Diagnostic statuses received at or after ``since`` whose name contains ``match``."""
+        with self.rec.lock:
+            return [d for d in self.rec.diags if d.wall >= since and match in d.name]
+
+    def clock_ns(self) -> int:
+        """Latest ``/clock`` time seen (ns), -1 before the first."""
+        with self.rec.lock:
+            return self.rec.clock_ns
+
+    # -- injecting ------------------------------------------------------------------------------
+
+    def publish(self, topic: str, msg: Any) -> None:
+        """Publish ``msg`` on ``topic`` (a topic given to the constructor's ``publish``)."""
+        self._pubs[topic].publish(msg)
+
+    def wrench_msg(self, values: Sequence[float], stamp_ns: int, frame: str = "auv_s/base_link_frd") -> Any:
+        """A WrenchStamped carrying ``values`` = [X, Y, Z, M, N] exactly (no checks, NaN allowed)."""
+        from geometry_msgs.msg import WrenchStamped
+
+        from auv_sync_ros.ros.conversions import ns_to_stamp
+
+        msg = WrenchStamped()
+        msg.header.stamp = ns_to_stamp(stamp_ns)
+        msg.header.frame_id = frame
+        f, tq = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, tq.y, tq.z = (float(v) for v in values)
+        return msg
+
+    def wait_matched(self, topic: str, count: int = 1, timeout: float = 10.0) -> bool:
+        """Wait until the publisher on ``topic`` has ``count`` matched subscriptions."""
+        pub = self._pubs[topic]
+        return wait_for(lambda: pub.get_subscription_count() >= count, timeout)
+
+    # -- parameters -----------------------------------------------------------------------------
+
+    def _client(self, node_name: str) -> Any:
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = AsyncParameterClient(self.node, node_name)
+        if not client.wait_for_services(timeout_sec=10.0):
+            raise TimeoutError(f"parameter services of {node_name} not available")
+        return client
+
+    @staticmethod
+    def _wait_future(fut: Any, timeout: float) -> Any:
+        if not wait_for(fut.done, timeout, period=0.01):
+            raise TimeoutError("parameter service call timed out")
+        return fut.result()
+
+    def set_parameters(self, node_name: str, values: dict[str, Any], timeout: float = 10.0) -> list[Any]:
+        """Call ``<node_name>/set_parameters``; one ``SetParametersResult`` per parameter, in order.
+
+        ``values`` maps parameter names to Python values: ``float``, ``int``, ``bool``, ``str``,
+        or a list of floats (a double array).
+        """
+        from rclpy.parameter import Parameter
+
+        params = [Parameter(k, value=v) for k, v in values.items()]
+        response = self._wait_future(self._client(node_name).set_parameters(params), timeout)
+        return list(response.results)
+
+    def get_parameters(self, node_name: str, names: Sequence[str], timeout: float = 10.0) -> dict[str, Any]:
+        """Call ``<node_name>/get_parameters``; a mapping name -> Python value."""
+        from rclpy.parameter import parameter_value_to_python
+
+        response = self._wait_future(self._client(node_name).get_parameters(list(names)), timeout)
+        return {n: parameter_value_to_python(v) for n, v in zip(names, response.values, strict=True)}
+
+
+def wait_for(pred: Callable[[], Any], timeout: float, period: float = 0.02) -> bool:
+    """Poll ``pred()`` until it is truthy or ``timeout`` wall seconds pass; the last value's truth."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(period)
+    return bool(pred())
