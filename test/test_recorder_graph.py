@@ -1,0 +1,190 @@
+"""The recorder node on a real (loopback-only) graph: zero loss, clean stop, SIGKILL recovery, bad parameters.
+
+Publisher-side counts come from the synthetic publisher's stats line; the bag is read back with
+rosbags and the mcap reader (independent of our writer).
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from auv_sync_ros.bag import harness as h
+from auv_sync_ros.bag.recover import recover_bag
+from auv_sync_ros.bag.synthetic import DEFAULT_TOPICS, stamp_index
+from auv_sync_ros.ros import topics as T
+
+pytestmark = pytest.mark.graph
+
+
+def _bag_counts(bag: Path) -> dict[str, int]:
+    with AnyReader([bag]) as r:
+        counts = dict.fromkeys((c.topic for c in r.connections), 0)
+        for c, _, _ in r.messages():
+            counts[c.topic] += 1
+    with (next(bag.glob("*.mcap"))).open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        total = sum(1 for _ in reader.iter_messages())
+    assert total == sum(counts.values())
+    return counts
+
+
+def _indices(bag: Path, topic: str) -> list[int]:
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    out = []
+    with AnyReader([bag]) as r:
+        conns = [c for c in r.connections if c.topic == topic]
+        for c, _, raw in r.messages(connections=conns):
+            m = ts.deserialize_cdr(raw, c.msgtype)
+            out.append(stamp_index(m.header.stamp.sec, m.header.stamp.nanosec))
+    return out
+
+
+def _record(tmp_path: Path, domain: int, count: int, rate: float,
+            **kw: object) -> tuple[dict, dict, Path, str]:
+    env = h.ros_env(domain)
+    bag = tmp_path / "bag"
+    rec = h.start_recorder(bag, env, **kw)  # type: ignore[arg-type]
+    try:
+        pub = h.run_synthetic(env, count, rate, clock_dt=0.0)
+        bad = h.loopback_only(rec.pid)
+    finally:
+        rc, out, err = h.stop(rec)
+    assert rc == 0, err[-2000:]
+    stats = h.parse_stats(out)
+    assert stats and stats[0]["node"] == "recorder"
+    # The recorder opens no socket beyond loopback that a bare rclpy node would not open too.
+    assert len(bad) <= h.baseline_sockets(h.ros_env(domain + 10)), f"recorder sockets beyond loopback: {bad}"
+    return pub, stats[0], bag, err
+
+
+def test_zero_loss_at_2khz_and_stats_match_the_bag(tmp_path: Path) -> None:
+    pub, rec, bag, _ = _record(tmp_path, 50, 1500, 2000.0)
+    assert pub["acked"]
+    counts = _bag_counts(bag)
+    for topic, n in pub["published"].items():
+        assert rec["received"][topic] == n == counts[topic], topic
+    # Every message exactly once, in order.
+    assert _indices(bag, T.ODOM_MASTER) == list(range(1500))
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    by_name = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert by_name[T.ODOM_MASTER]["message_count"] == 1500
+    offered = by_name[T.ODOM_MASTER]["topic_metadata"]["offered_qos_profiles"]
+    assert offered and offered[0]["reliability"] == "reliable"
+    assert offered[0]["durability"] == "transient_local"
+    # Topics nobody published are in the bag with 0 messages (the default records the whole table).
+    assert by_name[T.DIAGNOSTICS]["message_count"] == 0
+
+
+def test_zero_loss_unpaced(tmp_path: Path) -> None:
+    """As fast as the publisher can go (lockstep speed and beyond)."""
+    pub, rec, bag, _ = _record(tmp_path, 51, 4000, 0.0)
+    counts = _bag_counts(bag)
+    assert pub["rate_hz"] > 1000
+    for topic, n in pub["published"].items():
+        assert counts[topic] == n == rec["received"][topic], topic
+
+
+def test_sigterm_closes_the_bag(tmp_path: Path) -> None:
+    env = h.ros_env(52)
+    bag = tmp_path / "bag"
+    rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER])
+    pub = h.run_synthetic(env, 300, 1000.0, topics=[T.ODOM_MASTER])
+    rc, out, err = h.stop(rec, signal.SIGTERM)
+    assert rc == 0, err
+    assert h.parse_stats(out)[0]["received"] == {T.ODOM_MASTER: pub["published"][T.ODOM_MASTER]}
+    assert _bag_counts(bag) == {T.ODOM_MASTER: 300}
+
+
+def test_sigkill_leaves_complete_chunks_that_recover(tmp_path: Path) -> None:
+    env = h.ros_env(53)
+    bag = tmp_path / "bag"
+    # Small chunks and a short flush period: a kill loses at most ~0.2 s of messages.
+    rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER, T.ODOM_SLAVE],
+                           params={"chunk_size": "8192", "flush_period": "0.2"})
+    pub = h.run_synthetic(env, 1000, 1000.0, topics=[T.ODOM_MASTER, T.ODOM_SLAVE])
+    time.sleep(0.6)  # past one flush period: everything received is on disk
+    rec.kill()
+    rec.communicate(timeout=10)
+    assert not (bag / "metadata.yaml").exists()
+    result = recover_bag(bag)
+    assert result["recovered"]
+    counts = _bag_counts(bag)
+    assert counts == result["messages"] == pub["published"]
+    assert _indices(bag, T.ODOM_SLAVE) == list(range(1000))
+
+
+def test_sigkill_mid_stream_keeps_a_gapless_prefix(tmp_path: Path) -> None:
+    env = h.ros_env(54)
+    bag = tmp_path / "bag"
+    rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER], params={"chunk_size": "4096"})
+    import subprocess
+    import sys
+
+    pub = subprocess.Popen([sys.executable, "-m", "auv_sync_ros.bag.synthetic", "--topic", T.ODOM_MASTER,
+                            "--count", "100000", "--rate", "2000"], env=env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert h.wait_for(lambda: any(bag.glob("*.mcap")) and next(bag.glob("*.mcap")).stat().st_size > 40000,
+                          timeout=30)
+        rec.kill()
+        rec.communicate(timeout=10)
+    finally:
+        pub.kill()
+        pub.communicate(timeout=10)
+    result = recover_bag(bag)
+    n = result["messages"][T.ODOM_MASTER]
+    assert n > 0
+    assert _indices(bag, T.ODOM_MASTER) == list(range(n))
+
+
+def test_recorder_keeps_up_with_the_nominal_graph_in_realtime(tmp_path: Path) -> None:
+    """A short realtime run at the graph's rates: /clock + 4 topics at 100 Hz of sim time."""
+    env = h.ros_env(55)
+    bag = tmp_path / "bag"
+    topics = [T.CLOCK, *DEFAULT_TOPICS]
+    rec = h.start_recorder(bag, env, topics=topics, use_sim_time=True)
+    pub = h.run_synthetic(env, 500, 400.0, clock_dt=0.01)  # 5 s of sim time at 1x
+    rc, _, err = h.stop(rec)
+    assert rc == 0, err
+    counts = _bag_counts(bag)
+    assert counts == pub["published"]
+    # Log time = receive time on the ROS (sim) clock: within a few samples of the stamp.
+    with AnyReader([bag]) as r:
+        ts = get_typestore(Stores.ROS2_JAZZY)
+        conns = [c for c in r.connections if c.topic == T.ODOM_MASTER]
+        lags = []
+        for c, log_time, raw in r.messages(connections=conns):
+            m = ts.deserialize_cdr(raw, c.msgtype)
+            k = stamp_index(m.header.stamp.sec, m.header.stamp.nanosec)
+            lags.append(log_time - round(k * 0.01 * 1e9))
+    assert max(abs(x) for x in lags[10:]) <= 50_000_000
+
+
+@pytest.mark.parametrize("params, needle", [
+    ({"topics": "['/not/a/graph/topic']"}, "topics: /not/a/graph/topic is not a graph topic"),
+    ({"chunk_size": "10"}, "chunk_size: must be an integer in"),
+])
+def test_bad_parameters_exit_2_with_one_line(tmp_path: Path, params: dict[str, str], needle: str) -> None:
+    env = h.ros_env(56)
+    topics = params.pop("topics", None)
+    rec = h.start_recorder(tmp_path / "bag", env, params=params,
+                           topics=None if topics is None else [topics.strip("[]'")])
+    _, err = rec.communicate(timeout=30)
+    assert rec.returncode == 2
+    lines = [ln for ln in err.splitlines() if "error" in ln]
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in err
+
+
+def test_existing_bag_path_exits_2(tmp_path: Path) -> None:
+    (tmp_path / "bag").mkdir()
+    rec = h.start_recorder(tmp_path / "bag", h.ros_env(57))
+    _, err = rec.communicate(timeout=30)
+    assert rec.returncode == 2 and "already exists" in err and "Traceback" not in err
