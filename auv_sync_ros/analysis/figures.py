@@ -175,6 +175,16 @@ def _plot(ax: Axes, t: np.ndarray, y: np.ndarray, t_max: float | None = None, **
     ax.plot(t[idx], y[idx], **kw)
 
 
+def _columns(runs: Mapping[str, Trajectory]) -> list[float | None]:
+    """End time of each figure column: the whole run, plus a zoom on the transient if the run is long.
+
+    Synchronization happens in the first seconds of a 200-s run; on the full time axis it is a
+    vertical line, so the time-series figures get a second column with the first ZOOM_S seconds.
+    """
+    t_end = max(float(r.t[-1]) for r in runs.values())
+    return [None, ZOOM_S] if t_end > 1.5 * ZOOM_S else [None]
+
+
 def _same_master(runs: Mapping[str, Trajectory]) -> bool:
     """True if every run has the same master motion (then it is drawn once)."""
     first = next(iter(runs.values()))
@@ -272,19 +282,18 @@ def _fig_timeseries(
     ylabels: Sequence[str],
     title: str,
     master_field: str | None = None,
-    zoom_s: float | None = None,
     zero_line: bool = False,
 ) -> Figure:
-    """Rows = DOFs; per run the slave (or error) signal, optionally the master, optionally a zoom column."""
-    t_end = max(float(r.t[-1]) for r in runs.values())
-    zoom = zoom_s is not None and t_end > 1.5 * zoom_s
-    n_cols = 2 if zoom else 1
+    """Rows = DOFs; per run the slave (or error) signal, optionally the master; whole run and zoom columns."""
+    limits = _columns(runs)
+    zoom = len(limits) > 1
+    n_cols = len(limits)
     fig = Figure(figsize=(7 + 4.5 * (n_cols - 1), 1.0 + 2.1 * len(cols)))
     axes = np.atleast_2d(np.asarray(fig.subplots(len(cols), n_cols, sharex="col", squeeze=False)))
     for row, (col, ylabel) in enumerate(zip(cols, ylabels, strict=True)):
         for c in range(n_cols):
             ax = axes[row, c]
-            t_max = zoom_s if c == 1 else None
+            t_max = limits[c]
             if master_field is not None:
                 for label, r in _masters(runs):
                     _plot(ax, r.t, np.asarray(getattr(r, master_field))[:, col], t_max, label=label,
@@ -301,7 +310,7 @@ def _fig_timeseries(
         if row == 0:
             axes[0, 0].legend(loc="best", fontsize="small")
             if zoom:
-                axes[0, 1].set_title(f"first {zoom_s:g} s")
+                axes[0, 1].set_title(f"first {ZOOM_S:g} s")
     for c in range(n_cols):
         axes[-1, c].set_xlabel("t [s]")
     fig.suptitle(title)
@@ -335,20 +344,25 @@ def _fig_peak_wrench(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> 
 
 def _fig_weights(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Figure:
     names = list(runs)
-    fig = Figure(figsize=(7.5, 1.0 + 3.0 * len(names)))
-    axes = np.atleast_1d(np.asarray(fig.subplots(len(names), 1, squeeze=False))).ravel()
-    for ax, name in zip(axes, names, strict=True):
+    limits = _columns(runs)
+    fig = Figure(figsize=(7 + 4.5 * (len(limits) - 1), 1.0 + 3.0 * len(names)))
+    axes = np.asarray(fig.subplots(len(names), len(limits), squeeze=False))
+    for row, name in enumerate(names):
         r = runs[name]
         w = np.asarray(r.weights)
-        for i in range(w.shape[1]):
-            _plot(ax, r.t, w[:, i], label=f"W{i + 1}", linewidth=1.0)
-        ax.set_title(f"{label_of(name)}: {w.shape[1]} critic weights")
-        ax.set_ylabel("weight [-]")
-        _style(ax)
-        ax.legend(loc="center right", fontsize="x-small", ncol=2 if w.shape[1] > 5 else 1)
-    axes[-1].set_xlabel("t [s]")
+        for c, t_max in enumerate(limits):
+            ax = axes[row, c]
+            for i in range(w.shape[1]):
+                _plot(ax, r.t, w[:, i], t_max, label=f"W{i + 1}", linewidth=1.0)
+            ax.set_title(f"{label_of(name)}: {w.shape[1]} critic weights"
+                         + (f", first {ZOOM_S:g} s" if t_max is not None else ""))
+            _style(ax)
+        axes[row, 0].set_ylabel("weight [-]")
+        axes[row, 0].legend(loc="center right", fontsize="x-small", ncol=2 if w.shape[1] > 5 else 1)
+    for c in range(len(limits)):
+        axes[-1, c].set_xlabel("t [s]")
     fig.suptitle("Fig. 17  Critic weights")
-    _margins(fig, top=0.7, hspace=0.35)
+    _margins(fig, top=0.7, hspace=0.35, wspace=0.15)
     return fig
 
 
@@ -375,9 +389,9 @@ def _fig_cost(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Figure:
 
 
 def _fig_envelope(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Figure:
-    t_end = max(float(r.t[-1]) for r in runs.values())
-    zoom = t_end > 1.5 * ZOOM_S
-    n_cols = 2 if zoom else 1
+    limits = _columns(runs)
+    zoom = len(limits) > 1
+    n_cols = len(limits)
     # The envelope belongs to OSM-ADP; other runs' s are drawn against it for comparison.
     ref_name = "osm_adp" if "osm_adp" in runs else next(iter(runs))
     ref = runs[ref_name]
@@ -388,7 +402,7 @@ def _fig_envelope(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Fig
     for i in range(5):
         for c in range(n_cols):
             ax = axes[i, c]
-            t_max = ZOOM_S if c == 1 else None
+            t_max = limits[c]
             stop = int(np.searchsorted(ref.t, t_max, side="right")) if t_max is not None else ref.t.size
             if np.any(np.isfinite(rho[:stop, i])):
                 idx = decimate_indices(rho[:stop, i])
@@ -427,15 +441,15 @@ def _timeseries_specs() -> list[tuple[str, dict[str, Any]]]:
                             "title": f"Fig. 6  Position of AUV-M and AUV-S   ({NED_NOTE})"}),
         ("fig07_attitude", {"field": "eta_s", "master_field": "eta_m", "cols": att, "ylabels": _ATT,
                             "title": "Fig. 7  Attitude of AUV-M and AUV-S"}),
-        ("fig08_position_error", {"field": "e1", "cols": pos, "ylabels": e_pos, "zoom_s": ZOOM_S,
+        ("fig08_position_error", {"field": "e1", "cols": pos, "ylabels": e_pos,
                                   "zero_line": True,
                                   "title": "Fig. 8  Position error E1 = η_S - η_M (earth frame)"}),
-        ("fig09_attitude_error", {"field": "e1", "cols": att, "ylabels": e_att, "zoom_s": ZOOM_S,
+        ("fig09_attitude_error", {"field": "e1", "cols": att, "ylabels": e_att,
                                   "zero_line": True, "title": "Fig. 9  Attitude error E1 = η_S - η_M"}),
-        ("fig10_position_error_rate", {"field": "e2", "cols": pos, "zoom_s": ZOOM_S, "zero_line": True,
+        ("fig10_position_error_rate", {"field": "e2", "cols": pos, "zero_line": True,
                                        "ylabels": ("dx_e/dt [m/s]", "dy_e/dt [m/s]", "dz_e/dt [m/s]"),
                                        "title": "Fig. 10  Position error derivative E2 (earth-frame rates)"}),
-        ("fig11_attitude_error_rate", {"field": "e2", "cols": att, "zoom_s": ZOOM_S, "zero_line": True,
+        ("fig11_attitude_error_rate", {"field": "e2", "cols": att, "zero_line": True,
                                        "ylabels": ("dθ_e/dt [rad/s]", "dψ_e/dt [rad/s]"),
                                        "title": "Fig. 11  Attitude error derivative E2"}),
         ("fig12_velocity", {"field": "nu_s", "master_field": "nu_m", "cols": pos,
