@@ -90,7 +90,12 @@ def test_long_runs_are_decimated_but_keep_their_peaks(runs: dict[str, Trajectory
             for line in ax.get_lines():
                 assert len(line.get_xdata()) <= MAX_PLOT_POINTS + 2, (stem, line.get_label())
         if stem == "fig14_force":
-            for row, ax in enumerate(fig.axes):
+            for ax in fig.axes:
+                spec = ax.get_subplotspec()
+                assert spec is not None
+                if spec.colspan.start != 0:  # the zoom column
+                    continue
+                row = spec.rowspan.start
                 drawn = max(np.max(np.abs(line.get_ydata())) for line in ax.get_lines()
                             if line.get_label().endswith("ADP"))
                 full = max(np.max(np.abs(r.wrench_s[:, row])) for r in big.values())
