@@ -1,13 +1,63 @@
-"""`auv-sync bench` (placeholder until its owner lands it)."""
+"""``auv-sync bench``: measure every performance figure on this machine; JSON report + Markdown table."""
+
+from __future__ import annotations
 
 import argparse
+import os
+import sys
+from pathlib import Path
 
-HELP = "bench (not built yet)"
+from auv_sync_ros.commands.common import add_scenario_arguments, scenario_from_args, write_json
+from auv_sync_ros.errors import ConfigError
+
+NAME = "bench"
+HELP = "benchmark the controller, simulator, ROS graph, recorder and analysis; JSON + Markdown table"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    pass
+    parser.add_argument("--quick", action="store_true",
+                        help="short runs of every figure (under a minute; for CI, not for the README)")
+    parser.add_argument("--out", metavar="FILE.json", help="write the report as JSON")
+    parser.add_argument("--markdown", metavar="FILE.md",
+                        help="write the Markdown page (the format of docs/performance.md)")
+    parser.add_argument("--domain-id", type=int, metavar="N",
+                        help="ROS_DOMAIN_ID of the benchmark graphs (default: a free one)")
+    add_scenario_arguments(parser, controller=False)
+
+
+def _check_file(option: str, value: str | None) -> Path | None:
+    """Refuse an output path that cannot be written, before minutes of measuring."""
+    if value is None:
+        return None
+    p = Path(value)
+    if p.is_dir():
+        raise ConfigError(option, f"{p} is a directory, expected a file")
+    parent = p.absolute().parent
+    if not parent.is_dir():
+        raise ConfigError(option, f"directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(option, f"{parent} is not writable")
+    return p
 
 
 def run(args: argparse.Namespace) -> int:
-    raise SystemExit("auv-sync bench: not built yet")
+    from auv_sync_ros.bench import FULL, QUICK, render, run_suite, validate_report
+
+    out = _check_file("--out", args.out)
+    md = _check_file("--markdown", args.markdown)
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise ConfigError("--domain-id", f"must be in [0, 232], got {args.domain_id}")
+    scenario = scenario_from_args(args)
+    report = run_suite(QUICK if args.quick else FULL, scenario, args.domain_id)
+    problems = validate_report(report)
+    if problems:  # a bug in the suite; refuse to write a report that breaks its own schema
+        raise ConfigError("bench", "report breaks its schema: " + "; ".join(problems))
+    page = render(report)
+    if out is not None:
+        write_json(out, report)
+        print(f"wrote {out}", file=sys.stderr)
+    if md is not None:
+        md.write_text(page, encoding="utf-8")
+        print(f"wrote {md}", file=sys.stderr)
+    print(page, end="")
+    return 0

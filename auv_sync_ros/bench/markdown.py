@@ -1,0 +1,79 @@
+"""The Markdown page of a report (the format of docs/performance.md)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from auv_sync_ros.bench.results import NOT_AVAILABLE
+
+
+def _num(v: float) -> str:
+    a = abs(v)
+    if a == 0 or 0.01 <= a < 1e5:
+        return f"{v:.3g}" if a < 100 else f"{v:.0f}"
+    return f"{v:.2e}"
+
+
+def _spread(f: Mapping[str, Any]) -> str:
+    sp = f["spread"]
+    if not sp:
+        return ""
+    n = int(sp["n"])
+    if n == 1:
+        return "1 run"
+    return f"IQR {_num(sp['p25'])}–{_num(sp['p75'])}, range {_num(sp['min'])}–{_num(sp['max'])}, n={n}"
+
+
+def _target(f: Mapping[str, Any]) -> str:
+    t = f["target"]
+    return "" if t is None else f"{t['op']} {_num(t['value'])}"
+
+
+def _met(f: Mapping[str, Any]) -> str:
+    m = f["meets_target"]
+    return "" if m is None else ("yes" if m else "**no**")
+
+
+def _loads(v: list[float]) -> str:
+    return " ".join(f"{x:.2f}" for x in v) or "unknown"
+
+
+def render(report: Mapping[str, Any]) -> str:
+    """The whole page: machine, conditions, and one table row per figure."""
+    m = report["machine"]
+    ros = ", ".join(f"{k} {v}" for k, v in m.get("ros", {}).items()) or "not installed"
+    la = report["load_average"]
+    lines = [
+        "# Performance",
+        "",
+        f"Measured by `auv-sync bench{' --quick' if report['quick'] else ''}` on {report['date']} "
+        f"({report['wall_time_s']:.0f} s for the whole suite).",
+        "",
+        "| machine | |",
+        "|---|---|",
+        f"| CPU | {m['cpu_model']} |",
+        f"| cores | {m['cores']} (usable by the suite: {m['cores_usable']}) |",
+        f"| RAM | {m['ram_gib']} GiB |",
+        f"| OS | {m['os']} |",
+        f"| Python | {m['python']} |",
+        f"| ROS 2 | {ros}; RMW {m['rmw_implementation']} |",
+        f"| load average (1, 5, 15 min) at start / end | {_loads(la['start'])} / {_loads(la['end'])} |",
+        "",
+        report["noise_note"],
+        "",
+        "| group | figure | value | spread | target | met |",
+        "|---|---|---|---|---|---|",
+    ]
+    for f in report["figures"]:
+        if f["value"] == NOT_AVAILABLE:
+            value = f"not available: {f['reason']}"
+        else:
+            value = f"{_num(f['value'])} {f['unit']}"
+        lines.append(f"| {f['group']} | {f['label']} | {value} | {_spread(f)} | {_target(f)} | {_met(f)} |")
+    lines += ["", "Conditions of each figure (JSON `conditions`):", ""]
+    for f in report["figures"]:
+        if f["conditions"]:
+            cond = ", ".join(f"{k}={v}" for k, v in f["conditions"].items())
+            lines.append(f"- `{f['id']}`: {cond}")
+    return "\n".join(lines) + "\n"

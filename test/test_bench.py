@@ -1,0 +1,209 @@
+"""`auv-sync bench`: report schema, the timing arithmetic, bad input, and the quick suite end to end.
+
+Nothing here asserts a speed: the suite measures, the tests check that what it reports is
+well-formed (every figure a finite number or an explicit "not available" with its reason).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import math
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+import pytest
+
+from auv_sync_ros.bench import NOT_AVAILABLE, SCHEMA, render, validate_report
+from auv_sync_ros.bench.machine import machine_info
+from auv_sync_ros.bench.results import figure, not_available, spread
+from auv_sync_ros.bench.timing import command_period_jitter_ms, mission_span, state_to_command_latency_ms
+from auv_sync_ros.cli import main
+from auv_sync_ros.ros import topics
+
+BENCH_DOMAINS = range(100, 120)
+
+
+@pytest.fixture
+def bench_domain() -> Iterator[int]:
+    """A free ROS_DOMAIN_ID of 100-119, locked where the launcher's DomainLease looks."""
+    lock_dir = Path(tempfile.gettempdir()) / "auv_sync_ros-domains"
+    lock_dir.mkdir(exist_ok=True)
+    for d in BENCH_DOMAINS:
+        f: IO[str] = open(lock_dir / f"domain-{d}.lock", "a")  # held while the test runs
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        try:
+            yield d
+        finally:
+            f.close()
+        return
+    pytest.fail("no free ROS domain in 100..119")
+
+
+def _report(figs: list[dict]) -> dict:
+    return {"schema": SCHEMA, "quick": True, "date": "2026-01-01T00:00:00+00:00", "machine": machine_info(),
+            "load_average": {"start": [0.0, 0.0, 0.0], "end": [0.0, 0.0, 0.0]}, "noise_note": "n",
+            "figures": figs, "wall_time_s": 1.0}
+
+
+# --- schema -----------------------------------------------------------------------------------------
+
+def test_spread_orders_its_statistics():
+    rng = np.random.default_rng(1)
+    x = rng.exponential(size=501)
+    sp = spread(x, percentiles=(99,))
+    assert sp["n"] == 501
+    assert sp["min"] <= sp["p25"] <= sp["median"] <= sp["p75"] <= sp["p99"] <= sp["max"]
+    assert sp["median"] == pytest.approx(float(np.median(x)))
+
+
+@pytest.mark.parametrize("bad", [[], [1.0, math.nan], [math.inf]])
+def test_spread_refuses_empty_or_non_finite(bad):
+    with pytest.raises(ValueError):
+        spread(bad)
+
+
+def test_figure_refuses_non_finite_value():
+    with pytest.raises(ValueError, match="non-finite"):
+        figure("x", "g", "l", "s", math.nan)
+
+
+def test_target_comparison_both_directions():
+    assert figure("a", "g", "l", "µs", 10.0, target=("<=", 20.0))["meets_target"] is True
+    assert figure("b", "g", "l", "µs", 30.0, target=("<=", 20.0))["meets_target"] is False
+    assert figure("c", "g", "l", "x", 250.0, target=(">=", 200.0))["meets_target"] is True
+    assert not_available("d", "g", "l", "x", "why", target=(">=", 2.0))["meets_target"] is None
+
+
+def test_validate_accepts_numbers_and_not_available():
+    r = _report([figure("a", "g", "l", "s", 1.5, spread_=spread([1.0, 2.0])),
+                 not_available("b", "g", "l", "s", "launcher missing")])
+    assert validate_report(r) == []
+    assert "not available: launcher missing" in render(r)
+
+
+@pytest.mark.parametrize(
+    ("mutate", "problem"),
+    [
+        (lambda f: f.update(value=math.nan), "neither a finite number"),
+        (lambda f: f.update(value="fast"), "neither a finite number"),
+        (lambda f: f.update(value=NOT_AVAILABLE, reason=""), "without a reason"),
+        (lambda f: f["spread"].update(max=math.inf), "spread[max]"),
+        (lambda f: f.pop("unit"), "keys must be"),
+    ],
+)
+def test_validate_names_each_problem(mutate, problem):
+    f = figure("a", "g", "l", "s", 1.0, spread_=spread([1.0]))
+    mutate(f)
+    problems = validate_report(_report([f]))
+    assert any(problem in p for p in problems), problems
+
+
+def test_validate_refuses_duplicate_ids_and_wrong_schema():
+    r = _report([figure("a", "g", "l", "s", 1.0), figure("a", "g", "l", "s", 2.0)])
+    r["schema"] = "other"
+    problems = validate_report(r)
+    assert any("duplicate" in p for p in problems) and any("schema" in p for p in problems)
+
+
+# --- timing arithmetic on synthetic recordings ------------------------------------------------------
+
+def _recording(n: int, dt: float, period_ns, lat_ns, lost: set[int] = frozenset()) -> dict:
+    """States written at k*period + offset, the command lat_ns after the later state."""
+    stamps = [round(k * dt * 1e9) for k in range(n)]
+    t_state = np.cumsum([0, *period_ns[: n - 1]]) + 10_000_000_000
+    om = t_state - 5_000
+    os_ = t_state
+    cmd = os_ + np.asarray(lat_ns[:n])
+    keep = [k for k in range(n) if k not in lost]
+    def rec(src):
+        return {"stamp_ns": [stamps[k] for k in keep], "source_ns": [int(src[k]) for k in keep],
+                "received_ns": [int(src[k]) + 50_000 for k in keep]}
+    return {topics.ODOM_MASTER: rec(om), topics.ODOM_SLAVE: rec(os_), topics.WRENCH_CMD: rec(cmd)}
+
+
+def test_jitter_and_latency_recover_the_injected_values():
+    rng = np.random.default_rng(7)
+    n, dt = 400, 0.01
+    dev = rng.integers(-300_000, 300_000, size=n)  # ±0.3 ms period deviations
+    lat = rng.integers(200_000, 900_000, size=n)  # 0.2-0.9 ms controller latency
+    period = 10_000_000 + dev
+    rec = _recording(n, dt, period, np.zeros(n, dtype=int))
+    jit = command_period_jitter_ms(rec, dt)
+    np.testing.assert_allclose(jit, np.abs(dev[: n - 1]) / 1e6, atol=1e-9)
+    rec = _recording(n, dt, np.full(n, 10_000_000), lat)
+    np.testing.assert_allclose(state_to_command_latency_ms(rec), lat / 1e6, atol=1e-9)
+
+
+def test_lost_command_does_not_count_as_a_long_period():
+    n, dt = 50, 0.01
+    rec = _recording(n, dt, np.full(n, 10_000_000), np.full(n, 100_000), lost={20})
+    jit = command_period_jitter_ms(rec, dt)
+    assert len(jit) == n - 3 and float(jit.max()) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_duplicate_samples_keep_the_first():
+    n, dt = 10, 0.01
+    rec = _recording(n, dt, np.full(n, 10_000_000), np.full(n, 100_000))
+    w = rec[topics.WRENCH_CMD]
+    for key in w:  # a transient-local re-delivery of every sample, written "later"
+        w[key] = w[key] + [v + (10**9 if key != "stamp_ns" else 0) for v in w[key]]
+    assert float(state_to_command_latency_ms(rec).max()) == pytest.approx(0.1)
+
+
+def test_mission_span_from_commands():
+    n, dt = 101, 0.01
+    rec = _recording(n, dt, np.full(n, 500_000), np.full(n, 0))  # 20x faster than real time
+    sim, wall, count = mission_span(rec)
+    assert count == n and sim == pytest.approx(1.0) and sim / wall == pytest.approx(20.0)
+
+
+# --- command line -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--out", "/nonexistent-dir/x.json"], "--out: directory /nonexistent-dir does not exist"),
+        (["--markdown", "/tmp"], "--markdown: /tmp is a directory"),
+        (["--domain-id", "300"], "--domain-id: must be in [0, 232], got 300"),
+        (["--set", "dt=-1"], "dt"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+    assert main(["bench", "--quick", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.graph
+def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain):
+    out, md = tmp_path / "bench.json", tmp_path / "bench.md"
+    p = subprocess.run(
+        [sys.executable, "-m", "auv_sync_ros", "bench", "--quick", "--out", str(out), "--markdown", str(md),
+         "--domain-id", str(bench_domain)],
+        capture_output=True, text=True, timeout=300, check=False,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    report = json.loads(out.read_text())
+    assert validate_report(report) == []
+    assert report["quick"] is True
+    ids = {f["id"] for f in report["figures"]}
+    # Every row of the issue's table is present, measured or explained.
+    for prefix in ("step.osm_adp", "step.adp", "offline.osm_adp", "lockstep.", "realtime.jitter_p99",
+                   "realtime.latency_p99", "recorder.", "analyze.", "rss."):
+        assert any(i.startswith(prefix) for i in ids), prefix
+    # The core figures need no ROS graph: they are always measured.
+    core = [f for f in report["figures"] if f["id"].startswith(("step.", "offline."))]
+    assert core and all(isinstance(f["value"], float) for f in core)
+    text = md.read_text()
+    assert report["machine"]["cpu_model"] in text and "| group | figure |" in text
+    assert p.stdout == text
