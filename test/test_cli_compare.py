@@ -107,3 +107,25 @@ def test_unwritable_out_is_refused_before_simulating(tmp_path: Path) -> None:
     assert proc.stderr.strip().splitlines() == [want]
     assert "simulated" not in proc.stderr  # refused before the (long) simulation, not after it
     assert blocker.read_text() == "keep"
+
+
+def test_compare_two_bags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Bags written as the graph would have recorded the runs, read back by the bag reader.
+    from auv_sync_ros.bag.synthetic import trajectory_to_bag
+
+    sc = Scenario(duration=2.0)
+    runs = {name: simulate(sc, name) for name in ("adp", "osm_adp")}
+    for name, traj in runs.items():
+        trajectory_to_bag(traj, tmp_path / f"bag_{name}")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(tmp_path / "bag_adp"), str(tmp_path / "bag_osm_adp"), "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    assert list(metrics) == ["adp", "osm_adp"]  # the order of the bags
+    for name, traj in runs.items():
+        want = compute_metrics(traj)
+        assert metrics[name]["cost_initial"] == pytest.approx(want["cost_initial"], rel=1e-9)
+        assert metrics[name]["max_abs_wrench_s"] == pytest.approx(want["max_abs_wrench_s"], rel=1e-9)
+        assert metrics[name]["settling_time_s"] == want["settling_time_s"]
+    assert "recorded bags:" in (out / "report.md").read_text(encoding="utf-8")
+    assert len(list((out / "figures").glob("*.png"))) == len(FIGURE_NAMES)
+    capsys.readouterr()
