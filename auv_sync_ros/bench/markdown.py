@@ -71,9 +71,12 @@ def render(report: Mapping[str, Any]) -> str:
         else:
             value = f"{_num(f['value'])} {f['unit']}"
         lines.append(f"| {f['group']} | {f['label']} | {value} | {_spread(f)} | {_target(f)} | {_met(f)} |")
-    lines += ["", "Conditions of each figure (JSON `conditions`):", ""]
+    lines += ["", "Conditions of the figures (JSON `conditions`):", ""]
+    # Figures measured together share their conditions: list each set once.
+    shared: dict[str, list[str]] = {}
     for f in report["figures"]:
         if f["conditions"]:
             cond = ", ".join(f"{k}={v}" for k, v in f["conditions"].items())
-            lines.append(f"- `{f['id']}`: {cond}")
+            shared.setdefault(cond, []).append(f"`{f['id']}`")
+    lines += [f"- {', '.join(ids)}: {cond}" for cond, ids in shared.items()]
     return "\n".join(lines) + "\n"

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import gc
 import time
-import timeit
 from collections.abc import Sequence
 from typing import Any
 
@@ -19,25 +19,30 @@ _STEP_GROUP = "controller step"
 _OFFLINE_GROUP = "offline 200-s mission"
 
 
-def mission_runs(scenario: Scenario, controller: str, runs: int) -> tuple[list[float], Trajectory]:
-    """Wall times (s) of ``runs`` offline missions after a short warm-up, and the last trajectory.
+def mission_runs(
+    scenario: Scenario, controller: str, runs: int
+) -> tuple[list[float], list[float], Trajectory]:
+    """Wall and CPU times (s) of ``runs`` offline missions after a warm-up, and the last trajectory.
 
     The warm-up (a 1-s mission) pays the one-off costs (imports, first allocations) that a user
-    running many missions does not pay per mission.
+    running many missions does not pay per mission. CPU time (this thread only) leaves out the time
+    the scheduler gave to other processes, so on a shared machine it is the steadier of the two.
     """
     simulate(dataclasses.replace(scenario, duration=1.0), controller)
-    walls = []
+    walls, cpus = [], []
     traj = None
     for _ in range(runs):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         traj = simulate(scenario, controller)
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.thread_time() - c0)
     assert traj is not None
-    return walls, traj
+    return walls, cpus, traj
 
 
-def offline_figures(scenario: Scenario, controller: str, walls: Sequence[float]) -> list[Figure]:
-    """Wall time and real-time ratio (simulated s per wall s) of the offline missions."""
+def offline_figures(scenario: Scenario, controller: str, walls: Sequence[float],
+                    cpus: Sequence[float]) -> list[Figure]:
+    """Wall time, real-time ratio (simulated s per wall s) and CPU time of the offline missions."""
     cond = {"controller": controller, "mission_s": scenario.duration, "dt_s": scenario.dt,
             "runs": len(walls), "statistic": "median over runs after a 1-s warm-up mission"}
     rtf = [scenario.duration / w for w in walls]
@@ -48,6 +53,8 @@ def offline_figures(scenario: Scenario, controller: str, walls: Sequence[float])
         figure(f"offline.{controller}.rtf", _OFFLINE_GROUP, f"{controller} real-time ratio", "x",
                spread(rtf)["median"], spread_=spread(rtf), target=(">=", OFFLINE_RTF_TARGET),
                conditions=cond),
+        figure(f"offline.{controller}.cpu_s", _OFFLINE_GROUP, f"{controller} CPU time", "s",
+               spread(cpus)["median"], spread_=spread(cpus), conditions=cond),
     ]
 
 
@@ -73,31 +80,44 @@ def step_inputs(traj: Trajectory, count: int) -> list[StepInput]:
 
 
 def step_times_us(scenario: Scenario, controller: str, traj: Trajectory, *, samples: int,
-                  repeats: int) -> list[float]:
-    """Mean time of one ``step`` (µs) in each of ``repeats`` passes over ``samples`` mission states.
+                  repeats: int) -> tuple[list[float], list[float]]:
+    """Mean wall and CPU time of one ``step`` (µs) in each of ``repeats`` passes over mission states.
 
-    timeit turns the garbage collector off during a pass, as a steady control loop sees it; the
-    first pass is a warm-up and is discarded.
+    The garbage collector is off during a pass (as timeit does): a collection is a property of the
+    whole process, not of the step. The first pass is a warm-up and is discarded.
     """
     ctrl = make_controller(controller, scenario)
     inputs = step_inputs(traj, samples)
     step = ctrl.step
+    walls, cpus = [], []
+    gc_was_on = gc.isenabled()
+    gc.disable()
+    try:
+        for i in range(repeats + 1):
+            c0, t0 = time.thread_time(), time.perf_counter()
+            for t, xm, xs, st in inputs:
+                step(t, xm, xs, st)
+            t1, c1 = time.perf_counter(), time.thread_time()
+            if i:
+                walls.append((t1 - t0) / len(inputs) * 1e6)
+                cpus.append((c1 - c0) / len(inputs) * 1e6)
+    finally:
+        if gc_was_on:
+            gc.enable()
+    return walls, cpus
 
-    def one_pass() -> None:
-        for t, xm, xs, st in inputs:
-            step(t, xm, xs, st)
 
-    timer = timeit.Timer(one_pass, timer=time.perf_counter)
-    passes = timer.repeat(repeat=repeats + 1, number=1)[1:]
-    return [p / len(inputs) * 1e6 for p in passes]
-
-
-def step_figure(controller: str, times_us: Sequence[float], samples: int) -> Figure:
-    sp = spread(times_us)
-    return figure(f"step.{controller}.us", _STEP_GROUP, f"{controller} step", "µs", sp["median"], spread_=sp,
-                  target=("<=", STEP_TARGET_US),
-                  conditions={"controller": controller, "states_per_pass": samples, "passes": len(times_us),
-                              "statistic": "median over passes of the mean step time; 1 warm-up pass"})
+def step_figures(controller: str, walls_us: Sequence[float], cpus_us: Sequence[float],
+                 samples: int) -> list[Figure]:
+    cond = {"controller": controller, "states_per_pass": samples, "passes": len(walls_us),
+            "statistic": "median over passes of the mean step time; 1 warm-up pass"}
+    w, c = spread(walls_us), spread(cpus_us)
+    return [
+        figure(f"step.{controller}.us", _STEP_GROUP, f"{controller} step", "µs", w["median"], spread_=w,
+               target=("<=", STEP_TARGET_US), conditions=cond),
+        figure(f"step.{controller}.cpu_us", _STEP_GROUP, f"{controller} step CPU time", "µs", c["median"],
+               spread_=c, conditions=cond),
+    ]
 
 
 def core_figures(scenario: Scenario, *, runs: int, step_samples: int, step_repeats: int,
@@ -106,9 +126,9 @@ def core_figures(scenario: Scenario, *, runs: int, step_samples: int, step_repea
     figs: list[Figure] = []
     trajs: dict[str, Trajectory] = {}
     for c in controllers:
-        walls, traj = mission_runs(scenario, c, runs)
+        walls, cpus, traj = mission_runs(scenario, c, runs)
         trajs[c] = traj
-        figs.append(step_figure(c, step_times_us(scenario, c, traj, samples=step_samples,
-                                                 repeats=step_repeats), step_samples))
-        figs.extend(offline_figures(scenario, c, walls))
+        sw, sc = step_times_us(scenario, c, traj, samples=step_samples, repeats=step_repeats)
+        figs += step_figures(c, sw, sc, step_samples)
+        figs += offline_figures(scenario, c, walls, cpus)
     return figs, trajs
