@@ -30,9 +30,16 @@ def _target(f: Mapping[str, Any]) -> str:
     return "" if t is None else f"{t['op']} {_num(t['value'])}"
 
 
+def _lower_bound(f: Mapping[str, Any]) -> bool:
+    return str(f["conditions"].get("bound", "")).startswith("lower bound")
+
+
 def _met(f: Mapping[str, Any]) -> str:
     m = f["meets_target"]
-    return "" if m is None else ("yes" if m else "**no**")
+    if m is None:
+        measured = f["target"] is not None and f["value"] != NOT_AVAILABLE
+        return "undetermined (lower bound)" if measured and _lower_bound(f) else ""
+    return "yes" if m else "**no**"
 
 
 def _loads(v: list[float]) -> str:
@@ -69,7 +76,7 @@ def render(report: Mapping[str, Any]) -> str:
         if f["value"] == NOT_AVAILABLE:
             value = f"not available: {f['reason']}"
         else:
-            value = f"{_num(f['value'])} {f['unit']}"
+            value = f"{'≥ ' if _lower_bound(f) else ''}{_num(f['value'])} {f['unit']}"
         lines.append(f"| {f['group']} | {f['label']} | {value} | {_spread(f)} | {_target(f)} | {_met(f)} |")
     lines += ["", "Conditions of the figures (JSON `conditions`):", ""]
     # Figures measured together share their conditions: list each set once.
