@@ -358,7 +358,8 @@ def _fig_weights(runs: Mapping[str, Trajectory], colors: dict[str, str]) -> Figu
                          + (f", first {ZOOM_S:g} s" if t_max is not None else ""))
             _style(ax)
         axes[row, 0].set_ylabel("weight [-]")
-        axes[row, 0].legend(loc="center right", fontsize="x-small", ncol=2 if w.shape[1] > 5 else 1)
+        if w.shape[1]:  # a recorded run may carry no weights
+            axes[row, 0].legend(loc="center right", fontsize="x-small", ncol=2 if w.shape[1] > 5 else 1)
     for c in range(len(limits)):
         axes[-1, c].set_xlabel("t [s]")
     fig.suptitle("Fig. 17  Critic weights")
