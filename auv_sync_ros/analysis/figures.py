@@ -37,7 +37,7 @@ MAX_PLOT_POINTS = 2000
 """Upper bound of points per plotted line (min/max decimation)."""
 
 ZOOM_S = 20.0
-"""Length of the transient zoom column in the error and sliding-surface figures (s)."""
+"""Length of the transient zoom column of the time-series figures (s)."""
 
 DPI = 100
 NED_NOTE = "NED earth frame: z (ζ) positive down"
@@ -45,7 +45,7 @@ NED_NOTE = "NED earth frame: z (ζ) positive down"
 _EARTH_POS = ("ξ = x (north) [m]", "η = y (east) [m]", "ζ = z (down) [m]")
 _ATT = ("θ pitch [rad]", "ψ yaw, unwrapped [rad]")
 
-# Array fields the figures read, with their number of columns (None = 1-D, -1 = any width).
+# Array fields the figures and the report read, with their number of columns (None = 1-D, -1 = any).
 _FIELDS: dict[str, int | None] = {
     "t": None,
     "eta_m": 5,
@@ -60,6 +60,7 @@ _FIELDS: dict[str, int | None] = {
     "rho": 5,
     "weights": -1,
     "cost": None,
+    "guard": None,
 }
 
 
@@ -68,7 +69,13 @@ _FIELDS: dict[str, int | None] = {
 
 
 def check_runs(runs: Mapping[str, Trajectory]) -> None:
-    """Reject runs the figures cannot draw, with one line naming the run and the field."""
+    """Reject runs the figures or the report cannot use, with one line naming the run and the field.
+
+    Raises
+    ------
+    ConfigError
+        If ``runs`` is empty, or a run lacks a field or has a field of the wrong shape.
+    """
     if not runs:
         raise ConfigError("runs", "at least one run is needed to draw figures")
     for name, traj in runs.items():
@@ -134,16 +141,16 @@ def _colors(names: Sequence[str]) -> dict[str, str]:
 def decimate_indices(y: np.ndarray, max_points: int = MAX_PLOT_POINTS) -> np.ndarray:
     """Indices of a min/max envelope decimation of ``y`` along axis 0.
 
-    Each of ``max_points // 2`` buckets keeps the indices of its minimum and maximum (over all
-    columns), so a chattering or spiky signal keeps its visible extent, which a plain stride would alias
-    away.
+    The rows are split into ``max_points // (2 m)`` consecutive buckets; each keeps the index of
+    the minimum and of the maximum of every column, so a chattering or spiky signal keeps its
+    visible extent, which a plain stride would alias away.
 
     Parameters
     ----------
     y : ndarray, shape (n,) or (n, m)
         Samples.
     max_points : int
-        Approximate upper bound of the number of indices returned (at least 4).
+        Upper bound of the number of indices returned, plus the two ends (if ``max_points >= 2 m``).
 
     Returns
     -------

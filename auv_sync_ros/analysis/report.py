@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from auv_sync_ros import __version__
-from auv_sync_ros.analysis.figures import FIGURE_CAPTIONS, check_out_dir, label_of
+from auv_sync_ros.analysis.figures import FIGURE_CAPTIONS, check_out_dir, check_runs, label_of
 from auv_sync_ros.core.vehicle import DOF_NAMES
 from auv_sync_ros.errors import ConfigError
 
@@ -86,8 +86,7 @@ def _is_per_dof(value: Any) -> bool:
 
 
 def _check(runs: Mapping[str, Trajectory], metrics: Mapping[str, Mapping[str, Any]]) -> None:
-    if not runs:
-        raise ConfigError("runs", "at least one run is needed for a report")
+    check_runs(runs)
     for name in runs:
         if name not in metrics:
             have = ", ".join(metrics) or "none"
