@@ -36,7 +36,8 @@ def _run(node: str, args: list[str], env: dict[str, str]) -> tuple[int, list[str
 
 CMDLINE = [
     ("controller", ["-p", "osm_adp.k1:=-1.0"], "osm_adp.k1", "[0, 1e+06]"),
-    ("controller", ["-p", "osm_adp.rho_inf:=[5.0, 0.2, 0.2, 0.2, 0.2]"], "osm_adp.rho_inf[0]", "< osm_adp.rho0[0]"),
+    ("controller", ["-p", "osm_adp.rho_inf:=[5.0, 0.2, 0.2, 0.2, 0.2]"], "osm_adp.rho_inf[0]",
+     "< osm_adp.rho0[0]"),
     ("controller", ["-p", "osm_adp.gamma:=[10.0, 10.0]"], "osm_adp.gamma", "5 values"),
     ("controller", ["-p", "state_timeout:=0.0"], "state_timeout", "[0.001, 10]"),
     ("controller", ["-p", "controller:=pid"], "controller", "osm_adp, adp"),

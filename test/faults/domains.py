@@ -20,7 +20,7 @@ FAULT_DOMAINS = range(80, 100)
 def _lock(d: int) -> IO[str] | None:
     lock_dir = Path(tempfile.gettempdir()) / "auv_sync_ros-domains"
     lock_dir.mkdir(exist_ok=True)
-    f = open(lock_dir / f"domain-{d}.lock", "a")  # noqa: SIM115 - held while the test runs
+    f = open(lock_dir / f"domain-{d}.lock", "a")  # held while the test runs
     try:
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -41,7 +41,8 @@ def fault_domains(n: int = 1) -> Iterator[list[int]]:
             if f is not None:
                 held.append((d, f))
         if len(held) < n:
-            raise RuntimeError(f"fewer than {n} free ROS domains in {FAULT_DOMAINS.start}..{FAULT_DOMAINS.stop - 1}")
+            span = f"{FAULT_DOMAINS.start}..{FAULT_DOMAINS.stop - 1}"
+            raise RuntimeError(f"fewer than {n} free ROS domains in {span}")
         yield [d for d, _ in held]
     finally:
         for _, f in held:
