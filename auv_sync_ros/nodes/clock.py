@@ -1,0 +1,225 @@
+"""``clock`` node: the graph's simulated time on ``/clock``.
+
+Modes (parameter ``mode``):
+
+``lockstep``
+    Deterministic and as fast as the graph goes. The clock publishes t_k = k dt; it publishes
+    t_{k+1} only after it has received ``/auv_m/odom`` and ``/auv_s/odom`` stamped t_k and the
+    ``/auv_s/wrench_cmd`` stamped t_k (ARCHITECTURE.md, lockstep protocol). Nothing can be dropped
+    or reordered, so the run equals the offline simulation. At the end (t_N = duration) it waits
+    (at most 5 s) until the monitor has published its outputs for every step, then exits 0.
+``realtime``
+    t = k dt is published when the wall clock reaches ``start + t / rtf`` (a sleeping thread, not a
+    ROS timer: the clock is the time source, so it runs on the monotonic wall clock).
+
+``paused`` holds the time (the launcher starts the clock paused and unpauses it once every node is
+connected); in realtime a pause shifts the wall-clock origin, so no time is skipped.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+
+from auv_sync_ros.core import Scenario
+from auv_sync_ros.ros import params as P
+from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros.conversions import ns_to_stamp, seconds_to_ns, stamp_to_ns
+from auv_sync_ros.ros.qos import qos_for
+from auv_sync_ros.ros.runtime import Finished, Stats, run_node
+
+NODE_NAME = "clock"
+MONITOR_DRAIN_S = 5.0
+
+
+class ClockNode:
+    """The clock's logic bound to an rclpy node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        # The time source must not follow /clock itself.
+        self.node = Node(NODE_NAME, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, False)])
+        self.stats = Stats(NODE_NAME)
+        v = P.declare(self.node, P.clock_specs(Scenario()))
+        self.mode: str = v["mode"]
+        self.dt_ns = seconds_to_ns(v["dt"])
+        self.rtf: float = v["rtf"]
+        self.last_k = round(v["duration"] / v["dt"]) if v["duration"] > 0 else None
+        self.stall_timeout: float = v["stall_timeout"]
+        self.exit_at_end: bool = v["exit_at_end"]
+        self.paused: bool = v["paused"]
+        self.node.add_on_set_parameters_callback(self._on_set)
+        self.pub = self.node.create_publisher(Clock, T.CLOCK, qos_for(T.CLOCK))
+        self.msg = Clock()
+        self.k = -1  # index of the last published time
+        self.done = False
+        self._lock = threading.Lock()
+        self._last_progress = time.monotonic()
+        if self.mode == "lockstep":
+            self.seen = {T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1, T.WRENCH_CMD: -1}
+            self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_odom_m, qos_for(T.ODOM_MASTER))
+            self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_odom_s, qos_for(T.ODOM_SLAVE))
+            self.node.create_subscription(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD))
+            # Counting the monitor's output lets the clock end only once the monitor has caught up.
+            self.sync_count = 0
+            self.node.create_subscription(Float64MultiArray, T.SYNC_E1, self._on_sync, qos_for(T.SYNC_E1))
+            self.drain_deadline: float | None = None
+            # A wall timer only for the end/stall checks (cheap, 20 Hz).
+            self.node.create_timer(0.05, self._on_lockstep_timer)
+            if not self.paused:
+                self._publish(0)
+        else:
+            self._thread = threading.Thread(target=self._realtime_loop, name="clock", daemon=True)
+            self._wall0 = time.monotonic()
+            self._stop = threading.Event()
+            self._thread.start()
+            self.node.create_timer(0.05, self._on_realtime_timer)
+
+    # -- parameters ----------------------------------------------------------------------------
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name == "paused":
+                if not isinstance(p.value, bool):
+                    return SetParametersResult(successful=False, reason="paused: must be true or false")
+                self._set_paused(p.value)
+        return SetParametersResult(successful=True)
+
+    def _set_paused(self, paused: bool) -> None:
+        with self._lock:
+            if paused == self.paused:
+                return
+            if self.mode == "realtime" and not paused:
+                # Resume where the time stopped: shift the wall origin by the pause.
+                next_t = (self.k + 1) * self.dt_ns * 1e-9
+                self._wall0 = time.monotonic() - next_t / self.rtf
+            self.paused = paused
+        if self.mode == "lockstep" and not paused:
+            if self.k < 0:
+                self._publish(0)
+            else:
+                self._try_advance()
+
+    # -- publishing ----------------------------------------------------------------------------
+
+    def _publish(self, k: int) -> None:
+        self.k = k
+        self.msg.clock = ns_to_stamp(k * self.dt_ns)
+        self.pub.publish(self.msg)
+        self.stats.published[T.CLOCK] += 1
+        self._last_progress = time.monotonic()
+
+    # -- lockstep ------------------------------------------------------------------------------
+
+    def _mark(self, topic: str, stamp: Any) -> None:
+        self.stats.received[topic] += 1
+        ns = stamp_to_ns(stamp)
+        if ns > self.seen[topic]:
+            self.seen[topic] = ns
+        self._try_advance()
+
+    def _on_odom_m(self, msg: Odometry) -> None:
+        self._mark(T.ODOM_MASTER, msg.header.stamp)
+
+    def _on_odom_s(self, msg: Odometry) -> None:
+        self._mark(T.ODOM_SLAVE, msg.header.stamp)
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        self._mark(T.WRENCH_CMD, msg.header.stamp)
+
+    def _on_sync(self, msg: Float64MultiArray) -> None:
+        self.stats.received[T.SYNC_E1] += 1
+        self.sync_count += 1
+
+    def _try_advance(self) -> None:
+        if self.paused or self.done or self.k < 0:
+            return
+        t_ns = self.k * self.dt_ns
+        s = self.seen
+        if s[T.ODOM_MASTER] < t_ns or s[T.ODOM_SLAVE] < t_ns or s[T.WRENCH_CMD] < t_ns:
+            return
+        if self.last_k is not None and self.k >= self.last_k:
+            self.done = True
+            self.drain_deadline = time.monotonic() + MONITOR_DRAIN_S
+            self._check_end()
+            return
+        self._publish(self.k + 1)
+
+    def _check_end(self) -> None:
+        assert self.drain_deadline is not None
+        monitor_up = self.node.count_publishers(T.SYNC_E1) > 0
+        if not monitor_up or self.sync_count >= self.k + 1 or time.monotonic() > self.drain_deadline:
+            self.stats.extra["steps"] = self.k
+            if self.exit_at_end:
+                raise Finished(0)
+
+    def _on_lockstep_timer(self) -> None:
+        if self.done:
+            self._check_end()
+            return
+        if (
+            self.stall_timeout > 0
+            and not self.paused
+            and time.monotonic() - self._last_progress > self.stall_timeout
+        ):
+            waiting = [t for t, ns in self.seen.items() if ns < self.k * self.dt_ns]
+            print(
+                f"{NODE_NAME}: error: lockstep stalled at t = {self.k * self.dt_ns * 1e-9:.2f} s "
+                f"waiting for {', '.join(waiting)}",
+                file=sys.stderr,
+                flush=True,
+            )
+            raise Finished(1)
+
+    # -- realtime ------------------------------------------------------------------------------
+
+    def _realtime_loop(self) -> None:
+        k = 0
+        while not self._stop.is_set():
+            with self._lock:
+                paused = self.paused
+                due = self._wall0 + k * self.dt_ns * 1e-9 / self.rtf
+            if paused:
+                time.sleep(0.01)
+                continue
+            delay = due - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            with self._lock:
+                if self.paused:
+                    continue
+                self._publish(k)
+            if self.last_k is not None and k >= self.last_k:
+                self.done = True
+                return
+            k += 1
+
+    def _on_realtime_timer(self) -> None:
+        if self.done and self.exit_at_end:
+            self.stats.extra["steps"] = self.k
+            raise Finished(0)
+
+    def close(self) -> None:
+        """Stop the realtime thread before the node goes away."""
+        if self.mode == "realtime":
+            self._stop.set()
+            self._thread.join(timeout=1.0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``clock`` (``ros2 run auv_sync_ros clock``)."""
+    return run_node(NODE_NAME, ClockNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,274 @@
+"""``controller`` node: OSM-ADP (or the ADP baseline) at the sample rate of the plants.
+
+Triggered by a complete pair of states with equal stamps (``/auv_m/odom`` and ``/auv_s/odom``
+stamped t_k), it calls ``core.make_controller(...).step(t_k, x_M, x_S, state)`` (the very call of the
+offline ``simulate()``) and publishes
+
+* the saturated body wrench on ``/auv_s/wrench_cmd``, stamped t_k (the time of the states used);
+* its internal state on ``/auv_s/controller/status`` (labelled fields, see ``ros.conversions``).
+
+Fail-safe behaviour:
+
+* States with NaN/Inf, a non-unit quaternion, |theta| >= 85 deg or absurd values are refused and
+  counted; they never reach the controller or its weights.
+* A watchdog on ROS time (``watchdog_rate``, 100 Hz) checks the age of both states: if one is older
+  than ``state_timeout`` (or none arrived within ``state_timeout`` of the first clock tick) it
+  publishes an explicit zero wrench (stamped now), freezes adaptation and reports ERROR on
+  ``/diagnostics``. The next complete pair resumes control (adaptation resumes one sample later,
+  once a full pair has been seen again).
+* Gains can be changed at runtime with ``set_parameters``; a change is validated as a whole (the
+  core's checks, e.g. ``rho_inf < rho0``), and applied between two controller steps.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray
+
+from auv_sync_ros.core import Scenario, make_controller
+from auv_sync_ros.errors import AuvSyncError
+from auv_sync_ros.ros import params as P
+from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros.conversions import (
+    NS_PER_S,
+    YawUnwrapper,
+    ns_to_stamp,
+    odometry_problem,
+    odometry_to_state,
+    seconds_to_ns,
+    stamp_to_ns,
+    status_layout,
+    wrench_to_msg,
+)
+from auv_sync_ros.ros.qos import qos_for
+from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
+
+NODE_NAME = "controller"
+PENDING_MAX = 64
+"""States kept while waiting for their partner (samples); older ones are dropped."""
+ZERO5 = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+class ControllerNode:
+    """The controller's logic bound to an rclpy node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.node = Node(NODE_NAME)
+        default_sim_time(self.node)
+        self.stats = Stats(NODE_NAME)
+        self.specs = {s.name: s for s in P.controller_specs(Scenario())}
+        self.values = P.declare(self.node, self.specs.values())
+        self.scenario = P.controller_scenario(self.values)
+        self.name: str = self.values["controller"]
+        self.ctrl = make_controller(self.name, self.scenario)
+        self.state = self.ctrl.initial_state()
+        self.dt: float = self.values["dt"]
+        self.dt_ns = seconds_to_ns(self.dt)
+        self.timeout_ns = seconds_to_ns(self.values["state_timeout"])
+        self.pending_gains: Scenario | None = None
+        self.node.add_on_set_parameters_callback(self._on_set)
+
+        self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
+        self.pending: dict[str, dict[int, tuple[float, ...]]] = {T.ODOM_MASTER: {}, T.ODOM_SLAVE: {}}
+        self.latest_ns = {T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1}
+        self.last_step_ns = -1
+        self.stale = False
+        self.stale_reason = ""
+        self.stale_events = 0
+        self.frozen_steps = 0
+        self.adapt_ok = True
+        self.watchdog_ref_ns: int | None = None
+        self._next_diag_ns = 0
+        self.last_result: Any = None
+
+        self.wrench_msg = WrenchStamped()
+        self.status_msg = Float64MultiArray()
+        self.status_msg.layout.dim = status_layout(len(self.state.weights))
+        self.wrench_pub = self.node.create_publisher(WrenchStamped, T.WRENCH_CMD, qos_for(T.WRENCH_CMD))
+        self.status_pub = self.node.create_publisher(
+            Float64MultiArray, T.CONTROLLER_STATUS, qos_for(T.CONTROLLER_STATUS)
+        )
+        self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
+        self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER))
+        self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE))
+        rate = float(self.values["watchdog_rate"])
+        self.node.create_timer(1.0 / rate, self._watchdog, clock=self.node.get_clock())
+
+    # -- runtime parameters --------------------------------------------------------------------
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        candidate = dict(self.values)
+        for p in params:
+            if p.name == "use_sim_time":
+                continue
+            spec = self.specs.get(p.name)
+            if spec is None:
+                return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of {NODE_NAME}")
+            if spec.read_only:
+                return SetParametersResult(successful=False, reason=f"{p.name}: read-only")
+            try:
+                candidate[p.name] = spec.check(p.value)
+            except AuvSyncError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        try:
+            sc = P.controller_scenario(candidate)
+        except AuvSyncError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.values = candidate
+        self.timeout_ns = seconds_to_ns(candidate["state_timeout"])
+        # Applied by the next step, never in the middle of one.
+        self.pending_gains = sc
+        return SetParametersResult(successful=True)
+
+    # -- states --------------------------------------------------------------------------------
+
+    def _on_master(self, msg: Odometry) -> None:
+        self._on_state(T.ODOM_MASTER, msg)
+
+    def _on_slave(self, msg: Odometry) -> None:
+        self._on_state(T.ODOM_SLAVE, msg)
+
+    def _on_state(self, topic: str, msg: Odometry) -> None:
+        self.stats.received[topic] += 1
+        problem = odometry_problem(msg)
+        if problem is not None:
+            self.stats.rejected[topic] += 1
+            self.node.get_logger().warning(f"refused {topic} stamped {stamp_to_ns(msg.header.stamp) * 1e-9:.3f} s: "
+                                           f"{problem}", throttle_duration_sec=1.0)  # fmt: skip
+            return
+        ns = stamp_to_ns(msg.header.stamp)
+        if ns <= self.last_step_ns:
+            return  # a repeat or an old sample: already used
+        x = odometry_to_state(msg, self.unwrap[topic])
+        if ns > self.latest_ns[topic]:
+            self.latest_ns[topic] = ns
+        mine = self.pending[topic]
+        mine[ns] = x
+        other = self.pending[T.ODOM_SLAVE if topic == T.ODOM_MASTER else T.ODOM_MASTER]
+        if ns in other:
+            xm = mine[ns] if topic == T.ODOM_MASTER else other[ns]
+            xs = other[ns] if topic == T.ODOM_MASTER else mine[ns]
+            for d in self.pending.values():
+                for old in [s for s in d if s <= ns]:
+                    del d[old]
+            self._step(ns, xm, xs)
+        elif len(mine) > PENDING_MAX:
+            del mine[min(mine)]
+
+    def _step(self, ns: int, xm: tuple[float, ...], xs: tuple[float, ...]) -> None:
+        if self.pending_gains is not None:
+            self.scenario, self.pending_gains = self.pending_gains, None
+            self.ctrl = make_controller(self.name, self.scenario)
+        k, rem = divmod(ns, self.dt_ns)
+        # t_k = k dt exactly as simulate() computes it, so rho(t) is bit-identical.
+        t = k * self.dt if rem == 0 else ns / NS_PER_S
+        was_stale = self.stale
+        if was_stale:
+            self.stale = False
+            self._diagnose(ns, force=True)
+        adapt = self.adapt_ok
+        res = self.ctrl.step(t, xm, xs, self.state, adapt=adapt)
+        if not adapt:
+            self.frozen_steps += 1
+        self.adapt_ok = True
+        self.state = res.state
+        self.last_step_ns = ns
+        self.last_result = res
+        stamp = ns_to_stamp(ns)
+        self.wrench_pub.publish(wrench_to_msg(self.wrench_msg, res.wrench, stamp, T.FRAME_SLAVE))
+        self.stats.published[T.WRENCH_CMD] += 1
+        self.status_msg.data = [
+            t, *res.s, *res.rho, *res.S, *res.tau, *res.wrench, res.cost, res.critic, res.hjb,
+            float(res.guard), float(res.saturated), float(adapt), *self.state.weights,
+        ]  # fmt: skip
+        self.status_pub.publish(self.status_msg)
+        self.stats.published[T.CONTROLLER_STATUS] += 1
+        if ns >= self._next_diag_ns:
+            self._diagnose(ns)
+
+    # -- watchdog ------------------------------------------------------------------------------
+
+    def _watchdog(self) -> None:
+        now = self.node.get_clock().now().nanoseconds
+        if self.watchdog_ref_ns is None:
+            self.watchdog_ref_ns = now
+        oldest = min(self.latest_ns.values())
+        if oldest < 0:
+            age = now - self.watchdog_ref_ns
+            reason = "no state received"
+        else:
+            age = now - oldest
+            which = [t for t, v in self.latest_ns.items() if v == oldest]
+            reason = f"{', '.join(which)} is {age * 1e-9:.3f} s old"
+        if age <= self.timeout_ns:
+            return
+        became_stale = not self.stale
+        if became_stale:
+            self.stale_events += 1
+            self.node.get_logger().error(f"input stale ({reason}): zero wrench, adaptation frozen")
+        self.stale = True
+        self.stale_reason = reason
+        self.adapt_ok = False
+        self.wrench_pub.publish(wrench_to_msg(self.wrench_msg, ZERO5, ns_to_stamp(now), T.FRAME_SLAVE))
+        self.stats.published[T.WRENCH_CMD] += 1
+        # ERROR at once on the transition, then at the normal 1 Hz.
+        self._diagnose(now, force=became_stale)
+
+    def _diagnose(self, ns: int, force: bool = False) -> None:
+        if not force and ns < self._next_diag_ns:
+            return
+        self._next_diag_ns = (ns // NS_PER_S + 1) * NS_PER_S
+        st = DiagnosticStatus()
+        st.name = f"{self.node.get_name()}: inputs"
+        st.hardware_id = self.name
+        if self.stale:
+            st.level = DiagnosticStatus.ERROR
+            st.message = f"stale input ({self.stale_reason}): zero wrench, adaptation frozen"
+        else:
+            st.level = DiagnosticStatus.OK
+            st.message = "running"
+        rejected = sum(self.stats.rejected.values())
+        if rejected and not self.stale:
+            st.level = DiagnosticStatus.WARN
+            st.message = f"{rejected} state(s) refused"
+        res = self.last_result
+        values: dict[str, str] = {
+            "t": f"{ns * 1e-9:.6f}",
+            "rejected_states": str(rejected),
+            "stale_events": str(self.stale_events),
+            "frozen_steps": str(self.frozen_steps),
+        }
+        if res is not None:
+            values["saturated"] = str(bool(res.saturated))
+            values["guard"] = str(bool(res.guard))
+            values["hjb"] = f"{res.hjb:.6g}"
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = ns_to_stamp(ns)
+        arr.status = [st]
+        self.diag_pub.publish(arr)
+        self.stats.published[T.DIAGNOSTICS] += 1
+
+    def close(self) -> None:
+        """Add the fail-safe counters to the stats line."""
+        self.stats.extra["stale_events"] = self.stale_events
+        self.stats.extra["frozen_steps"] = self.frozen_steps
+        self.stats.extra["weights"] = list(self.state.weights)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``controller`` (``ros2 run auv_sync_ros controller``)."""
+    return run_node(NODE_NAME, ControllerNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

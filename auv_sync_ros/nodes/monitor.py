@@ -1,0 +1,296 @@
+"""``monitor`` node: an independent check of the synchronization, and the graph's diagnostics.
+
+From the two odometries alone (not from the controller) it computes, for every pair of states with
+equal stamps t_k,
+
+* ``E1 = eta_S - eta_M`` (m, rad; yaw unwrapped per topic) on ``/sync/e1``,
+* ``E2 = eta_dot_S - eta_dot_M`` (earth-frame rates, ``eta_dot = R(eta) nu``) on ``/sync/e2``,
+* ``s = K E1 + E2`` on ``/sync/s`` and the bound ``rho(t_k)`` on ``/sync/rho``,
+
+each a ``std_msgs/Float64MultiArray`` of the 5 DOF (x, y, z, theta, psi), published in step order.
+It compares its ``s`` with the one in the controller's status (same stamp) and publishes a
+``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` every ``diagnostics_period`` of ROS time:
+
+* ``envelope``: max |s_i| / rho_i; OK below ``envelope_warn``, WARN up to 1, ERROR at or beyond 1;
+* ``saturation``: WARN if a command hit ``wrench_limit`` in the last period;
+* ``inputs``: ERROR if an input (either odometry, the command, the status) is older than
+  ``state_timeout`` or never arrived; WARN if the controller's s disagrees with ours (> 1e-6);
+* ``sync``: OK, with t, |E1| and the agreement as values (the launcher's progress line reads them).
+
+Its shutdown stats line includes receive-time statistics (wall clock, monotonic): the command
+period and the state-to-command latency (the command stamped t_k minus the later of the two states
+stamped t_k), which the realtime benchmark reports.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from auv_sync_ros.core import Scenario, body_to_earth
+from auv_sync_ros.core.performance import rho
+from auv_sync_ros.errors import ParameterError
+from auv_sync_ros.ros import params as P
+from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros.conversions import (
+    NS_PER_S,
+    YawUnwrapper,
+    dof_layout,
+    msg_to_wrench,
+    ns_to_stamp,
+    odometry_problem,
+    odometry_to_state,
+    stamp_to_ns,
+)
+from auv_sync_ros.ros.qos import qos_for
+from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
+
+NODE_NAME = "monitor"
+AGREEMENT_TOL = 1e-6
+INPUTS = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS)
+
+
+def percentiles_ms(values_ns: Sequence[int]) -> dict[str, float]:
+    """p50/p99/max (ms) of a list of durations (ns); empty dict for no data."""
+    if not values_ns:
+        return {}
+    a = np.asarray(values_ns, dtype=float) * 1e-6
+    return {
+        "n": int(a.size),
+        "p50": float(np.percentile(a, 50)),
+        "p99": float(np.percentile(a, 99)),
+        "max": float(a.max()),
+    }
+
+
+class MonitorNode:
+    """The monitor's logic bound to an rclpy node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.node = Node(NODE_NAME)
+        default_sim_time(self.node)
+        self.stats = Stats(NODE_NAME)
+        v = P.declare(self.node, P.monitor_specs(Scenario()))
+        self.K = tuple(v["osm_adp.K"])
+        self.rho0 = tuple(v["osm_adp.rho0"])
+        self.rho_inf = tuple(v["osm_adp.rho_inf"])
+        for i, (r0, ri) in enumerate(zip(self.rho0, self.rho_inf, strict=True)):
+            if ri >= r0:
+                raise ParameterError(f"osm_adp.rho_inf[{i}]", f"must be < osm_adp.rho0[{i}] ({r0}), got {ri}")
+        self.mu = tuple(v["osm_adp.mu"])
+        self.limit = tuple(v["wrench_limit"])
+        self.warn = float(v["envelope_warn"])
+        self.timeout_ns = round(v["state_timeout"] * NS_PER_S)
+
+        self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
+        self.pending: dict[str, dict[int, tuple[float, ...]]] = {T.ODOM_MASTER: {}, T.ODOM_SLAVE: {}}
+        self.last_ns = dict.fromkeys(INPUTS, -1)
+        self.last_pair_ns = -1
+        self.s_by_ns: dict[int, tuple[float, ...]] = {}
+        self.ratio_max = 0.0  # max |s|/rho over the current diagnostics period
+        self.ratio_now = 0.0
+        self.e1_norm = math.nan
+        self.saturated_in_period = 0
+        self.disagreement = 0.0
+        self.ref_ns: int | None = None
+        self.status_index: dict[str, tuple[int, int]] | None = None
+        # Receive times (monotonic ns) for the timing statistics.
+        self.state_rx: dict[int, int] = {}
+        self.cmd_rx_last: int | None = None
+        self.periods: list[int] = []
+        self.latencies: list[int] = []
+
+        self.msgs = {topic: Float64MultiArray() for topic in (T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO)}
+        for m in self.msgs.values():
+            m.layout.dim = dof_layout()
+        self.pubs = {
+            topic: self.node.create_publisher(Float64MultiArray, topic, qos_for(topic)) for topic in self.msgs
+        }
+        self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
+        self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER))
+        self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE))
+        self.node.create_subscription(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD))
+        self.node.create_subscription(
+            Float64MultiArray, T.CONTROLLER_STATUS, self._on_status, qos_for(T.CONTROLLER_STATUS)
+        )
+        self.node.create_timer(v["diagnostics_period"], self._diagnose, clock=self.node.get_clock())
+
+    # -- states --------------------------------------------------------------------------------
+
+    def _on_master(self, msg: Odometry) -> None:
+        self._on_state(T.ODOM_MASTER, msg)
+
+    def _on_slave(self, msg: Odometry) -> None:
+        self._on_state(T.ODOM_SLAVE, msg)
+
+    def _on_state(self, topic: str, msg: Odometry) -> None:
+        rx = time.monotonic_ns()
+        self.stats.received[topic] += 1
+        if odometry_problem(msg) is not None:
+            self.stats.rejected[topic] += 1
+            return
+        ns = stamp_to_ns(msg.header.stamp)
+        self.last_ns[topic] = max(self.last_ns[topic], ns)
+        if ns <= self.last_pair_ns:
+            return
+        mine = self.pending[topic]
+        mine[ns] = odometry_to_state(msg, self.unwrap[topic])
+        other = self.pending[T.ODOM_SLAVE if topic == T.ODOM_MASTER else T.ODOM_MASTER]
+        if ns in other:
+            xm = self.pending[T.ODOM_MASTER][ns]
+            xs = self.pending[T.ODOM_SLAVE][ns]
+            for d in self.pending.values():
+                for old in [s for s in d if s <= ns]:
+                    del d[old]
+            self.state_rx[ns] = rx
+            self._pair(ns, xm, xs)
+        elif len(mine) > 64:
+            del mine[min(mine)]
+
+    def _pair(self, ns: int, xm: tuple[float, ...], xs: tuple[float, ...]) -> None:
+        self.last_pair_ns = ns
+        t = ns / NS_PER_S
+        em = body_to_earth(xm)
+        es = body_to_earth(xs)
+        e1 = [es[i] - em[i] for i in range(5)]
+        e2 = [es[5 + i] - em[5 + i] for i in range(5)]
+        s = [self.K[i] * e1[i] + e2[i] for i in range(5)]
+        r = [rho(t, self.rho0[i], self.rho_inf[i], self.mu[i]) for i in range(5)]
+        ratio = max(abs(s[i]) / r[i] for i in range(5))
+        self.ratio_now = ratio
+        self.ratio_max = max(self.ratio_max, ratio)
+        self.e1_norm = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+        self.s_by_ns[ns] = tuple(s)
+        if len(self.s_by_ns) > 256:
+            del self.s_by_ns[min(self.s_by_ns)]
+        for topic, data in ((T.SYNC_E1, e1), (T.SYNC_E2, e2), (T.SYNC_S, s), (T.SYNC_RHO, r)):
+            m = self.msgs[topic]
+            m.data = data
+            self.pubs[topic].publish(m)
+            self.stats.published[topic] += 1
+
+    # -- controller outputs --------------------------------------------------------------------
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        rx = time.monotonic_ns()
+        self.stats.received[T.WRENCH_CMD] += 1
+        ns = stamp_to_ns(msg.header.stamp)
+        self.last_ns[T.WRENCH_CMD] = max(self.last_ns[T.WRENCH_CMD], ns)
+        if self.cmd_rx_last is not None:
+            self.periods.append(rx - self.cmd_rx_last)
+        self.cmd_rx_last = rx
+        t_state = self.state_rx.pop(ns, None)
+        if t_state is not None:
+            self.latencies.append(rx - t_state)
+        if len(self.state_rx) > 256:
+            del self.state_rx[min(self.state_rx)]
+        w = msg_to_wrench(msg)
+        if any(abs(w[i]) >= self.limit[i] * (1.0 - 1e-9) for i in range(5)):
+            self.saturated_in_period += 1
+
+    def _on_status(self, msg: Float64MultiArray) -> None:
+        self.stats.received[T.CONTROLLER_STATUS] += 1
+        if self.status_index is None:
+            self.status_index = {d.label: (d.stride, d.size) for d in msg.layout.dim}
+        data = msg.data
+        i_t = self.status_index.get("t")
+        i_s = self.status_index.get("s")
+        if i_t is None or i_s is None:
+            return
+        ns = round(float(data[i_t[0]]) * NS_PER_S)
+        self.last_ns[T.CONTROLLER_STATUS] = max(self.last_ns[T.CONTROLLER_STATUS], ns)
+        mine = self.s_by_ns.get(ns)
+        if mine is not None:
+            theirs = data[i_s[0] : i_s[0] + 5]
+            d = max(abs(float(a) - b) for a, b in zip(theirs, mine, strict=True))
+            self.disagreement = max(self.disagreement, d)
+
+    # -- diagnostics ---------------------------------------------------------------------------
+
+    def _diagnose(self) -> None:
+        now = self.node.get_clock().now().nanoseconds
+        if self.ref_ns is None:
+            self.ref_ns = now
+        statuses = [self._envelope(), self._saturation(), self._inputs(now), self._sync(now)]
+        arr = DiagnosticArray()
+        arr.header.stamp = ns_to_stamp(now)
+        arr.status = statuses
+        self.diag_pub.publish(arr)
+        self.stats.published[T.DIAGNOSTICS] += 1
+        self.ratio_max = self.ratio_now
+        self.saturated_in_period = 0
+
+    def _status(self, what: str, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticStatus:
+        st = DiagnosticStatus()
+        st.name = f"{self.node.get_name()}: {what}"
+        st.hardware_id = "auv_sync"
+        st.level = level
+        st.message = message
+        st.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()]
+        return st
+
+    def _envelope(self) -> DiagnosticStatus:
+        r = self.ratio_max
+        if r >= 1.0:
+            level, msg = DiagnosticStatus.ERROR, f"|s|/rho reached {r:.3f}: outside the performance envelope"
+        elif r >= self.warn:
+            level, msg = DiagnosticStatus.WARN, f"|s|/rho reached {r:.3f} (margin {1.0 - r:.3f})"
+        else:
+            level, msg = DiagnosticStatus.OK, f"margin {1.0 - r:.3f}"
+        return self._status("envelope", level, msg, {"max_s_over_rho": r, "margin": 1.0 - r})
+
+    def _saturation(self) -> DiagnosticStatus:
+        n = self.saturated_in_period
+        if n:
+            return self._status("saturation", DiagnosticStatus.WARN, f"{n} command(s) at the wrench limit",
+                                {"saturated_commands": n})  # fmt: skip
+        return self._status("saturation", DiagnosticStatus.OK, "below the wrench limit", {"saturated_commands": 0})
+
+    def _inputs(self, now: int) -> DiagnosticStatus:
+        assert self.ref_ns is not None
+        stale = []
+        values: dict[str, Any] = {}
+        for topic in INPUTS:
+            last = self.last_ns[topic]
+            age = now - (last if last >= 0 else self.ref_ns)
+            values[f"age{topic}"] = age * 1e-9 if last >= 0 else "never"
+            if age > self.timeout_ns:
+                stale.append(topic if last >= 0 else f"{topic} (never received)")
+        values["s_disagreement"] = self.disagreement
+        if stale:
+            return self._status("inputs", DiagnosticStatus.ERROR, "stale: " + ", ".join(stale), values)
+        if self.disagreement > AGREEMENT_TOL:
+            return self._status("inputs", DiagnosticStatus.WARN,
+                                f"controller s differs from ours by {self.disagreement:.3g}", values)  # fmt: skip
+        return self._status("inputs", DiagnosticStatus.OK, "all inputs fresh", values)
+
+    def _sync(self, now: int) -> DiagnosticStatus:
+        return self._status("sync", DiagnosticStatus.OK, "synchronization errors",
+                            {"t": now * 1e-9, "e1_norm": self.e1_norm, "s_over_rho": self.ratio_now})  # fmt: skip
+
+    def close(self) -> None:
+        """Put the timing statistics into the stats line."""
+        self.stats.extra["timing"] = {
+            "command_period_ms": percentiles_ms(self.periods),
+            "state_to_command_ms": percentiles_ms(self.latencies),
+        }
+        self.stats.extra["s_disagreement"] = self.disagreement
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``monitor`` (``ros2 run auv_sync_ros monitor``)."""
+    return run_node(NODE_NAME, MonitorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,202 @@
+"""``plant`` node: one AUV (role ``master`` or ``slave``) integrated with the core's RK4.
+
+Publishes ``nav_msgs/Odometry`` on ``/auv_m/odom`` or ``/auv_s/odom`` (pose in ``world_ned``, twist
+in the body FRD frame) stamped t_k = k dt whenever ``/clock`` reaches t_k, holding the vehicle
+state at t_k. Between samples it integrates ``[t_k, t_k+1)`` with ``plant_substeps`` calls of
+``core.rk4_step(body_rhs, ...)``, exactly as ``core.simulate()`` does:
+
+* master: under its fixed body input ``body_input``;
+* slave: under the body wrench from ``/auv_s/wrench_cmd`` (zero-order hold). In ``lockstep`` mode
+  the step from t_k uses the command stamped t_k and waits for it; in ``realtime`` mode it uses
+  the last valid command received by the time the clock reaches t_k+1.
+
+Commands with NaN/Inf or beyond ``wrench_limit`` are refused: the last valid one is held, the
+refusal counted and reported on ``/diagnostics``. The next state is computed as soon as its input is
+known (before the clock asks for it), which takes the integration off the lockstep critical path.
+If the vehicle pitches to the model's limit (|theta| >= 85 deg) the plant cannot continue: it
+prints one error line and exits 1.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from auv_sync_ros.core import Scenario, body_rhs, check_state, rk4_step
+from auv_sync_ros.errors import ModelError
+from auv_sync_ros.ros import params as P
+from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros.conversions import (
+    msg_to_wrench,
+    ns_to_stamp,
+    seconds_to_ns,
+    stamp_to_ns,
+    state_to_odometry,
+    wrench_problem,
+)
+from auv_sync_ros.ros.qos import qos_for
+from auv_sync_ros.ros.runtime import Finished, Stats, default_sim_time, run_node
+
+NODE_NAME = "plant"
+ROLE_SPEC = P.Spec("role", "master", "which vehicle: master (AUV-M, fixed input) or slave (AUV-S, commanded)",
+                   choices=("master", "slave"), read_only=True)  # fmt: skip
+DIAG_PERIOD_NS = 1_000_000_000
+
+
+class PlantNode:
+    """The plant's logic bound to an rclpy node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.node = Node(NODE_NAME)
+        default_sim_time(self.node)
+        role = P.declare(self.node, [ROLE_SPEC])["role"]
+        v = P.declare(self.node, P.plant_specs(Scenario(), role))
+        self.role = role
+        self.params = P.vehicle_from(v, "vehicle.", role)
+        self.x: tuple[float, ...] = tuple(v["initial_eta"]) + tuple(v["initial_nu"])
+        try:
+            check_state(self.x, "initial_eta/initial_nu")
+        except ModelError as exc:
+            raise P.ParameterError("initial_eta", str(exc)) from None
+        self.dt: float = v["dt"]
+        self.dt_ns = seconds_to_ns(self.dt)
+        self.sub = int(v["plant_substeps"])
+        self.h = self.dt / self.sub
+        self.lockstep = v["time_mode"] == "lockstep"
+        self.limit = tuple(v["wrench_limit"])
+        self.master = role == "master"
+        self.u: tuple[float, ...] = tuple(v["body_input"]) if self.master else (0.0,) * 5
+        self.topic = T.ODOM_MASTER if self.master else T.ODOM_SLAVE
+        self.frame = T.FRAME_MASTER if self.master else T.FRAME_SLAVE
+        self.stats = Stats(f"auv_{'m' if self.master else 's'}_plant")
+        self.stats.node = self.node.get_name()
+
+        self.k = 0  # self.x is the state at t_k
+        self.published_k = -1
+        self.next_x: tuple[float, ...] | None = None  # state at t_{k+1} once computed
+        self.clock_ns = -1
+        self.cmd_ns = -1  # stamp of the last valid command
+        self.rejected = 0
+        self.last_reject = ""
+        self._next_diag_ns = 0
+
+        self.msg = Odometry()
+        self.pub = self.node.create_publisher(Odometry, self.topic, qos_for(self.topic))
+        self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
+        self.node.create_subscription(Clock, T.CLOCK, self._on_clock, qos_for(T.CLOCK))
+        if not self.master:
+            self.node.create_subscription(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD))
+
+    # -- inputs --------------------------------------------------------------------------------
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.stats.received[T.CLOCK] += 1
+        ns = stamp_to_ns(msg.clock)
+        if ns > self.clock_ns:
+            self.clock_ns = ns
+        self._progress()
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        self.stats.received[T.WRENCH_CMD] += 1
+        w = msg_to_wrench(msg)
+        problem = wrench_problem(w, self.limit)
+        ns = stamp_to_ns(msg.header.stamp)
+        if problem is not None:
+            self.rejected += 1
+            self.stats.rejected[T.WRENCH_CMD] += 1
+            self.last_reject = problem
+            self.node.get_logger().warning(f"refused command stamped {ns * 1e-9:.3f} s: {problem}; holding the last")
+            self._diagnose(force=True)
+            # Lockstep must still advance: the refused command counts as received, the held one applies.
+            self.cmd_ns = max(self.cmd_ns, ns)
+        else:
+            self.u = w
+            self.cmd_ns = max(self.cmd_ns, ns)
+            if self.lockstep and ns == self.k * self.dt_ns:
+                self.next_x = None  # recompute with this command
+        self._progress()
+
+    # -- stepping ------------------------------------------------------------------------------
+
+    def _can_integrate(self) -> bool:
+        if self.master:
+            return True
+        t_k = self.k * self.dt_ns
+        if self.lockstep:
+            return self.cmd_ns >= t_k
+        return self.clock_ns >= t_k + self.dt_ns
+
+    def _progress(self) -> None:
+        while True:
+            t_k = self.k * self.dt_ns
+            if self.published_k < self.k:
+                if self.clock_ns < t_k:
+                    return
+                state_to_odometry(self.msg, self.x, ns_to_stamp(t_k), T.FRAME_WORLD, self.frame)
+                self.pub.publish(self.msg)
+                self.stats.published[self.topic] += 1
+                self.published_k = self.k
+                if t_k >= self._next_diag_ns:
+                    self._diagnose()
+            if self.next_x is None:
+                if not self._can_integrate():
+                    return
+                self.next_x = self._integrate(self.k * self.dt)
+            if self.clock_ns < t_k + self.dt_ns:
+                return
+            self.x, self.next_x = self.next_x, None
+            self.k += 1
+
+    def _integrate(self, t: float) -> tuple[float, ...]:
+        x = self.x
+        for j in range(self.sub):
+            x = rk4_step(body_rhs, t + j * self.h, x, self.u, self.h, self.params)
+        if abs(x[3]) >= 1.4:  # cheap pre-check; the full check only near the limit
+            try:
+                check_state(x, f"{self.role} state at t = {t + self.dt:.2f} s")
+            except ModelError as exc:
+                print(f"{self.node.get_name()}: error: {exc}", file=sys.stderr, flush=True)
+                raise Finished(1) from None
+        return x
+
+    # -- diagnostics ---------------------------------------------------------------------------
+
+    def _diagnose(self, force: bool = False) -> None:
+        t_ns = self.k * self.dt_ns
+        if not force:
+            self._next_diag_ns = (t_ns // DIAG_PERIOD_NS + 1) * DIAG_PERIOD_NS
+        st = DiagnosticStatus()
+        st.name = f"{self.node.get_name()}: command"
+        st.hardware_id = self.role
+        if self.master:
+            st.level = DiagnosticStatus.OK
+            st.message = "fixed body input"
+        elif self.rejected:
+            st.level = DiagnosticStatus.WARN
+            st.message = f"{self.rejected} command(s) refused, last: {self.last_reject}; holding the last valid one"
+        else:
+            st.level = DiagnosticStatus.OK
+            st.message = "commands valid"
+        values: dict[str, Any] = {"t": t_ns * 1e-9, "rejected": self.rejected, "theta": self.x[3]}
+        st.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = ns_to_stamp(t_ns)
+        arr.status = [st]
+        self.diag_pub.publish(arr)
+        self.stats.published[T.DIAGNOSTICS] += 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``plant`` (``ros2 run auv_sync_ros plant --ros-args -p role:=slave``)."""
+    return run_node(NODE_NAME, PlantNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

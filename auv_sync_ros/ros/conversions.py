@@ -1,0 +1,232 @@
+"""Conversions between core states (tuples of floats) and standard ROS messages.
+
+Odometry convention (nav_msgs/Odometry): ``header.frame_id`` = ``world_ned`` and the pose is the
+body's position and attitude in that NED earth frame; ``child_frame_id`` = ``auv_*/base_link_frd``
+and the twist is expressed in that FRD body frame (linear u, v, w; angular p = 0, q, r).
+
+Yaw: a quaternion carries psi only modulo 2 pi while the master yaws continuously on its helix.
+:class:`YawUnwrapper` restores the continuous psi by choosing the 2 pi branch nearest the previous
+sample; every subscriber of an odometry topic keeps one per topic. This is exact as long as psi
+changes by less than pi between samples (the vehicles turn at ~0.05 rad/s, samples are 0.01 s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+NS_PER_S = 1_000_000_000
+TWO_PI = 2.0 * math.pi
+
+
+def seconds_to_ns(t: float) -> int:
+    """Seconds (float) to integer nanoseconds, rounded to the nearest ns."""
+    return round(t * NS_PER_S)
+
+
+def ns_to_stamp(ns: int) -> TimeMsg:
+    """Integer nanoseconds to a builtin_interfaces/Time."""
+    return TimeMsg(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def stamp_to_ns(stamp: TimeMsg) -> int:
+    """builtin_interfaces/Time to integer nanoseconds."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def attitude_to_quaternion(theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Pitch theta and yaw psi (rad, roll = 0, ZYX order) to a unit quaternion ``(x, y, z, w)``."""
+    ct, st = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cp, sp = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (-sp * st, cp * st, sp * ct, cp * ct)
+
+
+def quaternion_to_attitude(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """Unit quaternion to ``(roll, pitch theta, yaw psi)`` (rad), ZYX order; psi in (-pi, pi]."""
+    sinp = 2.0 * (w * y - z * x)
+    # Clamp: rounding can push |sinp| a hair above 1 at +-90 deg.
+    theta = math.asin(max(-1.0, min(1.0, sinp)))
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    return roll, theta, psi
+
+
+class YawUnwrapper:
+    """Turn the wrapped yaw of successive samples back into a continuous angle.
+
+    Parameters
+    ----------
+    initial : float or None
+        Reference yaw (rad) for the first sample; ``None`` takes the first sample as it is.
+    """
+
+    def __init__(self, initial: float | None = None) -> None:
+        self._last = initial
+
+    def __call__(self, psi_wrapped: float) -> float:
+        """Return the yaw (rad) equal to ``psi_wrapped`` mod 2 pi nearest the previous output."""
+        if self._last is None:
+            self._last = psi_wrapped
+            return psi_wrapped
+        psi = psi_wrapped + TWO_PI * round((self._last - psi_wrapped) / TWO_PI)
+        self._last = psi
+        return psi
+
+    def reset(self, initial: float | None = None) -> None:
+        """Forget the history (used after a rejected sample)."""
+        self._last = initial
+
+
+def state_to_odometry(
+    msg: Odometry, x: Sequence[float], stamp: TimeMsg, frame_id: str, child_frame_id: str
+) -> Odometry:
+    """Fill ``msg`` in place from the 10-state ``x = (x, y, z, theta, psi, u, v, w, q, r)`` and return it.
+
+    Covariances stay zero: the simulated state is exact.
+    """
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    pose = msg.pose.pose
+    pose.position.x = float(x[0])
+    pose.position.y = float(x[1])
+    pose.position.z = float(x[2])
+    qx, qy, qz, qw = attitude_to_quaternion(float(x[3]), float(x[4]))
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = qx, qy, qz, qw
+    tw = msg.twist.twist
+    tw.linear.x = float(x[5])
+    tw.linear.y = float(x[6])
+    tw.linear.z = float(x[7])
+    tw.angular.x = 0.0
+    tw.angular.y = float(x[8])
+    tw.angular.z = float(x[9])
+    return msg
+
+
+def odometry_to_state(msg: Odometry, unwrap: YawUnwrapper | None = None) -> tuple[float, ...]:
+    """10-state ``(x, y, z, theta, psi, u, v, w, q, r)`` from an Odometry; psi unwrapped by ``unwrap``.
+
+    Roll and the angular rate p are dropped (the 5-DOF model has none). Call
+    :func:`state_is_plausible` before trusting the result: nothing here rejects NaN.
+    """
+    p = msg.pose.pose.position
+    o = msg.pose.pose.orientation
+    _, theta, psi = quaternion_to_attitude(o.x, o.y, o.z, o.w)
+    if unwrap is not None:
+        psi = unwrap(psi)
+    tl = msg.twist.twist.linear
+    ta = msg.twist.twist.angular
+    return (p.x, p.y, p.z, theta, psi, tl.x, tl.y, tl.z, ta.y, ta.z)
+
+
+MAX_POSITION = 1.0e6
+"""|position| (m) above which a state is absurd for this simulation."""
+MAX_SPEED = 100.0
+"""|u|, |v|, |w| (m/s) and |q|, |r| (rad/s) above which a state is absurd."""
+MAX_THETA = math.radians(85.0)
+"""|theta| (rad) at or above which a state is refused: the model's R is singular at 90 deg."""
+
+
+def odometry_problem(msg: Odometry) -> str | None:
+    """Why the Odometry cannot be used as a state (NaN/Inf, |theta| too large, absurd values), or None."""
+    p = msg.pose.pose.position
+    o = msg.pose.pose.orientation
+    tl = msg.twist.twist.linear
+    ta = msg.twist.twist.angular
+    values = (p.x, p.y, p.z, o.x, o.y, o.z, o.w, tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
+    if not all(math.isfinite(v) for v in values):
+        return "non-finite value"
+    n2 = o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w
+    if abs(n2 - 1.0) > 1e-6:
+        return f"quaternion not unit (|q|^2 = {n2:.6g})"
+    if max(abs(p.x), abs(p.y), abs(p.z)) > MAX_POSITION:
+        return f"position beyond {MAX_POSITION:g} m"
+    if max(abs(tl.x), abs(tl.y), abs(tl.z), abs(ta.x), abs(ta.y), abs(ta.z)) > MAX_SPEED:
+        return f"velocity beyond {MAX_SPEED:g}"
+    _, theta, _ = quaternion_to_attitude(o.x, o.y, o.z, o.w)
+    if abs(theta) >= MAX_THETA:
+        return f"|theta| = {math.degrees(abs(theta)):.1f} deg >= {math.degrees(MAX_THETA):.0f} deg"
+    return None
+
+
+def wrench_to_msg(msg: WrenchStamped, wrench: Sequence[float], stamp: TimeMsg, frame_id: str) -> WrenchStamped:
+    """Fill ``msg`` from the body wrench ``[X, Y, Z, M, N]`` (N, N·m); torque x (roll) is 0."""
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    f = msg.wrench.force
+    f.x, f.y, f.z = float(wrench[0]), float(wrench[1]), float(wrench[2])
+    tq = msg.wrench.torque
+    tq.x, tq.y, tq.z = 0.0, float(wrench[3]), float(wrench[4])
+    return msg
+
+
+def msg_to_wrench(msg: WrenchStamped) -> tuple[float, float, float, float, float]:
+    """Body wrench ``[X, Y, Z, M, N]`` from a WrenchStamped (torque x ignored)."""
+    f = msg.wrench.force
+    tq = msg.wrench.torque
+    return (f.x, f.y, f.z, tq.y, tq.z)
+
+
+def wrench_problem(wrench: Sequence[float], limit: Sequence[float]) -> str | None:
+    """Why a body wrench must be refused (non-finite, or beyond ``limit`` per axis), or None."""
+    names = ("X", "Y", "Z", "M", "N")
+    for name, w, lim in zip(names, wrench, limit, strict=True):
+        if not math.isfinite(w):
+            return f"{name} is non-finite"
+        # A hair of slack: the controller clips to exactly the limit.
+        if abs(w) > lim * (1.0 + 1e-9) + 1e-12:
+            return f"|{name}| = {abs(w):.6g} beyond the limit {lim:g}"
+    return None
+
+
+# Controller status: one Float64MultiArray whose layout has one dimension per field, in this order.
+# label = field name, size = number of values, stride = offset of the field in data (so a reader can
+# slice by label without knowing the order).
+STATUS_FIELDS_FIXED: tuple[tuple[str, int], ...] = (
+    ("t", 1),  # stamp of the states used (s)
+    ("s", 5),
+    ("rho", 5),
+    ("S", 5),
+    ("tau", 5),
+    ("wrench", 5),
+    ("cost", 1),  # U
+    ("critic", 1),  # J
+    ("hjb", 1),  # H
+    ("guard", 1),  # 1.0 if the envelope guard clamped |s| >= rho
+    ("saturated", 1),  # 1.0 if the body wrench hit the limit
+    ("adapting", 1),  # 0.0 while adaptation is frozen (stale input)
+)
+
+
+def status_layout(n_weights: int) -> list[MultiArrayDimension]:
+    """Layout dimensions of the controller status, ``weights`` (n_weights values) last."""
+    dims = []
+    offset = 0
+    for label, size in (*STATUS_FIELDS_FIXED, ("weights", n_weights)):
+        dims.append(MultiArrayDimension(label=label, size=size, stride=offset))
+        offset += size
+    return dims
+
+
+def status_fields(msg: Float64MultiArray) -> dict[str, list[float]]:
+    """Split a controller status (or any labelled array built by :func:`status_layout`) by label."""
+    out: dict[str, list[float]] = {}
+    data = list(msg.data)
+    for dim in msg.layout.dim:
+        out[dim.label] = data[dim.stride : dim.stride + dim.size]
+    return out
+
+
+DOF_LABEL = "dof_x_y_z_theta_psi"
+"""Layout label of the 5-DOF vectors on ``/sync/*``."""
+
+
+def dof_layout() -> list[MultiArrayDimension]:
+    """Layout of a plain 5-DOF vector (``/sync/e1`` etc.): one dimension of size 5."""
+    return [MultiArrayDimension(label=DOF_LABEL, size=5, stride=5)]

@@ -1,0 +1,120 @@
+"""DDS isolation: the loopback-only environment every graph runs in, and free domain IDs.
+
+A graph gets ``FASTDDS_DEFAULT_PROFILES_FILE`` pointing at the shipped ``fastdds_loopback.xml``
+(UDPv4 restricted to 127.0.0.1 plus shared memory), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
+a ``ROS_DOMAIN_ID`` no other graph on this machine holds (an ``flock`` on a file under the temp
+directory; the lock dies with the process that holds it, so a crash never leaks a domain).
+Standard library only: the launcher imports this before any rclpy process exists.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from pathlib import Path
+from typing import IO
+
+from auv_sync_ros.errors import GraphError
+
+PROFILE_NAME = "fastdds_loopback.xml"
+DOMAIN_RANGE = range(10, 101)
+"""Domain IDs the launcher hands out when none is given (all valid with the default port mapping)."""
+
+
+def profile_path() -> Path:
+    """Path of ``fastdds_loopback.xml``: the repository's ``config/`` or the installed share directory."""
+    here = Path(__file__).resolve()
+    candidates = [here.parents[2] / "config" / PROFILE_NAME]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("auv_sync_ros")) / "config" / PROFILE_NAME)
+    except Exception:  # not installed in an ament index (plain pip/editable install)
+        pass
+    # colcon install layout: <install>/auv_sync_ros/lib/python3.X/site-packages/auv_sync_ros/ros/dds.py
+    if len(here.parents) > 5:
+        candidates.append(here.parents[5] / "share" / "auv_sync_ros" / "config" / PROFILE_NAME)
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise GraphError(f"cannot find {PROFILE_NAME} (looked in: {', '.join(str(c) for c in candidates)})")
+
+
+def graph_env(domain_id: int, *, network: bool = False, base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for every process of one graph.
+
+    Parameters
+    ----------
+    domain_id : int
+        ROS_DOMAIN_ID of the graph.
+    network : bool
+        Opt out of the loopback restriction (discovery on the LAN, default Fast DDS transports).
+    base : dict, optional
+        Environment to start from (default: ``os.environ``).
+    """
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    # Children print their stats line at shutdown; unbuffered so nothing is lost on SIGINT.
+    env["PYTHONUNBUFFERED"] = "1"
+    if network:
+        env.pop("FASTDDS_DEFAULT_PROFILES_FILE", None)
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+    else:
+        env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile_path())
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env.pop("ROS_STATIC_PEERS", None)
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    return env
+
+
+class DomainLease:
+    """Hold a ROS_DOMAIN_ID for this process (an exclusive ``flock`` under the temp directory).
+
+    Parameters
+    ----------
+    domain_id : int or None
+        The domain to take; ``None`` takes the first free one of :data:`DOMAIN_RANGE`.
+        An explicit ID is taken even if another graph holds it (the user asked for it), but the
+        lock is still held so the automatic choice of other launchers avoids it.
+    """
+
+    def __init__(self, domain_id: int | None = None) -> None:
+        self._file: IO[str] | None = None
+        lock_dir = Path(tempfile.gettempdir()) / "auv_sync_ros-domains"
+        lock_dir.mkdir(exist_ok=True)
+        if domain_id is not None:
+            if not 0 <= domain_id <= 232:
+                raise GraphError(f"--domain-id: must be in [0, 232], got {domain_id}")
+            self.domain_id = domain_id
+            self._file = self._try_lock(lock_dir, domain_id)
+            return
+        for d in DOMAIN_RANGE:
+            f = self._try_lock(lock_dir, d)
+            if f is not None:
+                self.domain_id = d
+                self._file = f
+                return
+        raise GraphError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}")
+
+    @staticmethod
+    def _try_lock(lock_dir: Path, d: int) -> IO[str] | None:
+        f = open(lock_dir / f"domain-{d}.lock", "a")  # noqa: SIM115 - held for the lease's lifetime
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            return None
+        return f
+
+    def release(self) -> None:
+        """Give the domain back."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> DomainLease:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()

@@ -1,0 +1,82 @@
+"""Named QoS profiles, one per topic: the single place that fixes reliability, durability and depth.
+
+Why these choices
+-----------------
+* Every publisher is RELIABLE so that a reliable recorder loses nothing (a best-effort reader, such
+  as rclpy's own ``/clock`` TimeSource subscription, still matches a reliable writer).
+* State, command and clock writers are TRANSIENT_LOCAL: the nodes of a graph start in any order and
+  discovery is asynchronous, so a reader that matches a little late still receives the samples
+  published before it matched (the lockstep protocol would otherwise deadlock on a lost first
+  sample). Readers in our nodes request TRANSIENT_LOCAL for the same reason.
+* KEEP_LAST with a deep history (:data:`HISTORY_DEPTH` samples, 10 s at 100 Hz) instead of
+  KEEP_ALL: a stalled reader can never block a publisher (which would stall the simulation), and
+  any reader that keeps within 10 s of the writer loses nothing.
+* ``/diagnostics`` follows the ROS convention (volatile) with a shorter history: it is 1 Hz.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from auv_sync_ros.ros import topics
+
+HISTORY_DEPTH = 1000
+"""Writer and reader history of the 100 Hz topics (samples)."""
+
+
+def _profile(depth: int, durability: DurabilityPolicy) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=durability,
+    )
+
+
+CLOCK_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
+"""``/clock``: reliable, transient-local, depth 1000."""
+
+STATE_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
+"""``/auv_m/odom``, ``/auv_s/odom``: reliable, transient-local, depth 1000."""
+
+COMMAND_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
+"""``/auv_s/wrench_cmd``: reliable, transient-local, depth 1000."""
+
+STATUS_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
+"""``/auv_s/controller/status`` and ``/sync/*``: reliable, transient-local, depth 1000."""
+
+DIAGNOSTICS_QOS = _profile(100, DurabilityPolicy.VOLATILE)
+"""``/diagnostics``: reliable, volatile, depth 100 (1 Hz per publisher)."""
+
+QOS_BY_TOPIC: dict[str, QoSProfile] = {
+    topics.CLOCK: CLOCK_QOS,
+    topics.ODOM_MASTER: STATE_QOS,
+    topics.ODOM_SLAVE: STATE_QOS,
+    topics.WRENCH_CMD: COMMAND_QOS,
+    topics.CONTROLLER_STATUS: STATUS_QOS,
+    topics.SYNC_E1: STATUS_QOS,
+    topics.SYNC_E2: STATUS_QOS,
+    topics.SYNC_S: STATUS_QOS,
+    topics.SYNC_RHO: STATUS_QOS,
+    topics.DIAGNOSTICS: DIAGNOSTICS_QOS,
+}
+"""The profile every publisher of a topic offers; readers (recorder included) should request it."""
+
+PROFILE_NAMES: dict[str, str] = {
+    topics.CLOCK: "CLOCK_QOS",
+    topics.ODOM_MASTER: "STATE_QOS",
+    topics.ODOM_SLAVE: "STATE_QOS",
+    topics.WRENCH_CMD: "COMMAND_QOS",
+    topics.CONTROLLER_STATUS: "STATUS_QOS",
+    topics.SYNC_E1: "STATUS_QOS",
+    topics.SYNC_E2: "STATUS_QOS",
+    topics.SYNC_S: "STATUS_QOS",
+    topics.SYNC_RHO: "STATUS_QOS",
+    topics.DIAGNOSTICS: "DIAGNOSTICS_QOS",
+}
+"""Name of each topic's profile, for the documentation and the stats output."""
+
+
+def qos_for(topic: str) -> QoSProfile:
+    """Return the named profile of ``topic`` (KeyError for a topic outside the graph)."""
+    return QOS_BY_TOPIC[topic]
