@@ -31,7 +31,9 @@ def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
 def test_compare_writes_figures_report_and_metrics(tmp_path: Path, capsys: pytest.CaptureFixture[str]
                                                    ) -> None:
     out = tmp_path / "cmp"
-    assert main(["compare", "--duration", "3", "--set", "osm_adp.rho_inf=0.25", "--out", str(out)]) == 0
+    config = Path(__file__).resolve().parents[1] / "config" / "paper_scenario.yaml"
+    argv = ["compare", "--config", str(config), "--duration", "3", "--set", "osm_adp.rho_inf=0.25"]
+    assert main([*argv, "--out", str(out)]) == 0
     metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
     assert list(metrics) == ["osm_adp", "adp"]
     for name, m in metrics.items():
@@ -49,8 +51,11 @@ def test_compare_writes_figures_report_and_metrics(tmp_path: Path, capsys: pytes
     osm = metrics["osm_adp"]
     assert f"| OSM-ADP | {osm['cost_initial']:.4g} | {osm['cost_final']:.4g} |" in report
     assert "osm_adp.rho_inf=0.25" in report
+    assert "paper_scenario.yaml" in report
     assert "figures/fig19_sliding_envelope.png" in report
-    assert "report.md" in capsys.readouterr().out
+    stdout = capsys.readouterr().out
+    assert "report.md" in stdout
+    assert f"adp: U(0) = {metrics['adp']['cost_initial']:.4g}," in stdout
 
 
 def test_write_comparison_of_one_run(tmp_path: Path) -> None:

@@ -175,6 +175,10 @@ def _load_scenario(args: argparse.Namespace) -> Scenario:
     return scenario
 
 
+def _num(v: Any) -> str:
+    return "never" if v is None else f"{v:.4g}"
+
+
 def run(args: argparse.Namespace) -> int:
     from auv_sync_ros.analysis.figures import check_out_dir
 
@@ -194,6 +198,10 @@ def run(args: argparse.Namespace) -> int:
         source = (f"offline simulation (auv_sync_ros.core.simulate) of {what}{sets}; "
                   f"duration {scenario.duration:g} s, dt {scenario.dt:g} s")
     written = write_comparison(runs, metrics, out, source)
+    for name, m in metrics.items():
+        settling = " ".join(_num(v) for v in m.get("settling_time_s") or [])
+        print(f"{name}: U(0) = {_num(m.get('cost_initial'))}, U(end) = {_num(m.get('cost_final'))}, "
+              f"settling time x y z theta psi = {settling} s")
     n_fig = len(written) - 2
     print(f"auv-sync compare: wrote {written[-2]}, {written[-1]} and {n_fig} figures in {out / FIGURES_DIR}")
     return 0
