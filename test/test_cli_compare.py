@@ -134,3 +134,13 @@ def test_compare_two_bags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert "recorded bags:" in (out / "report.md").read_text(encoding="utf-8")
     assert len(list((out / "figures").glob("*.png"))) == len(FIGURE_NAMES)
     capsys.readouterr()
+
+
+def test_read_only_out_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    # Tests run as root, for whom every directory is writable: stand in a read-only one.
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if Path(p) == tmp_path else real_access(p, mode))
+    assert main(["compare", "--duration", "1", "--out", str(tmp_path / "new" / "out")]) == 2
+    assert capsys.readouterr().err.strip() == f"auv-sync compare: error: --out: {tmp_path} is not writable"
+    assert list(tmp_path.iterdir()) == []
