@@ -136,3 +136,14 @@ def test_any_payloads_round_trip_through_both_readers(tmp_path_factory: pytest.T
     assert got == [(cids[i % 3], 100 + i, 50 + i, i, p) for i, p in enumerate(payloads)]
     sr = mcap_writer.scan(path)
     assert sr.complete and sr.message_count == len(payloads)
+
+
+def test_topic_without_messages_is_still_a_channel(tmp_path: Path) -> None:
+    w = Rosbag2Writer(tmp_path / "bag")
+    w.write(w.add_topic("/a", "std_msgs/msg/String"), 5, _string_msg("x"))
+    w.add_topic("/silent", "std_msgs/msg/String")
+    w.close()
+    sr = mcap_writer.scan(tmp_path / "bag" / "bag_0.mcap")  # linear scan of the data section
+    assert {c.topic for c in sr.channels.values()} == {"/a", "/silent"}
+    with AnyReader([tmp_path / "bag"]) as r:
+        assert {c.topic: c.msgcount for c in r.connections} == {"/a": 1, "/silent": 0}

@@ -52,7 +52,7 @@ def _record_replay(tmp_path: Path, bag: Path, domain: int, *args: str,
     rec = h.start_recorder(out, env, topics=topics, use_sim_time=True)
     try:
         time.sleep(1.0)
-        p, wall = _replay(bag, env, *args)
+        p, wall = _replay(bag, env, "--wait-subscribers", "15", *args)
     finally:
         rc, _, err = h.stop(rec)
     assert p.returncode == 0, p.stderr

@@ -351,6 +351,11 @@ class McapWriter:
         if self._closed:
             return
         self.flush_chunk()
+        if self._pending_defs:
+            # Schemas/channels that never got a message: top-level records, so a linear scan of the
+            # data section (recover, our reader) still finds every channel.
+            self._write(b"".join(self._pending_defs))
+            self._pending_defs.clear()
         metadata_index = bytearray()
         for name, entries in self._metadata:
             off = self._pos

@@ -76,6 +76,23 @@ def _factory(type_name: str) -> Callable[[int], Any]:
     return make_stamped
 
 
+def _fast(type_name: str) -> Callable[[int], bytes]:
+    """Serialized message k, patched into a serialized template (serializing costs more than DDS)."""
+    import struct
+
+    from rclpy.serialization import serialize_message
+
+    make = _factory(type_name)
+    template = serialize_message(make(0))
+    if type_name == "std_msgs/msg/Float64MultiArray":
+        at = len(template) - 8 * 41  # data[0]: the array is the message's tail
+        head, tail = template[:at], template[at + 8:]
+        return lambda k: head + struct.pack("<d", float(k)) + tail
+    # Every other type starts with a builtin_interfaces/Time (header.stamp or clock) after the CDR header.
+    head, tail = template[:4], template[12:]
+    return lambda k: head + struct.pack("<iI", k // 1000, (k % 1000) * 1_000_000) + tail
+
+
 def stamp_index(sec: int, nanosec: int) -> int:
     """Inverse of the publisher's stamp encoding: message index k."""
     return sec * 1000 + nanosec // 1_000_000
@@ -89,7 +106,7 @@ def run(topics: Sequence[str], count: int, rate: float, clock_dt: float = 0.0,
     for t in topics:
         type_name = topic_table.TOPIC_TYPES[t]
         cls = getattr(__import__(".".join(type_name.split("/")[:2]), fromlist=["x"]), type_name.split("/")[2])
-        pubs.append((t, node.create_publisher(cls, t, _qos(t)), _factory(type_name)))
+        pubs.append((t, node.create_publisher(cls, t, _qos(t)), _fast(type_name)))
     clock_pub = None
     clock_make = None
     if clock_dt > 0:

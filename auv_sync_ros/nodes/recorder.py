@@ -183,11 +183,30 @@ class Recorder:
                          int(info.get("publication_sequence_number", 0)))
             topic.count += 1
 
-        self._subs.append(
-            # rclpy passes MessageInfo to a two-argument callback; its stubs only know one argument.
-            self.node.create_subscription(msg_type, name, on_message, subscription_qos(name),  # type: ignore[arg-type]
-                                          raw=True)
-        )
+        # rclpy passes MessageInfo to a two-argument callback; its stubs only know one argument.
+        sub = self.node.create_subscription(msg_type, name, on_message, subscription_qos(name),  # type: ignore[arg-type]
+                                            raw=True)
+        self._subs.append((sub, on_message))
+
+    def take_all(self, max_per_topic: int = 2000) -> int:
+        """Take every message waiting on the subscriptions, bypassing the executor; returns how many.
+
+        The executor costs tens of microseconds per message (a wait set per dispatch); taking in
+        a loop from each subscription's handle records several times faster, so bursts at lockstep
+        speed never back up into the publishers' history.
+        """
+        n = 0
+        for sub, on_message in self._subs:
+            handle = sub.handle
+            msg_type = sub.msg_type
+            with handle:
+                for _ in range(max_per_topic):
+                    got = handle.take_message(msg_type, True)
+                    if got is None:
+                        break
+                    on_message(got[0], got[1])
+                    n += 1
+        return n
 
     def _offered_qos(self, name: str) -> list[QosDict]:
         try:
@@ -260,13 +279,20 @@ def print_stats(received: dict[str, int], bag: str) -> None:
     print("auv_sync_ros.stats " + json.dumps(line, sort_keys=True), flush=True)
 
 
+def spin_step(executor: Any, recorder: Recorder, timeout: float = 0.05) -> int:
+    """Take what is waiting, then let the executor run timers and the /clock TimeSource once."""
+    n = recorder.take_all()
+    executor.spin_once(timeout_sec=0.0 if n else timeout)
+    return n
+
+
 def drain(executor: Any, recorder: Recorder, quiet_s: float = 0.3, max_s: float = 10.0) -> None:
     """Spin until nothing arrived for ``quiet_s`` (or ``max_s`` passed): empty the middleware queues."""
     deadline = time.monotonic() + max_s
     last_total = -1
     quiet_since = time.monotonic()
     while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
+        spin_step(executor, recorder)
         total = sum(recorder.received().values())
         if total != last_total:
             last_total = total
@@ -296,7 +322,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop["flag"]:
-            executor.spin_once(timeout_sec=0.1)
+            spin_step(executor, recorder)
         drain(executor, recorder)
         recorder.close()
         print_stats(recorder.received(), str(bag_path))
