@@ -168,6 +168,35 @@ def test_recorder_keeps_up_with_the_nominal_graph_in_realtime(tmp_path: Path) ->
     assert max(abs(x) for x in lags[10:]) <= 50_000_000
 
 
+def test_params_file_records_every_graph_topic(tmp_path: Path) -> None:
+    env = h.ros_env(58)
+    bag = tmp_path / "bag"
+    params = Path(__file__).resolve().parents[1] / "config" / "recorder.yaml"
+    rec = h.start_recorder(bag, env, use_sim_time=True, params_file=params)
+    pub = h.run_synthetic(env, 200, 1000.0, clock_dt=0.01)
+    rc, out, err = h.stop(rec)
+    assert rc == 0, err
+    received = h.parse_stats(out)[0]["received"]
+    assert set(received) == set(T.TOPIC_TYPES)
+    for topic, n in pub["published"].items():
+        assert received[topic] == n
+    assert _bag_counts(bag) == received
+
+
+@pytest.mark.slow
+def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path) -> None:
+    """The nominal graph's traffic in realtime for 60 s of sim time: /clock + 4 topics at 100 Hz."""
+    env = h.ros_env(59)
+    bag = tmp_path / "bag"
+    rec = h.start_recorder(bag, env, topics=[T.CLOCK, *DEFAULT_TOPICS], use_sim_time=True)
+    pub = h.run_synthetic(env, 6000, 400.0, clock_dt=0.01, timeout=200.0)
+    rc, out, err = h.stop(rec)
+    assert rc == 0, err
+    assert pub["elapsed_s"] >= 59.0
+    assert h.parse_stats(out)[0]["received"] == pub["published"] == _bag_counts(bag)
+    assert _indices(bag, T.ODOM_SLAVE) == list(range(6000))
+
+
 @pytest.mark.parametrize("params, needle", [
     ({"topics": "['/not/a/graph/topic']"}, "topics: /not/a/graph/topic is not a graph topic"),
     ({"chunk_size": "10"}, "chunk_size: must be an integer in"),

@@ -54,10 +54,13 @@ def _bin(name: str) -> str:
 
 
 def start_recorder(bag: Path, env: dict[str, str], topics: Sequence[str] | None = None,
-                   params: dict[str, str] | None = None, use_sim_time: bool = False) -> subprocess.Popen[str]:
-    """Start the ``recorder`` console script (stdout/stderr captured)."""
-    cmd = [_bin("recorder"), "--ros-args", "-p", f"bag_path:={bag}",
-           "-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
+                   params: dict[str, str] | None = None, use_sim_time: bool = False,
+                   params_file: Path | None = None) -> subprocess.Popen[str]:
+    """Start the ``recorder`` console script (stdout/stderr captured); ``-p`` overrides ``params_file``."""
+    cmd = [_bin("recorder"), "--ros-args"]
+    if params_file is not None:
+        cmd += ["--params-file", str(params_file)]
+    cmd += ["-p", f"bag_path:={bag}", "-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
     if topics is not None:
         cmd += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in topics) + "]"]
     for k, v in (params or {}).items():
