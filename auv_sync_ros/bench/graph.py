@@ -6,14 +6,25 @@ timestamp probe (:mod:`auv_sync_ros.bench.probe`) subscribed to the states and t
 
 from __future__ import annotations
 
+import math
+import tempfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_sync_ros.bench.procs import Probe, peak_rss_mib
 from auv_sync_ros.bench.results import Figure, figure, not_available, spread
+from auv_sync_ros.bench.timing import (
+    command_period_jitter_ms,
+    lockstep_stages_ms,
+    mission_span,
+    state_to_command_latency_ms,
+)
 from auv_sync_ros.core import Scenario
+from auv_sync_ros.errors import AuvSyncError
 
 if TYPE_CHECKING:
     from auv_sync_ros.bench.suite import Budget
@@ -21,7 +32,8 @@ if TYPE_CHECKING:
 LOCKSTEP_RTF_TARGET = 20.0
 JITTER_P99_TARGET_MS = 1.0
 LATENCY_P99_TARGET_MS = 2.0
-NODES = ("clock", "plant_master", "plant_slave", "controller", "monitor", "recorder")
+NODES = ("clock", "auv_m_plant", "auv_s_plant", "controller", "monitor", "recorder")
+"""Node names of the launcher's graph (:class:`auv_sync_ros.launch.graph.Graph`)."""
 
 _LOCK = "lockstep graph"
 _RT = "realtime graph"
@@ -110,8 +122,110 @@ def rss_figures(peaks: dict[str, list[float]], cond: dict[str, Any]) -> list[Fig
     return figs
 
 
+class _Run:
+    """One benchmark graph: the launcher's Graph, the probe, and peak RSS sampled while it runs."""
+
+    def __init__(self, sc: Scenario, mode: str, duration: float, domain_id: int | None,
+                 record_dir: Path | None) -> None:
+        from auv_sync_ros.launch.graph import Graph
+
+        self.peaks: dict[str, float] = {}
+        self.graph = Graph(sc, duration=duration, mode=mode, domain_id=domain_id, record_dir=record_dir,
+                           progress=lambda _p: self.sample_rss())
+
+    def sample_rss(self) -> None:
+        # VmHWM only grows, so the last reading before a process exits is its peak.
+        for name, n in self.graph.nodes.items():
+            if n.proc is not None and n.proc.poll() is None:
+                v = peak_rss_mib(n.proc.pid)
+                if v is not None:
+                    self.peaks[name] = max(v, self.peaks.get(name, 0.0))
+
+    def run(self, timeout: float) -> tuple[dict[str, Any], float]:
+        """Start, probe, unpause, wait for the end; returns (probe recording, start-up s)."""
+        g = self.graph
+        try:
+            g.start()
+            with Probe(g.env) as probe:
+                startup = g.wait_ready()
+                self.sample_rss()
+                g.wait(timeout)
+                self.sample_rss()
+                rec = probe.stop()
+        finally:
+            g.stop()
+        return rec, startup
+
+
+def _delivery_ms(rec: dict[str, Any]) -> float:
+    """Median DDS delivery delay to the probe (received - source, ms) over every probed topic."""
+    d = [(r - s) / 1e6 for t in rec.values() for s, r in zip(t["source_ns"], t["received_ns"], strict=True)]
+    return float(np.median(d)) if d else math.nan
+
+
+def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
+                     peaks: dict[str, list[float]]) -> list[Figure]:
+    mission = budget.lockstep_mission_s
+    runs: list[tuple[float, float, float, int]] = []
+    stages: list[dict[str, float]] = []
+    delivery: list[float] = []
+    for i in range(budget.lockstep_runs):
+        log(f"lockstep graph: {mission:.0f}-s mission, run {i + 1}/{budget.lockstep_runs}")
+        r = _Run(sc, "lockstep", mission, domain_id, None)
+        rec, startup = r.run(timeout=3.0 * mission + 60.0)
+        for k, v in r.peaks.items():
+            peaks.setdefault(k, []).append(v)
+        sim, wall, n = mission_span(rec)
+        if wall <= 0.0:
+            return _lockstep_na(f"the probe saw {n} commands: the mission did not run")
+        runs.append((sim, wall, startup, n))
+        stages.append(lockstep_stages_ms(rec, sc.dt))
+        delivery.append(_delivery_ms(rec))
+    figs = lockstep_figures(runs, mission)
+    hop = {k: round(float(np.median([s[k] for s in stages if k in s])), 3) for k in stages[0]}
+    for f in figs:
+        f["conditions"]["median_hop_ms"] = hop
+        f["conditions"]["dds_delivery_ms"] = round(float(np.median(delivery)), 3)
+        f["conditions"]["recorder"] = "off"
+    # Start-up is launch to every endpoint connected, not first command: relabel its statistic.
+    figs[2]["label"] = "start-up (launch to graph connected)"
+    return figs
+
+
+def realtime_section(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
+                     peaks: dict[str, list[float]]) -> list[Figure]:
+    length = budget.realtime_s
+    log(f"realtime graph: {length:.0f} s with the recorder")
+    with tempfile.TemporaryDirectory(prefix="auv_sync_bench_rt_") as tmp:
+        r = _Run(sc, "realtime", length, domain_id, Path(tmp) / "bag")
+        rec, _ = r.run(timeout=length + 60.0)
+    for k, v in r.peaks.items():
+        peaks.setdefault(k, []).append(v)
+    jit = command_period_jitter_ms(rec, sc.dt)
+    lat = state_to_command_latency_ms(rec)
+    _, _, n = mission_span(rec)
+    cond = {"length_s": length, "rtf": 1.0, "recorder": "on", "commands": n,
+            "expected_commands": round(length / sc.dt) + 1, "dds_delivery_ms": round(_delivery_ms(rec), 3),
+            "timestamps": "DDS source timestamps of the writers (system clock)"}
+    return realtime_figures(jit, lat, cond)
+
+
 def graph_figures(sc: Scenario, budget: Budget, domain_id: int | None,
                   log: Callable[[str], None]) -> list[Figure]:
     """Lockstep, realtime and memory figures (or why each is not available)."""
-    reason = "the launcher API (auv_sync_ros.launch.Graph) is not in this build"
-    return _lockstep_na(reason) + _realtime_na(reason) + _rss_na(reason)
+    try:
+        import auv_sync_ros.launch.graph  # noqa: F401 - only to tell a missing launcher apart
+    except ImportError as exc:
+        reason = f"the launcher (auv_sync_ros.launch.graph) cannot be imported: {exc}"
+        return _lockstep_na(reason) + _realtime_na(reason) + _rss_na(reason)
+    peaks: dict[str, list[float]] = {}
+    figs: list[Figure] = []
+    for section, na in ((lockstep_section, _lockstep_na), (realtime_section, _realtime_na)):
+        try:
+            figs += section(sc, budget, domain_id, log, peaks)
+        except (AuvSyncError, OSError, RuntimeError) as exc:  # a graph that fails explains its rows
+            log(f"graph failed: {exc}")
+            figs += na(f"{type(exc).__name__}: {exc}")
+    cond = {"graphs": "every benchmark graph", "statistic": "largest VmHWM seen; spread over graphs",
+            "sampled": "about once per wall second while the graph runs"}
+    return figs + rss_figures(peaks, cond)

@@ -92,7 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("--topic", action="append", default=[])
     a = p.parse_args(argv)
-    topics = a.topic or [topic_table.ODOM_MASTER, topic_table.ODOM_SLAVE, topic_table.WRENCH_CMD]
+    topics = a.topic or [topic_table.CLOCK, topic_table.ODOM_MASTER, topic_table.ODOM_SLAVE,
+                         topic_table.WRENCH_CMD]
     return run(topics, a.out)
 
 

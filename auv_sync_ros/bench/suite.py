@@ -51,7 +51,7 @@ class Budget:
 
 FULL = Budget(step_samples=2000, step_repeats=20, offline_runs=5, lockstep_mission_s=200.0, lockstep_runs=3,
               realtime_s=60.0, analyze_mission_s=200.0, analyze_runs=3, quick=False)
-QUICK = Budget(step_samples=400, step_repeats=5, offline_runs=1, lockstep_mission_s=10.0, lockstep_runs=1,
+QUICK = Budget(step_samples=400, step_repeats=5, offline_runs=1, lockstep_mission_s=5.0, lockstep_runs=1,
                realtime_s=4.0, analyze_mission_s=10.0, analyze_runs=1, quick=True)
 
 
