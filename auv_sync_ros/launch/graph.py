@@ -141,6 +141,9 @@ class Graph:
         Extra parameters per node name, e.g. ``{"controller": {"state_timeout": 0.1}}``.
     progress : callable, optional
         Called with a :class:`Progress` about once per wall second while :meth:`wait` runs.
+    capture : iterable of str, optional
+        Topics the launcher's own node records in memory (serialized bytes with the wall receive
+        time), for tests: :attr:`captured`. Adds one subscriber per topic to the loop.
     """
 
     def __init__(
@@ -157,6 +160,7 @@ class Graph:
         work_dir: str | Path | None = None,
         node_params: dict[str, dict[str, Any]] | None = None,
         progress: Callable[[Progress], None] | None = None,
+        capture: tuple[str, ...] | list[str] = (),
     ) -> None:
         sc = scenario if scenario is not None else Scenario()
         if duration is not None:
@@ -185,6 +189,11 @@ class Graph:
         self.work_dir = Path(work_dir) if work_dir is not None else Path(tempfile.mkdtemp(prefix="auv_sync_graph-"))
         self.node_params = node_params or {}
         self.progress_cb = progress
+        self.capture = tuple(capture)
+        unknown = [t for t in self.capture if t not in T.TOPIC_TYPES]
+        if unknown:
+            raise ConfigError("capture", f"not graph topics: {', '.join(unknown)}")
+        self.captured: dict[str, list[tuple[int, bytes]]] = {t: [] for t in self.capture}
         self.progress = Progress()
         self.nodes: dict[str, NodeProcess] = {}
         self.env: dict[str, str] = {}
@@ -260,7 +269,7 @@ class Graph:
         self.env["ROS_LOG_DIR"] = str(self.work_dir / "ros_log")
         self._plan()
         self._t_start = time.monotonic()
-        self._probe = _Probe(self.env, self._lease.domain_id, self._on_diagnostics)
+        self._probe = _Probe(self.env, self._lease.domain_id, self._on_diagnostics, self.captured)
         rec = self.nodes.get("recorder")
         if rec is not None:
             self._spawn(rec)
@@ -272,7 +281,8 @@ class Graph:
         return self
 
     def _spawn(self, n: NodeProcess) -> None:
-        cmd = [sys.executable, "-m", f"auv_sync_ros.nodes.{n.module}", "--ros-args",
+        module = n.module if "." in n.module else f"auv_sync_ros.nodes.{n.module}"
+        cmd = [sys.executable, "-m", module, "--ros-args",
                "-r", f"__node:={n.name}", "--params-file", str(n.params_file)]  # fmt: skip
         log = open(n.log_file, "wb")  # noqa: SIM115 - handed to the child, closed right after
         try:
@@ -423,7 +433,13 @@ class Graph:
 class _Probe:
     """The launcher's own rclpy node, in its own context, spun by a background thread."""
 
-    def __init__(self, env: dict[str, str], domain_id: int, on_diag: Callable[[Any], None]) -> None:
+    def __init__(
+        self,
+        env: dict[str, str],
+        domain_id: int,
+        on_diag: Callable[[Any], None],
+        captured: dict[str, list[tuple[int, bytes]]],
+    ) -> None:
         # Fast DDS and rcl read these from the process environment when the context starts.
         for key in ("FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
             if key in env:
@@ -451,6 +467,14 @@ class _Probe:
                       s.message, {kv.key: kv.value for kv in s.values}) for s in msg.status])  # fmt: skip
 
         self.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, diag_cb, qos_for(T.DIAGNOSTICS))
+        for topic, store in captured.items():
+            pkg, _, name = T.TOPIC_TYPES[topic].split("/")
+            msg_type = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
+
+            def on_raw(data: bytes, store: list[tuple[int, bytes]] = store) -> None:
+                store.append((time.monotonic_ns(), data))
+
+            self.node.create_subscription(msg_type, topic, on_raw, qos_for(topic), raw=True)
         self._param_client: Any = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="auv_sync_launcher", daemon=True)

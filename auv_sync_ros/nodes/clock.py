@@ -22,7 +22,6 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -35,9 +34,10 @@ from std_msgs.msg import Float64MultiArray
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
-from auv_sync_ros.ros.conversions import ns_to_stamp, seconds_to_ns, stamp_to_ns
+from auv_sync_ros.ros import cdr
+from auv_sync_ros.ros.conversions import seconds_to_ns
 from auv_sync_ros.ros.qos import qos_for
-from auv_sync_ros.ros.runtime import Finished, Stats, run_node
+from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = "clock"
 MONITOR_DRAIN_S = 5.0
@@ -60,19 +60,21 @@ class ClockNode:
         self.paused: bool = v["paused"]
         self.node.add_on_set_parameters_callback(self._on_set)
         self.pub = self.node.create_publisher(Clock, T.CLOCK, qos_for(T.CLOCK))
-        self.msg = Clock()
         self.k = -1  # index of the last published time
         self.done = False
+        self.finished: int | None = None  # exit code once the mission is over
         self._lock = threading.Lock()
         self._last_progress = time.monotonic()
         if self.mode == "lockstep":
             self.seen = {T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1, T.WRENCH_CMD: -1}
-            self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_odom_m, qos_for(T.ODOM_MASTER))
-            self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_odom_s, qos_for(T.ODOM_SLAVE))
-            self.node.create_subscription(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD))
+            # Raw: the clock needs only the header stamps (ros.cdr reads them without deserializing).
+            sub = self.node.create_subscription
+            sub(Odometry, T.ODOM_MASTER, self._on_odom_m, qos_for(T.ODOM_MASTER), raw=True)
+            sub(Odometry, T.ODOM_SLAVE, self._on_odom_s, qos_for(T.ODOM_SLAVE), raw=True)
+            sub(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD), raw=True)
             # Counting the monitor's output lets the clock end only once the monitor has caught up.
             self.sync_count = 0
-            self.node.create_subscription(Float64MultiArray, T.SYNC_E1, self._on_sync, qos_for(T.SYNC_E1))
+            sub(Float64MultiArray, T.SYNC_E1, self._on_sync, qos_for(T.SYNC_E1), raw=True)
             self.drain_deadline: float | None = None
             # A wall timer only for the end/stall checks (cheap, 20 Hz).
             self.node.create_timer(0.05, self._on_lockstep_timer)
@@ -114,30 +116,27 @@ class ClockNode:
 
     def _publish(self, k: int) -> None:
         self.k = k
-        self.msg.clock = ns_to_stamp(k * self.dt_ns)
-        self.pub.publish(self.msg)
+        self.pub.publish(cdr.encode_clock(k * self.dt_ns))
         self.stats.published[T.CLOCK] += 1
         self._last_progress = time.monotonic()
 
     # -- lockstep ------------------------------------------------------------------------------
 
-    def _mark(self, topic: str, stamp: Any) -> None:
+    def _mark(self, topic: str, data: bytes) -> None:
         self.stats.received[topic] += 1
-        ns = stamp_to_ns(stamp)
-        if ns > self.seen[topic]:
-            self.seen[topic] = ns
+        self.seen[topic] = max(self.seen[topic], cdr.stamp_ns(data))
         self._try_advance()
 
-    def _on_odom_m(self, msg: Odometry) -> None:
-        self._mark(T.ODOM_MASTER, msg.header.stamp)
+    def _on_odom_m(self, data: bytes) -> None:
+        self._mark(T.ODOM_MASTER, data)
 
-    def _on_odom_s(self, msg: Odometry) -> None:
-        self._mark(T.ODOM_SLAVE, msg.header.stamp)
+    def _on_odom_s(self, data: bytes) -> None:
+        self._mark(T.ODOM_SLAVE, data)
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
-        self._mark(T.WRENCH_CMD, msg.header.stamp)
+    def _on_wrench(self, data: bytes) -> None:
+        self._mark(T.WRENCH_CMD, data)
 
-    def _on_sync(self, msg: Float64MultiArray) -> None:
+    def _on_sync(self, data: bytes) -> None:
         self.stats.received[T.SYNC_E1] += 1
         self.sync_count += 1
 
@@ -161,7 +160,7 @@ class ClockNode:
         if not monitor_up or self.sync_count >= self.k + 1 or time.monotonic() > self.drain_deadline:
             self.stats.extra["steps"] = self.k
             if self.exit_at_end:
-                raise Finished(0)
+                self.finished = 0
 
     def _on_lockstep_timer(self) -> None:
         if self.done:
@@ -179,7 +178,7 @@ class ClockNode:
                 file=sys.stderr,
                 flush=True,
             )
-            raise Finished(1)
+            self.finished = 1
 
     # -- realtime ------------------------------------------------------------------------------
 
@@ -207,7 +206,7 @@ class ClockNode:
     def _on_realtime_timer(self) -> None:
         if self.done and self.exit_at_end:
             self.stats.extra["steps"] = self.k
-            raise Finished(0)
+            self.finished = 0
 
     def close(self) -> None:
         """Stop the realtime thread before the node goes away."""

@@ -38,16 +38,16 @@ from auv_sync_ros.core import Scenario, make_controller
 from auv_sync_ros.errors import AuvSyncError
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
     NS_PER_S,
     YawUnwrapper,
     ns_to_stamp,
     odometry_problem,
-    odometry_to_state,
+    pose_twist_to_state,
     seconds_to_ns,
-    stamp_to_ns,
     status_layout,
-    wrench_to_msg,
+    wrench_to_force_torque,
 )
 from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
@@ -90,16 +90,16 @@ class ControllerNode:
         self._next_diag_ns = 0
         self.last_result: Any = None
 
-        self.wrench_msg = WrenchStamped()
-        self.status_msg = Float64MultiArray()
-        self.status_msg.layout.dim = status_layout(len(self.state.weights))
+        # Hot path in raw CDR (ros.cdr): message objects cost more than the control law.
+        self.wrench_enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
+        self.status_enc = cdr.Float64ArrayEncoder(status_layout(len(self.state.weights)))
         self.wrench_pub = self.node.create_publisher(WrenchStamped, T.WRENCH_CMD, qos_for(T.WRENCH_CMD))
         self.status_pub = self.node.create_publisher(
             Float64MultiArray, T.CONTROLLER_STATUS, qos_for(T.CONTROLLER_STATUS)
         )
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
-        self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER))
-        self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE))
+        self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER), raw=True)
+        self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE), raw=True)
         rate = float(self.values["watchdog_rate"])
         self.node.create_timer(1.0 / rate, self._watchdog, clock=self.node.get_clock())
 
@@ -131,24 +131,25 @@ class ControllerNode:
 
     # -- states --------------------------------------------------------------------------------
 
-    def _on_master(self, msg: Odometry) -> None:
-        self._on_state(T.ODOM_MASTER, msg)
+    def _on_master(self, data: bytes) -> None:
+        self._on_state(T.ODOM_MASTER, data)
 
-    def _on_slave(self, msg: Odometry) -> None:
-        self._on_state(T.ODOM_SLAVE, msg)
+    def _on_slave(self, data: bytes) -> None:
+        self._on_state(T.ODOM_SLAVE, data)
 
-    def _on_state(self, topic: str, msg: Odometry) -> None:
+    def _on_state(self, topic: str, data: bytes) -> None:
         self.stats.received[topic] += 1
-        problem = odometry_problem(msg)
+        ns, pose, twist = cdr.decode_odometry(data)
+        problem = odometry_problem(pose, twist)
         if problem is not None:
             self.stats.rejected[topic] += 1
-            self.node.get_logger().warning(f"refused {topic} stamped {stamp_to_ns(msg.header.stamp) * 1e-9:.3f} s: "
-                                           f"{problem}", throttle_duration_sec=1.0)  # fmt: skip
+            self.node.get_logger().warning(
+                f"refused {topic} stamped {ns * 1e-9:.3f} s: {problem}", throttle_duration_sec=1.0
+            )
             return
-        ns = stamp_to_ns(msg.header.stamp)
         if ns <= self.last_step_ns:
             return  # a repeat or an old sample: already used
-        x = odometry_to_state(msg, self.unwrap[topic])
+        x = pose_twist_to_state(pose, twist, self.unwrap[topic])
         if ns > self.latest_ns[topic]:
             self.latest_ns[topic] = ns
         mine = self.pending[topic]
@@ -183,14 +184,12 @@ class ControllerNode:
         self.state = res.state
         self.last_step_ns = ns
         self.last_result = res
-        stamp = ns_to_stamp(ns)
-        self.wrench_pub.publish(wrench_to_msg(self.wrench_msg, res.wrench, stamp, T.FRAME_SLAVE))
+        self.wrench_pub.publish(self.wrench_enc.encode(ns, wrench_to_force_torque(res.wrench)))
         self.stats.published[T.WRENCH_CMD] += 1
-        self.status_msg.data = [
+        self.status_pub.publish(self.status_enc.encode([
             t, *res.s, *res.rho, *res.S, *res.tau, *res.wrench, res.cost, res.critic, res.hjb,
             float(res.guard), float(res.saturated), float(adapt), *self.state.weights,
-        ]  # fmt: skip
-        self.status_pub.publish(self.status_msg)
+        ]))  # fmt: skip
         self.stats.published[T.CONTROLLER_STATUS] += 1
         if ns >= self._next_diag_ns:
             self._diagnose(ns)
@@ -218,7 +217,7 @@ class ControllerNode:
         self.stale = True
         self.stale_reason = reason
         self.adapt_ok = False
-        self.wrench_pub.publish(wrench_to_msg(self.wrench_msg, ZERO5, ns_to_stamp(now), T.FRAME_SLAVE))
+        self.wrench_pub.publish(self.wrench_enc.encode(now, wrench_to_force_torque(ZERO5)))
         self.stats.published[T.WRENCH_CMD] += 1
         # ERROR at once on the transition, then at the normal 1 Hz.
         self._diagnose(now, force=became_stale)

@@ -42,15 +42,15 @@ from auv_sync_ros.core.performance import rho
 from auv_sync_ros.errors import ParameterError
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
+    DOF_LAYOUT,
     NS_PER_S,
     YawUnwrapper,
-    dof_layout,
-    msg_to_wrench,
+    force_torque_to_wrench,
     ns_to_stamp,
     odometry_problem,
-    odometry_to_state,
-    stamp_to_ns,
+    pose_twist_to_state,
 )
 from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
@@ -103,48 +103,46 @@ class MonitorNode:
         self.saturated_in_period = 0
         self.disagreement = 0.0
         self.ref_ns: int | None = None
-        self.status_index: dict[str, tuple[int, int]] | None = None
         # Receive times (monotonic ns) for the timing statistics.
         self.state_rx: dict[int, int] = {}
         self.cmd_rx_last: int | None = None
         self.periods: list[int] = []
         self.latencies: list[int] = []
 
-        self.msgs = {topic: Float64MultiArray() for topic in (T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO)}
-        for m in self.msgs.values():
-            m.layout.dim = dof_layout()
+        # Hot path in raw CDR (ros.cdr), as in the controller.
+        self.sync_enc = cdr.Float64ArrayEncoder(DOF_LAYOUT)
         self.pubs = {
-            topic: self.node.create_publisher(Float64MultiArray, topic, qos_for(topic)) for topic in self.msgs
+            topic: self.node.create_publisher(Float64MultiArray, topic, qos_for(topic))
+            for topic in (T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO)
         }
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
-        self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER))
-        self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE))
-        self.node.create_subscription(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD))
-        self.node.create_subscription(
-            Float64MultiArray, T.CONTROLLER_STATUS, self._on_status, qos_for(T.CONTROLLER_STATUS)
-        )
+        sub = self.node.create_subscription
+        sub(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER), raw=True)
+        sub(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE), raw=True)
+        sub(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD), raw=True)
+        sub(Float64MultiArray, T.CONTROLLER_STATUS, self._on_status, qos_for(T.CONTROLLER_STATUS), raw=True)
         self.node.create_timer(v["diagnostics_period"], self._diagnose, clock=self.node.get_clock())
 
     # -- states --------------------------------------------------------------------------------
 
-    def _on_master(self, msg: Odometry) -> None:
-        self._on_state(T.ODOM_MASTER, msg)
+    def _on_master(self, data: bytes) -> None:
+        self._on_state(T.ODOM_MASTER, data)
 
-    def _on_slave(self, msg: Odometry) -> None:
-        self._on_state(T.ODOM_SLAVE, msg)
+    def _on_slave(self, data: bytes) -> None:
+        self._on_state(T.ODOM_SLAVE, data)
 
-    def _on_state(self, topic: str, msg: Odometry) -> None:
+    def _on_state(self, topic: str, data: bytes) -> None:
         rx = time.monotonic_ns()
         self.stats.received[topic] += 1
-        if odometry_problem(msg) is not None:
+        ns, pose, twist = cdr.decode_odometry(data)
+        if odometry_problem(pose, twist) is not None:
             self.stats.rejected[topic] += 1
             return
-        ns = stamp_to_ns(msg.header.stamp)
         self.last_ns[topic] = max(self.last_ns[topic], ns)
         if ns <= self.last_pair_ns:
             return
         mine = self.pending[topic]
-        mine[ns] = odometry_to_state(msg, self.unwrap[topic])
+        mine[ns] = pose_twist_to_state(pose, twist, self.unwrap[topic])
         other = self.pending[T.ODOM_SLAVE if topic == T.ODOM_MASTER else T.ODOM_MASTER]
         if ns in other:
             xm = self.pending[T.ODOM_MASTER][ns]
@@ -173,18 +171,17 @@ class MonitorNode:
         self.s_by_ns[ns] = tuple(s)
         if len(self.s_by_ns) > 256:
             del self.s_by_ns[min(self.s_by_ns)]
-        for topic, data in ((T.SYNC_E1, e1), (T.SYNC_E2, e2), (T.SYNC_S, s), (T.SYNC_RHO, r)):
-            m = self.msgs[topic]
-            m.data = data
-            self.pubs[topic].publish(m)
+        enc = self.sync_enc.encode
+        for topic, values in ((T.SYNC_E1, e1), (T.SYNC_E2, e2), (T.SYNC_S, s), (T.SYNC_RHO, r)):
+            self.pubs[topic].publish(enc(values))
             self.stats.published[topic] += 1
 
     # -- controller outputs --------------------------------------------------------------------
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
+    def _on_wrench(self, data: bytes) -> None:
         rx = time.monotonic_ns()
         self.stats.received[T.WRENCH_CMD] += 1
-        ns = stamp_to_ns(msg.header.stamp)
+        ns, ft = cdr.decode_wrench(data)
         self.last_ns[T.WRENCH_CMD] = max(self.last_ns[T.WRENCH_CMD], ns)
         if self.cmd_rx_last is not None:
             self.periods.append(rx - self.cmd_rx_last)
@@ -194,24 +191,23 @@ class MonitorNode:
             self.latencies.append(rx - t_state)
         if len(self.state_rx) > 256:
             del self.state_rx[min(self.state_rx)]
-        w = msg_to_wrench(msg)
+        w = force_torque_to_wrench(ft)
         if any(abs(w[i]) >= self.limit[i] * (1.0 - 1e-9) for i in range(5)):
             self.saturated_in_period += 1
 
-    def _on_status(self, msg: Float64MultiArray) -> None:
+    def _on_status(self, raw: bytes) -> None:
         self.stats.received[T.CONTROLLER_STATUS] += 1
-        if self.status_index is None:
-            self.status_index = {d.label: (d.stride, d.size) for d in msg.layout.dim}
-        data = msg.data
-        i_t = self.status_index.get("t")
-        i_s = self.status_index.get("s")
-        if i_t is None or i_s is None:
+        dims, data = cdr.decode_float64_array(raw)
+        index = {label: offset for label, _, offset in dims}
+        i_t = index.get("t")
+        i_s = index.get("s")
+        if i_t is None or i_s is None or len(data) < i_s + 5:
             return
-        ns = round(float(data[i_t[0]]) * NS_PER_S)
+        ns = round(float(data[i_t]) * NS_PER_S)
         self.last_ns[T.CONTROLLER_STATUS] = max(self.last_ns[T.CONTROLLER_STATUS], ns)
         mine = self.s_by_ns.get(ns)
         if mine is not None:
-            theirs = data[i_s[0] : i_s[0] + 5]
+            theirs = data[i_s : i_s + 5]
             d = max(abs(float(a) - b) for a, b in zip(theirs, mine, strict=True))
             self.disagreement = max(self.disagreement, d)
 

@@ -33,16 +33,16 @@ from auv_sync_ros.core import Scenario, body_rhs, check_state, rk4_step
 from auv_sync_ros.errors import ModelError
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
-    msg_to_wrench,
+    force_torque_to_wrench,
     ns_to_stamp,
     seconds_to_ns,
-    stamp_to_ns,
-    state_to_odometry,
+    state_to_pose_twist,
     wrench_problem,
 )
 from auv_sync_ros.ros.qos import qos_for
-from auv_sync_ros.ros.runtime import Finished, Stats, default_sim_time, run_node
+from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
 NODE_NAME = "plant"
 ROLE_SPEC = P.Spec("role", "master", "which vehicle: master (AUV-M, fixed input) or slave (AUV-S, commanded)",
@@ -86,28 +86,32 @@ class PlantNode:
         self.rejected = 0
         self.last_reject = ""
         self._next_diag_ns = 0
+        self.finished: int | None = None  # 1 once the vehicle left the model's domain
 
-        self.msg = Odometry()
+        self.encoder = cdr.OdometryEncoder(T.FRAME_WORLD, self.frame)
         self.pub = self.node.create_publisher(Odometry, self.topic, qos_for(self.topic))
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
-        self.node.create_subscription(Clock, T.CLOCK, self._on_clock, qos_for(T.CLOCK))
+        # Raw subscriptions and publications (ros.cdr): message objects cost more than the physics.
+        self.node.create_subscription(Clock, T.CLOCK, self._on_clock, qos_for(T.CLOCK), raw=True)
         if not self.master:
-            self.node.create_subscription(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD))
+            self.node.create_subscription(
+                WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD), raw=True
+            )
 
     # -- inputs --------------------------------------------------------------------------------
 
-    def _on_clock(self, msg: Clock) -> None:
+    def _on_clock(self, data: bytes) -> None:
         self.stats.received[T.CLOCK] += 1
-        ns = stamp_to_ns(msg.clock)
+        ns = cdr.stamp_ns(data)
         if ns > self.clock_ns:
             self.clock_ns = ns
         self._progress()
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
+    def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
-        w = msg_to_wrench(msg)
+        ns, ft = cdr.decode_wrench(data)
+        w = force_torque_to_wrench(ft)
         problem = wrench_problem(w, self.limit)
-        ns = stamp_to_ns(msg.header.stamp)
         if problem is not None:
             self.rejected += 1
             self.stats.rejected[T.WRENCH_CMD] += 1
@@ -134,13 +138,12 @@ class PlantNode:
         return self.clock_ns >= t_k + self.dt_ns
 
     def _progress(self) -> None:
-        while True:
+        while self.finished is None:
             t_k = self.k * self.dt_ns
             if self.published_k < self.k:
                 if self.clock_ns < t_k:
                     return
-                state_to_odometry(self.msg, self.x, ns_to_stamp(t_k), T.FRAME_WORLD, self.frame)
-                self.pub.publish(self.msg)
+                self.pub.publish(self.encoder.encode(t_k, *state_to_pose_twist(self.x)))
                 self.stats.published[self.topic] += 1
                 self.published_k = self.k
                 if t_k >= self._next_diag_ns:
@@ -149,12 +152,14 @@ class PlantNode:
                 if not self._can_integrate():
                     return
                 self.next_x = self._integrate(self.k * self.dt)
+                if self.next_x is None:
+                    return
             if self.clock_ns < t_k + self.dt_ns:
                 return
             self.x, self.next_x = self.next_x, None
             self.k += 1
 
-    def _integrate(self, t: float) -> tuple[float, ...]:
+    def _integrate(self, t: float) -> tuple[float, ...] | None:
         x = self.x
         for j in range(self.sub):
             x = rk4_step(body_rhs, t + j * self.h, x, self.u, self.h, self.params)
@@ -163,7 +168,8 @@ class PlantNode:
                 check_state(x, f"{self.role} state at t = {t + self.dt:.2f} s")
             except ModelError as exc:
                 print(f"{self.node.get_name()}: error: {exc}", file=sys.stderr, flush=True)
-                raise Finished(1) from None
+                self.finished = 1
+                return None
         return x
 
     # -- diagnostics ---------------------------------------------------------------------------

@@ -16,9 +16,8 @@ import math
 from collections.abc import Sequence
 
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
 NS_PER_S = 1_000_000_000
 TWO_PI = 2.0 * math.pi
@@ -82,47 +81,44 @@ class YawUnwrapper:
         self._last = initial
 
 
-def state_to_odometry(
-    msg: Odometry, x: Sequence[float], stamp: TimeMsg, frame_id: str, child_frame_id: str
-) -> Odometry:
-    """Fill ``msg`` in place from the 10-state ``x = (x, y, z, theta, psi, u, v, w, q, r)`` and return it.
+def state_to_pose_twist(x: Sequence[float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Odometry pose (position, quaternion x, y, z, w) and twist (linear, angular) of a 10-state.
 
-    Covariances stay zero: the simulated state is exact.
+    Roll and p are zero (5-DOF model); covariances are left zero by the encoders: the state is exact.
     """
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.child_frame_id = child_frame_id
-    pose = msg.pose.pose
-    pose.position.x = float(x[0])
-    pose.position.y = float(x[1])
-    pose.position.z = float(x[2])
     qx, qy, qz, qw = attitude_to_quaternion(float(x[3]), float(x[4]))
-    o = pose.orientation
-    o.x, o.y, o.z, o.w = qx, qy, qz, qw
-    tw = msg.twist.twist
-    tw.linear.x = float(x[5])
-    tw.linear.y = float(x[6])
-    tw.linear.z = float(x[7])
-    tw.angular.x = 0.0
-    tw.angular.y = float(x[8])
-    tw.angular.z = float(x[9])
-    return msg
+    return (
+        (float(x[0]), float(x[1]), float(x[2]), qx, qy, qz, qw),
+        (float(x[5]), float(x[6]), float(x[7]), 0.0, float(x[8]), float(x[9])),
+    )
+
+
+def pose_twist_to_state(
+    pose: Sequence[float], twist: Sequence[float], unwrap: YawUnwrapper | None = None
+) -> tuple[float, ...]:
+    """10-state ``(x, y, z, theta, psi, u, v, w, q, r)`` from Odometry pose/twist values; psi unwrapped.
+
+    Roll and p are dropped. Call :func:`odometry_problem` first: nothing here rejects NaN.
+    """
+    _, theta, psi = quaternion_to_attitude(pose[3], pose[4], pose[5], pose[6])
+    if unwrap is not None:
+        psi = unwrap(psi)
+    return (pose[0], pose[1], pose[2], theta, psi, twist[0], twist[1], twist[2], twist[4], twist[5])
+
+
+def odometry_values(msg: Odometry) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Pose and twist values of an Odometry message, in the order of :func:`state_to_pose_twist`."""
+    p = msg.pose.pose.position
+    o = msg.pose.pose.orientation
+    tl = msg.twist.twist.linear
+    ta = msg.twist.twist.angular
+    return (p.x, p.y, p.z, o.x, o.y, o.z, o.w), (tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
 
 
 def odometry_to_state(msg: Odometry, unwrap: YawUnwrapper | None = None) -> tuple[float, ...]:
-    """10-state ``(x, y, z, theta, psi, u, v, w, q, r)`` from an Odometry; psi unwrapped by ``unwrap``.
-
-    Roll and the angular rate p are dropped (the 5-DOF model has none). Call
-    :func:`state_is_plausible` before trusting the result: nothing here rejects NaN.
-    """
-    p = msg.pose.pose.position
-    o = msg.pose.pose.orientation
-    _, theta, psi = quaternion_to_attitude(o.x, o.y, o.z, o.w)
-    if unwrap is not None:
-        psi = unwrap(psi)
-    tl = msg.twist.twist.linear
-    ta = msg.twist.twist.angular
-    return (p.x, p.y, p.z, theta, psi, tl.x, tl.y, tl.z, ta.y, ta.z)
+    """10-state from an Odometry message (see :func:`pose_twist_to_state`)."""
+    pose, twist = odometry_values(msg)
+    return pose_twist_to_state(pose, twist, unwrap)
 
 
 MAX_POSITION = 1.0e6
@@ -133,44 +129,32 @@ MAX_THETA = math.radians(85.0)
 """|theta| (rad) at or above which a state is refused: the model's R is singular at 90 deg."""
 
 
-def odometry_problem(msg: Odometry) -> str | None:
-    """Why the Odometry cannot be used as a state (NaN/Inf, |theta| too large, absurd values), or None."""
-    p = msg.pose.pose.position
-    o = msg.pose.pose.orientation
-    tl = msg.twist.twist.linear
-    ta = msg.twist.twist.angular
-    values = (p.x, p.y, p.z, o.x, o.y, o.z, o.w, tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
-    if not all(math.isfinite(v) for v in values):
+def odometry_problem(pose: Sequence[float], twist: Sequence[float]) -> str | None:
+    """Why Odometry pose/twist values cannot be a state (NaN/Inf, |theta| too large, absurd), or None."""
+    if not all(math.isfinite(v) for v in pose) or not all(math.isfinite(v) for v in twist):
         return "non-finite value"
-    n2 = o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w
+    qx, qy, qz, qw = pose[3], pose[4], pose[5], pose[6]
+    n2 = qx * qx + qy * qy + qz * qz + qw * qw
     if abs(n2 - 1.0) > 1e-6:
         return f"quaternion not unit (|q|^2 = {n2:.6g})"
-    if max(abs(p.x), abs(p.y), abs(p.z)) > MAX_POSITION:
+    if max(abs(pose[0]), abs(pose[1]), abs(pose[2])) > MAX_POSITION:
         return f"position beyond {MAX_POSITION:g} m"
-    if max(abs(tl.x), abs(tl.y), abs(tl.z), abs(ta.x), abs(ta.y), abs(ta.z)) > MAX_SPEED:
+    if max(abs(v) for v in twist) > MAX_SPEED:
         return f"velocity beyond {MAX_SPEED:g}"
-    _, theta, _ = quaternion_to_attitude(o.x, o.y, o.z, o.w)
+    _, theta, _ = quaternion_to_attitude(qx, qy, qz, qw)
     if abs(theta) >= MAX_THETA:
         return f"|theta| = {math.degrees(abs(theta)):.1f} deg >= {math.degrees(MAX_THETA):.0f} deg"
     return None
 
 
-def wrench_to_msg(msg: WrenchStamped, wrench: Sequence[float], stamp: TimeMsg, frame_id: str) -> WrenchStamped:
-    """Fill ``msg`` from the body wrench ``[X, Y, Z, M, N]`` (N, N·m); torque x (roll) is 0."""
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    f = msg.wrench.force
-    f.x, f.y, f.z = float(wrench[0]), float(wrench[1]), float(wrench[2])
-    tq = msg.wrench.torque
-    tq.x, tq.y, tq.z = 0.0, float(wrench[3]), float(wrench[4])
-    return msg
+def wrench_to_force_torque(wrench: Sequence[float]) -> tuple[float, ...]:
+    """WrenchStamped force x, y, z and torque x, y, z of the body wrench ``[X, Y, Z, M, N]``; torque x = 0."""
+    return (float(wrench[0]), float(wrench[1]), float(wrench[2]), 0.0, float(wrench[3]), float(wrench[4]))
 
 
-def msg_to_wrench(msg: WrenchStamped) -> tuple[float, float, float, float, float]:
-    """Body wrench ``[X, Y, Z, M, N]`` from a WrenchStamped (torque x ignored)."""
-    f = msg.wrench.force
-    tq = msg.wrench.torque
-    return (f.x, f.y, f.z, tq.y, tq.z)
+def force_torque_to_wrench(ft: Sequence[float]) -> tuple[float, float, float, float, float]:
+    """Body wrench ``[X, Y, Z, M, N]`` from WrenchStamped force/torque values (torque x ignored)."""
+    return (ft[0], ft[1], ft[2], ft[4], ft[5])
 
 
 def wrench_problem(wrench: Sequence[float], limit: Sequence[float]) -> str | None:
@@ -187,7 +171,8 @@ def wrench_problem(wrench: Sequence[float], limit: Sequence[float]) -> str | Non
 
 # Controller status: one Float64MultiArray whose layout has one dimension per field, in this order.
 # label = field name, size = number of values, stride = offset of the field in data (so a reader can
-# slice by label without knowing the order).
+# slice by label without knowing the order). This is a labelled record, not a multi-dimensional
+# array: ``stride`` does not have its MultiArrayLayout meaning here.
 STATUS_FIELDS_FIXED: tuple[tuple[str, int], ...] = (
     ("t", 1),  # stamp of the states used (s)
     ("s", 5),
@@ -204,12 +189,12 @@ STATUS_FIELDS_FIXED: tuple[tuple[str, int], ...] = (
 )
 
 
-def status_layout(n_weights: int) -> list[MultiArrayDimension]:
-    """Layout dimensions of the controller status, ``weights`` (n_weights values) last."""
+def status_layout(n_weights: int) -> list[tuple[str, int, int]]:
+    """Layout dimensions ``(label, size, offset)`` of the controller status, ``weights`` last."""
     dims = []
     offset = 0
     for label, size in (*STATUS_FIELDS_FIXED, ("weights", n_weights)):
-        dims.append(MultiArrayDimension(label=label, size=size, stride=offset))
+        dims.append((label, size, offset))
         offset += size
     return dims
 
@@ -227,6 +212,5 @@ DOF_LABEL = "dof_x_y_z_theta_psi"
 """Layout label of the 5-DOF vectors on ``/sync/*``."""
 
 
-def dof_layout() -> list[MultiArrayDimension]:
-    """Layout of a plain 5-DOF vector (``/sync/e1`` etc.): one dimension of size 5."""
-    return [MultiArrayDimension(label=DOF_LABEL, size=5, stride=5)]
+DOF_LAYOUT: tuple[tuple[str, int, int], ...] = ((DOF_LABEL, 5, 5),)
+"""Layout of a plain 5-DOF vector (``/sync/e1`` etc.): one dimension of size 5."""

@@ -422,5 +422,5 @@ def nest(values: dict[str, Any]) -> dict[str, Any]:
 def params_document(values: dict[str, Any], use_sim_time: bool = True) -> dict[str, Any]:
     """A ROS 2 parameters file body: ``{"/**": {"ros__parameters": ...}}`` (matches any node name)."""
     body = nest(values)
-    body["use_sim_time"] = use_sim_time
+    body.setdefault("use_sim_time", use_sim_time)
     return {"/**": {"ros__parameters": body}}

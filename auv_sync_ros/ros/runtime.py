@@ -4,23 +4,26 @@
 * Ctrl-C (``KeyboardInterrupt``) or an external shutdown: exit 0, as in ros2/examples.
 * At shutdown every node prints ``auv_sync_ros.stats {json}`` (ARCHITECTURE.md) to stdout.
 
-Executor: ``SingleThreadedExecutor``. ``rclpy.experimental.EventsExecutor`` of the PyPI Jazzy wheels
-(rclpy 7.1.6) never dispatches timers or subscriptions here (measured: a 10 ms timer and a
-self-subscription both hang with the process at 100 % CPU), so it is not used.
+Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (see :func:`make_executor`).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 import sys
 from collections import Counter
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from types import FrameType
+
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError
 
@@ -61,34 +64,36 @@ def default_sim_time(node: Node) -> None:
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
 
 
-class Finished(Exception):
-    """Raised inside a callback by a node that is done (the clock at the end of the mission)."""
-
-    def __init__(self, code: int = 0) -> None:
-        super().__init__(code)
-        self.code = code
-
-
 def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node with ``factory()``, spin until shutdown, print stats; return the exit code.
+    """Init rclpy, build the node with ``factory()``, spin until stopped, print stats; return the exit code.
 
     ``factory`` returns an object with ``node`` (rclpy Node) and ``stats`` (:class:`Stats`)
-    attributes, and optionally ``close()``.
+    attributes, and optionally ``finished`` (an exit code once the node is done by itself, else
+    None) and ``close()``. SIGINT and SIGTERM only set a flag (our own handlers, not rclpy's): an
+    exception raised inside a callback would be logged by the executor as FATAL with a traceback.
     """
     args = list(sys.argv if argv is None else argv)
-    rclpy.init(args=args)
+    stop: list[int] = []
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stop.append(signum)
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     obj = None
     code = 0
     try:
         obj = factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(obj.node)
         try:
-            executor.spin()
+            while not stop and getattr(obj, "finished", None) is None and rclpy.ok():
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
         finally:
             executor.shutdown(timeout_sec=0.5)
-    except Finished as fin:
-        code = fin.code
+        finished = getattr(obj, "finished", None)
+        code = int(finished) if finished is not None and not stop else 0
     except AuvSyncError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
         code = EXIT_USAGE
@@ -104,3 +109,22 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
         if rclpy.ok():
             rclpy.shutdown()
     return code
+
+
+SPIN_TIMEOUT_S = 0.1
+"""Longest a node waits in the executor before it looks at its stop flags (s)."""
+
+
+def make_executor() -> Executor:
+    """The executor every node spins (``AUV_SYNC_EXECUTOR=single`` selects the classic one).
+
+    ``EventsExecutor`` is used through ``spin_once`` in a loop: measured on this machine, a
+    publish/subscribe round trip costs 28 us with it against 350 us with ``SingleThreadedExecutor``
+    (which rebuilds its wait set in Python on every spin), but its ``spin()`` never dispatches
+    anything in the PyPI Jazzy build (rclpy 7.1.6).
+    """
+    if os.environ.get("AUV_SYNC_EXECUTOR", "events") == "single":
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor()
