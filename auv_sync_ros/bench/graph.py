@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.bench.procs import Probe, peak_rss_mib
+from auv_sync_ros.bench.procs import Probe, cpu_seconds, peak_rss_mib
 from auv_sync_ros.bench.results import Figure, figure, not_available, spread
 from auv_sync_ros.bench.timing import (
     command_period_jitter_ms,
@@ -130,6 +131,9 @@ class _Run:
         from auv_sync_ros.launch.graph import Graph
 
         self.peaks: dict[str, float] = {}
+        # (wall s, CPU s) per node at the unpause and at the latest sample: CPU use during the mission.
+        self.cpu_first: dict[str, tuple[float, float]] = {}
+        self.cpu_last: dict[str, tuple[float, float]] = {}
         self.graph = Graph(sc, duration=duration, mode=mode, domain_id=domain_id, record_dir=record_dir,
                            progress=lambda _p: self.sample_rss())
 
@@ -140,6 +144,19 @@ class _Run:
                 v = peak_rss_mib(n.proc.pid)
                 if v is not None:
                     self.peaks[name] = max(v, self.peaks.get(name, 0.0))
+                c = cpu_seconds(n.proc.pid)
+                if c is not None:
+                    self.cpu_first.setdefault(name, (time.monotonic(), c))
+                    self.cpu_last[name] = (time.monotonic(), c)
+
+    def cpu_cores(self) -> dict[str, float]:
+        """Mean CPU use of each node during the mission (cores: 1.0 = one core busy all the time)."""
+        out = {}
+        for name, (t1, c1) in self.cpu_last.items():
+            t0, c0 = self.cpu_first[name]
+            if t1 - t0 > 0.5:
+                out[name] = round((c1 - c0) / (t1 - t0), 3)
+        return out
 
     def run(self, timeout: float) -> tuple[dict[str, Any], float]:
         """Start, probe, unpause, wait for the end; returns (probe recording, start-up s)."""
@@ -169,6 +186,7 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
     runs: list[tuple[float, float, float, int]] = []
     stages: list[dict[str, float]] = []
     delivery: list[float] = []
+    cores: list[dict[str, float]] = []
     for i in range(budget.lockstep_runs):
         log(f"lockstep graph: {mission:.0f}-s mission, run {i + 1}/{budget.lockstep_runs}")
         r = _Run(sc, "lockstep", mission, domain_id, None)
@@ -179,6 +197,7 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
         if wall <= 0.0:
             return _lockstep_na(f"the probe saw {n} commands: the mission did not run")
         runs.append((sim, wall, startup, n))
+        cores.append(r.cpu_cores())
         stages.append(lockstep_stages_ms(rec, sc.dt))
         delivery.append(_delivery_ms(rec))
     figs = lockstep_figures(runs, mission)
@@ -187,6 +206,8 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
         f["conditions"]["median_hop_ms"] = hop
         f["conditions"]["dds_delivery_ms"] = round(float(np.median(delivery)), 3)
         f["conditions"]["recorder"] = "off"
+        f["conditions"]["cpu_cores_by_node"] = cores[-1]
+        f["conditions"]["cpu_cores_total"] = round(sum(cores[-1].values()), 2)
     # Start-up is launch to every endpoint connected, not first command: relabel its statistic.
     figs[2]["label"] = "start-up (launch to graph connected)"
     return figs
@@ -206,7 +227,8 @@ def realtime_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
     _, _, n = mission_span(rec)
     cond = {"length_s": length, "rtf": 1.0, "recorder": "on", "commands": n,
             "expected_commands": round(length / sc.dt) + 1, "dds_delivery_ms": round(_delivery_ms(rec), 3),
-            "timestamps": "DDS source timestamps of the writers (system clock)"}
+            "timestamps": "DDS source timestamps of the writers (system clock)",
+            "cpu_cores_by_node": r.cpu_cores(), "cpu_cores_total": round(sum(r.cpu_cores().values()), 2)}
     return realtime_figures(jit, lat, cond)
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import signal
+import struct
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -24,9 +25,15 @@ from typing import Any
 READY = "auv_sync_ros.bench.probe ready"
 
 
-def _stamp_ns(msg: Any) -> int:
-    st = msg.clock if hasattr(msg, "clock") else msg.header.stamp
-    return int(st.sec) * 1_000_000_000 + int(st.nanosec)
+def stamp_ns(data: bytes) -> int:
+    """The stamp of a serialized message whose first field is a ``builtin_interfaces/Time``.
+
+    True of every probed type: ``std_msgs/Header`` leads Odometry and WrenchStamped, and
+    ``rosgraph_msgs/Clock`` is a Time. CDR: a 4-byte encapsulation header (byte 1 odd = little
+    endian), then ``int32 sec, uint32 nanosec``.
+    """
+    sec, nsec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
+    return int(sec) * 1_000_000_000 + int(nsec)
 
 
 def _msg_class(type_name: str) -> Any:
@@ -37,19 +44,9 @@ def _msg_class(type_name: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
-def _recorder(rec: dict[str, list[int]]) -> Callable[[Any, Any], None]:
-    """A two-argument callback, so rclpy passes the MessageInfo with each message."""
-
-    def cb(msg: Any, info: Any) -> None:
-        rec["stamp_ns"].append(_stamp_ns(msg))
-        rec["source_ns"].append(int(info["source_timestamp"]))
-        rec["received_ns"].append(int(info["received_timestamp"]))
-
-    return cb
-
-
 def run(topics: Sequence[str], out: Path) -> int:
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from auv_sync_ros.ros import topics as topic_table
@@ -64,25 +61,59 @@ def run(topics: Sequence[str], out: Path) -> int:
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("bench_probe")
+    node = rclpy.create_node("bench_probe", start_parameter_services=False)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     data: dict[str, dict[str, list[int]]] = {}
+    subs = []
     for t in topics:
         rec: dict[str, list[int]] = {"stamp_ns": [], "source_ns": [], "received_ns": []}
         data[t] = rec
-
-        # rclpy passes MessageInfo to a two-argument callback, although its annotation says one.
-        node.create_subscription(
-            _msg_class(topic_table.TOPIC_TYPES[t]), t, _recorder(rec), qos_for(t)  # type: ignore[arg-type]
+        cb = _recorder(rec)
+        # raw: no deserialization, the stamp is read from the CDR bytes; the probe must cost the
+        # measured graph as little CPU as possible.
+        sub = node.create_subscription(
+            _msg_class(topic_table.TOPIC_TYPES[t]), t, cb, qos_for(t), raw=True  # type: ignore[arg-type]
         )
+        subs.append((sub, cb))
     print(READY, flush=True)
     try:
         while not stop:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            n = _take_all(subs)
+            executor.spin_once(timeout_sec=0.0 if n else 0.05)
+        _take_all(subs)
     finally:
+        executor.shutdown(timeout_sec=0.5)
         node.destroy_node()
         rclpy.try_shutdown()
     out.write_text(json.dumps(data))
     return 0
+
+
+def _recorder(rec: dict[str, list[int]]) -> Callable[[bytes, Any], None]:
+    """A two-argument callback, so rclpy passes the MessageInfo with each message."""
+
+    def cb(msg: bytes, info: Any) -> None:
+        rec["stamp_ns"].append(stamp_ns(msg))
+        rec["source_ns"].append(int(info["source_timestamp"]))
+        rec["received_ns"].append(int(info["received_timestamp"]))
+
+    return cb
+
+
+def _take_all(subs: Sequence[tuple[Any, Callable[[bytes, Any], None]]], limit: int = 2000) -> int:
+    """Take every waiting message straight from the subscriptions (the executor costs tens of µs
+    per message; taking in a loop keeps up with a lockstep graph at full speed)."""
+    n = 0
+    for sub, cb in subs:
+        with sub.handle:
+            for _ in range(limit):
+                got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    break
+                cb(got[0], got[1])
+                n += 1
+    return n
 
 
 def main(argv: Sequence[str] | None = None) -> int:
