@@ -167,6 +167,26 @@ def test_mission_span_from_commands():
     assert count == n and sim == pytest.approx(1.0) and sim / wall == pytest.approx(20.0)
 
 
+@pytest.mark.parametrize("kind", ["clock", "odom", "wrench"])
+def test_probe_reads_the_stamp_from_cdr(kind):
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from auv_sync_ros.bench.probe import stamp_ns
+
+    t = Time(sec=123_456, nanosec=789_000_001)
+    if kind == "clock":
+        m = Clock(clock=t)
+    else:
+        m = Odometry() if kind == "odom" else WrenchStamped()
+        m.header.stamp = t
+        m.header.frame_id = "world_ned"
+    assert stamp_ns(serialize_message(m)) == 123_456 * 10**9 + 789_000_001
+
+
 # --- command line -----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(

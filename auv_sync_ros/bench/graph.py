@@ -158,13 +158,13 @@ class _Run:
                 out[name] = round((c1 - c0) / (t1 - t0), 3)
         return out
 
-    def run(self, timeout: float) -> tuple[dict[str, Any], float]:
+    def run(self, timeout: float, ready_timeout: float) -> tuple[dict[str, Any], float]:
         """Start, probe, unpause, wait for the end; returns (probe recording, start-up s)."""
         g = self.graph
         try:
             g.start()
             with Probe(g.env) as probe:
-                startup = g.wait_ready()
+                startup = g.wait_ready(ready_timeout)
                 self.sample_rss()
                 g.wait(timeout)
                 self.sample_rss()
@@ -190,7 +190,7 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
     for i in range(budget.lockstep_runs):
         log(f"lockstep graph: {mission:.0f}-s mission, run {i + 1}/{budget.lockstep_runs}")
         r = _Run(sc, "lockstep", mission, domain_id, None)
-        rec, startup = r.run(timeout=3.0 * mission + 60.0)
+        rec, startup = r.run(timeout=3.0 * mission + 60.0, ready_timeout=budget.ready_timeout_s)
         for k, v in r.peaks.items():
             peaks.setdefault(k, []).append(v)
         sim, wall, n = mission_span(rec)
@@ -219,7 +219,7 @@ def realtime_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
     log(f"realtime graph: {length:.0f} s with the recorder")
     with tempfile.TemporaryDirectory(prefix="auv_sync_bench_rt_") as tmp:
         r = _Run(sc, "realtime", length, domain_id, Path(tmp) / "bag")
-        rec, _ = r.run(timeout=length + 60.0)
+        rec, _ = r.run(timeout=length + 60.0, ready_timeout=budget.ready_timeout_s)
     for k, v in r.peaks.items():
         peaks.setdefault(k, []).append(v)
     jit = command_period_jitter_ms(rec, sc.dt)

@@ -36,6 +36,8 @@ class Budget:
         Length of the realtime graph run (s of wall time).
     analyze_mission_s, analyze_runs : float, int
         Length of the recorded mission analysed, and analyses timed.
+    ready_timeout_s : float
+        How long a graph may take to come up before its rows say why they are not available.
     """
 
     step_samples: int
@@ -46,13 +48,14 @@ class Budget:
     realtime_s: float
     analyze_mission_s: float
     analyze_runs: int
+    ready_timeout_s: float
     quick: bool
 
 
 FULL = Budget(step_samples=2000, step_repeats=20, offline_runs=5, lockstep_mission_s=200.0, lockstep_runs=3,
-              realtime_s=60.0, analyze_mission_s=200.0, analyze_runs=3, quick=False)
-QUICK = Budget(step_samples=400, step_repeats=5, offline_runs=1, lockstep_mission_s=5.0, lockstep_runs=1,
-               realtime_s=4.0, analyze_mission_s=10.0, analyze_runs=1, quick=True)
+              realtime_s=60.0, analyze_mission_s=200.0, analyze_runs=3, ready_timeout_s=60.0, quick=False)
+QUICK = Budget(step_samples=400, step_repeats=5, offline_runs=1, lockstep_mission_s=20.0, lockstep_runs=1,
+               realtime_s=4.0, analyze_mission_s=10.0, analyze_runs=1, ready_timeout_s=20.0, quick=True)
 
 
 def _log(msg: str) -> None:
