@@ -55,8 +55,11 @@ def render(report: Mapping[str, Any]) -> str:
         "# Performance",
         "",
         f"Measured by `auv-sync bench{' --quick' if report['quick'] else ''}` on {report['date']} "
-        f"({report['wall_time_s']:.0f} s for the whole suite).",
+        f"({report['wall_time_s']:.0f} s for the whole suite). Regenerate this page with "
+        "`auv-sync bench --out bench.json --markdown docs/performance.md`.",
         "",
+        *(["**Quick run**: every figure from short runs, for CI; not the numbers to choose a stack by.", ""]
+          if report["quick"] else []),
         "| machine | |",
         "|---|---|",
         f"| CPU | {m['cpu_model']} |",
