@@ -12,6 +12,7 @@ What it records, with the wall-clock receive time of every sample:
 * ``/auv_s/wrench_cmd`` (the command the slave plant gets),
 * ``/auv_s/controller/status`` (split by label),
 * ``/diagnostics`` (every status, level as an int),
+* ``/auv_m/odom`` and ``/auv_s/odom`` (stamps and raw values),
 * ``/clock`` (the latest ROS time of the graph).
 
 Bad inputs it builds: :func:`bad_odometry` (NaN, Inf, |theta| >= 90 deg, absurd position or
@@ -66,6 +67,8 @@ def prepare_process_env() -> None:
 # Diagnostic levels (diagnostic_msgs/DiagnosticStatus; `byte` arrives as bytes in rclpy).
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
+INJECTED_FRAME = "fault_injector"
+"""frame_id of the wrenches the injector publishes, so its own samples can be told apart."""
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
 
 
@@ -96,6 +99,7 @@ class Wrench:
     stamp_ns: int
     values: tuple[float, float, float, float, float]
     torque_x: float
+    frame: str
 
     @property
     def is_zero(self) -> bool:
@@ -111,6 +115,25 @@ class Status:
     fields: dict[str, list[float]]
 
 
+@dataclass(frozen=True)
+class Odom:
+    """One Odometry as received: its stamp and the raw 13 numbers (position, quaternion, twist)."""
+
+    wall: float
+    stamp_ns: int
+    values: tuple[float, ...]
+
+    @property
+    def finite(self) -> bool:
+        """Every number finite."""
+        return all(math.isfinite(v) for v in self.values)
+
+    @property
+    def speed(self) -> float:
+        """Largest |u|, |v|, |w| (m/s)."""
+        return max(abs(v) for v in self.values[7:10])
+
+
 @dataclass
 class Recording:
     """Everything the injector has received so far (append-only, guarded by ``lock``)."""
@@ -119,7 +142,49 @@ class Recording:
     wrenches: list[Wrench] = field(default_factory=list)
     statuses: list[Status] = field(default_factory=list)
     diags: list[Diag] = field(default_factory=list)
+    odom: dict[str, list[Odom]] = field(default_factory=lambda: {"/auv_m/odom": [], "/auv_s/odom": []})
     clock_ns: int = -1
+
+
+# ---------------------------------------------------------------------------------------------
+# Messages, built here from first principles (the graph's own codecs are what is under test).
+
+NS = 1_000_000_000
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """builtin_interfaces/Time to integer ns."""
+    return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Any:
+    """Integer ns to builtin_interfaces/Time."""
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=ns // NS, nanosec=ns % NS)
+
+
+def odometry_msg(x: Sequence[float], stamp_ns: int, frame: str, child: str) -> Any:
+    """nav_msgs/Odometry of the 10-state ``x``: pose in ``frame`` (NED), twist in ``child`` (FRD).
+
+    Attitude: roll 0, pitch ``x[3]``, yaw ``x[4]`` (ZYX), as a unit quaternion.
+    """
+    from nav_msgs.msg import Odometry
+
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame
+    msg.child_frame_id = child
+    p = msg.pose.pose.position
+    p.x, p.y, p.z = float(x[0]), float(x[1]), float(x[2])
+    ct, st = math.cos(0.5 * x[3]), math.sin(0.5 * x[3])
+    cp, sp = math.cos(0.5 * x[4]), math.sin(0.5 * x[4])
+    o = msg.pose.pose.orientation
+    o.x, o.y, o.z, o.w = -sp * st, cp * st, sp * ct, cp * ct
+    tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
+    tl.x, tl.y, tl.z = float(x[5]), float(x[6]), float(x[7])
+    ta.x, ta.y, ta.z = 0.0, float(x[8]), float(x[9])
+    return msg
 
 
 # ---------------------------------------------------------------------------------------------
@@ -148,16 +213,12 @@ def bad_odometry(kind: str, x: Sequence[float], stamp_ns: int, frame: str, child
     frame, child : str
         ``header.frame_id`` and ``child_frame_id``.
     """
-    from nav_msgs.msg import Odometry
-
-    from auv_sync_ros.ros.conversions import ns_to_stamp, state_to_odometry
-
     s = list(x)
     if kind == "theta90":
         s[3] = math.pi / 2
     elif kind == "theta_ge_limit":
         s[3] = math.radians(87.0)
-    msg = state_to_odometry(Odometry(), s, ns_to_stamp(stamp_ns), frame, child)
+    msg = odometry_msg(s, stamp_ns, frame, child)
     if kind == "nan":
         msg.pose.pose.position.y = math.nan
     elif kind == "inf":
@@ -210,10 +271,12 @@ class FaultInjector:
 
         self.domain_id = domain_id
         self.rec = Recording()
+        self.errors: list[str] = []
         self._ctx = Context()
         rclpy.init(context=self._ctx, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self._ctx)
-        types = {topics.ODOM_MASTER: Odometry, topics.ODOM_SLAVE: Odometry, topics.WRENCH_CMD: WrenchStamped}
+        types = {topics.ODOM_MASTER: Odometry, topics.ODOM_SLAVE: Odometry, topics.WRENCH_CMD: WrenchStamped,
+                 topics.CLOCK: Clock}
         self._pubs = {t: self.node.create_publisher(types[t], t, qos_for(t)) for t in publish}
         self.node.create_subscription(
             WrenchStamped, topics.WRENCH_CMD, self._on_wrench, qos_for(topics.WRENCH_CMD)
@@ -225,6 +288,8 @@ class FaultInjector:
             DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, qos_for(topics.DIAGNOSTICS)
         )
         self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, qos_for(topics.CLOCK))
+        for t in (topics.ODOM_MASTER, topics.ODOM_SLAVE):
+            self.node.create_subscription(Odometry, t, lambda m, t=t: self._on_odom(t, m), qos_for(t))
         self._executor = SingleThreadedExecutor(context=self._ctx)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name=f"injector-{domain_id}", daemon=True)
@@ -235,11 +300,20 @@ class FaultInjector:
     def _spin(self) -> None:
         from rclpy.executors import ExternalShutdownException
 
-        try:
-            while self._ctx.ok():
+        while self._ctx.ok():
+            try:
                 self._executor.spin_once(timeout_sec=0.05)
-        except (ExternalShutdownException, Exception):  # the context went away under us at close()
-            pass
+            except ExternalShutdownException:
+                return
+            except Exception as exc:  # a callback failed: keep recording, fail the test at check()
+                if not self._ctx.ok():
+                    return
+                self.errors.append(f"{type(exc).__name__}: {exc}")
+
+    def check(self) -> None:
+        """Raise if any of the injector's callbacks failed (a bug in the test, not in the graph)."""
+        if self.errors:
+            raise AssertionError("fault injector callbacks failed: " + "; ".join(self.errors[:3]))
 
     def close(self) -> None:
         """Stop spinning and shut the private context down (idempotent)."""
@@ -263,16 +337,17 @@ class FaultInjector:
     # -- callbacks ------------------------------------------------------------------------------
 
     def _on_wrench(self, msg: Any) -> None:
-        from auv_sync_ros.ros.conversions import msg_to_wrench, stamp_to_ns
-
-        w = Wrench(time.monotonic(), stamp_to_ns(msg.header.stamp), msg_to_wrench(msg), msg.wrench.torque.x)
+        f, tq = msg.wrench.force, msg.wrench.torque
+        w = Wrench(time.monotonic(), stamp_to_ns(msg.header.stamp), (f.x, f.y, f.z, tq.y, tq.z), tq.x,
+                   msg.header.frame_id)
         with self.rec.lock:
             self.rec.wrenches.append(w)
 
     def _on_status(self, msg: Any) -> None:
-        from auv_sync_ros.ros.conversions import status_fields
-
-        s = Status(time.monotonic(), status_fields(msg))
+        data = list(msg.data)
+        # Sliced by label (size, offset in stride), never by position: the layout is the contract.
+        fields = {d.label: data[d.stride : d.stride + d.size] for d in msg.layout.dim}
+        s = Status(time.monotonic(), fields)
         with self.rec.lock:
             self.rec.statuses.append(s)
 
@@ -286,18 +361,27 @@ class FaultInjector:
         with self.rec.lock:
             self.rec.diags.extend(items)
 
-    def _on_clock(self, msg: Any) -> None:
-        from auv_sync_ros.ros.conversions import stamp_to_ns
+    def _on_odom(self, topic: str, msg: Any) -> None:
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
+        values = (p.x, p.y, p.z, o.x, o.y, o.z, o.w, tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
+        item = Odom(time.monotonic(), stamp_to_ns(msg.header.stamp), values)
+        with self.rec.lock:
+            self.rec.odom[topic].append(item)
 
+    def _on_clock(self, msg: Any) -> None:
         with self.rec.lock:
             self.rec.clock_ns = max(self.rec.clock_ns, stamp_to_ns(msg.clock))
 
     # -- snapshots ------------------------------------------------------------------------------
 
-    def wrenches(self, since: float = -math.inf) -> list[Wrench]:
-        """Wrench commands received at or after wall time ``since`` (``time.monotonic()``)."""
+    def wrenches(self, since: float = -math.inf, *, ours: bool = False) -> list[Wrench]:
+        """Wrench commands received at or after wall time ``since`` (``time.monotonic()``).
+
+        The injector's own (frame :data:`INJECTED_FRAME`) are left out unless ``ours``.
+        """
         with self.rec.lock:
-            return [w for w in self.rec.wrenches if w.wall >= since]
+            return [w for w in self.rec.wrenches if w.wall >= since and (ours or w.frame != INJECTED_FRAME)]
 
     def statuses(self, since: float = -math.inf) -> list[Status]:
         """Controller statuses received at or after ``since``."""
@@ -308,6 +392,11 @@ class FaultInjector:
         """Diagnostic statuses received at or after ``since`` whose name contains ``match``."""
         with self.rec.lock:
             return [d for d in self.rec.diags if d.wall >= since and match in d.name]
+
+    def odom(self, topic: str, since: float = -math.inf) -> list[Odom]:
+        """Odometry received on ``topic`` at or after ``since`` (our own injections included)."""
+        with self.rec.lock:
+            return [o for o in self.rec.odom[topic] if o.wall >= since]
 
     def clock_ns(self) -> int:
         """Latest ``/clock`` time seen (ns), -1 before the first."""
@@ -320,18 +409,22 @@ class FaultInjector:
         """Publish ``msg`` on ``topic`` (a topic given to the constructor's ``publish``)."""
         self._pubs[topic].publish(msg)
 
-    def wrench_msg(self, values: Sequence[float], stamp_ns: int, frame: str = "auv_s/base_link_frd") -> Any:
+    def wrench_msg(self, values: Sequence[float], stamp_ns: int, frame: str = "") -> Any:
         """A WrenchStamped carrying ``values`` = [X, Y, Z, M, N] exactly (no checks, NaN allowed)."""
         from geometry_msgs.msg import WrenchStamped
 
-        from auv_sync_ros.ros.conversions import ns_to_stamp
-
         msg = WrenchStamped()
         msg.header.stamp = ns_to_stamp(stamp_ns)
-        msg.header.frame_id = frame
+        msg.header.frame_id = frame or INJECTED_FRAME
         f, tq = msg.wrench.force, msg.wrench.torque
         f.x, f.y, f.z, tq.y, tq.z = (float(v) for v in values)
         return msg
+
+    def clock_msg(self, ns: int) -> Any:
+        """A rosgraph_msgs/Clock at ``ns``."""
+        from rosgraph_msgs.msg import Clock
+
+        return Clock(clock=ns_to_stamp(ns))
 
     def wait_matched(self, topic: str, count: int = 1, timeout: float = 10.0) -> bool:
         """Wait until the publisher on ``topic`` has ``count`` matched subscriptions."""
