@@ -1,7 +1,10 @@
 """Property test (fault table rows 2-4): random and adversarial odometry never yields a bad command.
 
-The path under test is the controller node's: Odometry -> plausibility check -> state (yaw
-unwrapped) -> ``make_controller(...).step``. Whatever the two messages hold (NaN, Inf, huge or
+The controller node exposes no pure (Odometry, Odometry) -> command function (its callbacks live on
+an rclpy node), so this drives the exact chain its ``_on_state``/``_step`` run: the serialized
+message (``rclpy.serialization``, as it arrives with ``raw=True``) -> ``ros.cdr.decode_odometry`` ->
+``ros.conversions.odometry_problem`` -> ``pose_twist_to_state`` (yaw unwrapped per topic) ->
+``core.make_controller(...).step``. Whatever the two messages hold (NaN, Inf, huge or
 subnormal numbers, non-unit quaternions, pitch at or past 90 deg, envelope violations), either the
 pair is refused before it can reach the controller, or the command is finite and within bounds
 and the weights stay finite and within their limit. Sequences carry the weights from step to step
@@ -17,16 +20,19 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
 
 from auv_sync_ros.core import THETA_LIMIT, Scenario, make_controller
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
     MAX_POSITION,
     MAX_SPEED,
     YawUnwrapper,
     attitude_to_quaternion,
     odometry_problem,
-    odometry_to_state,
+    pose_twist_to_state,
 )
+from test.faults.injector import odometry_msg
 
 SC = Scenario()
 
@@ -39,14 +45,38 @@ def command_path(ctrl: object):  # type: ignore[no-untyped-def]
     unwrap_m, unwrap_s = YawUnwrapper(), YawUnwrapper()
 
     def step(t: float, om: Odometry, os_: Odometry, state: object) -> tuple[object, object]:
-        if odometry_problem(om) is not None or odometry_problem(os_) is not None:
+        _, pm, tm = decoded(om)
+        _, ps, ts = decoded(os_)
+        if odometry_problem(pm, tm) is not None or odometry_problem(ps, ts) is not None:
             return None, state
-        xm = odometry_to_state(om, unwrap_m)
-        xs = odometry_to_state(os_, unwrap_s)
+        xm = pose_twist_to_state(pm, tm, unwrap_m)
+        xs = pose_twist_to_state(ps, ts, unwrap_s)
         res = ctrl.step(t, xm, xs, state)  # type: ignore[attr-defined]
         return res, res.state
 
     return step
+
+def values_of(msg: Odometry) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
+    """Stamp, pose and twist read straight from the message object (the reference for the decoder)."""
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
+    ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return ns, (p.x, p.y, p.z, o.x, o.y, o.z, o.w), (tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
+
+
+def decoded(msg: Odometry) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
+    """What the controller node sees: its raw-CDR decoder applied to the serialized message.
+
+    Checked bit for bit against the message object, NaN payloads included, so a decoder that
+    misreads a field (frame-id alignment, covariance skip) fails here.
+    """
+    got = cdr.decode_odometry(serialize_message(msg))
+    want = values_of(msg)
+    assert got[0] == want[0]
+    for a, b in zip((*got[1], *got[2]), (*want[1], *want[2]), strict=True):
+        assert a == b or (math.isnan(a) and math.isnan(b)), (got, want)
+    return got
+
 
 edge = st.sampled_from([
     0.0, -0.0, 5e-324, -5e-324, 1e-300, 1e300, -1e300, math.inf, -math.inf, math.nan,
@@ -76,6 +106,11 @@ def quaternions(draw: st.DrawFn) -> tuple[float, float, float, float]:
 def odometries(draw: st.DrawFn, near: Sequence[float] | None = None) -> Odometry:
     """An adversarial Odometry; with ``near``, most fields are small offsets from that state."""
     msg = Odometry()
+    # Frame ids of any length move every later field's CDR alignment.
+    msg.header.frame_id = draw(st.text(max_size=12))
+    msg.child_frame_id = draw(st.text(max_size=12))
+    msg.header.stamp.sec = draw(st.integers(0, 2**31 - 1))
+    msg.header.stamp.nanosec = draw(st.integers(0, 999_999_999))
     p = msg.pose.pose.position
     if near is not None and draw(st.booleans()):
         off = st.floats(-20.0, 20.0)
@@ -91,10 +126,8 @@ def odometries(draw: st.DrawFn, near: Sequence[float] | None = None) -> Odometry
 
 
 def _finite_fields(msg: Odometry) -> bool:
-    p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
-    values = (p.x, p.y, p.z, o.x, o.y, o.z, o.w, tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
-    return all(math.isfinite(v) for v in values)
+    _, pose, twist = values_of(msg)
+    return all(math.isfinite(v) for v in (*pose, *twist))
 
 
 def _check_result(name: str, res: object) -> None:
@@ -127,7 +160,7 @@ def test_adversarial_odometry_never_gives_a_bad_command(name: str, data: st.Data
     for _ in range(steps):
         om = data.draw(odometries(near), label="master")
         os_ = data.draw(odometries(near), label="slave")
-        refused = odometry_problem(om) is not None or odometry_problem(os_) is not None
+        refused = any(odometry_problem(*values_of(m)[1:]) is not None for m in (om, os_))
         # The plausibility check must catch every non-finite field: nothing else guards the core.
         if not (_finite_fields(om) and _finite_fields(os_)):
             assert refused
@@ -157,11 +190,10 @@ def test_plausible_but_extreme_states_give_bounded_commands(
     ctrl = make_controller(name, SC)  # type: ignore[arg-type]
     xm = SC.x0_master
     xs = (xm[0] + offset[0], xm[1] + offset[1], xm[2] + offset[2], pitch, offset[4] * 1e-3, *rates)
-    from auv_sync_ros.ros.conversions import ns_to_stamp, state_to_odometry
-
-    om = state_to_odometry(Odometry(), xm, ns_to_stamp(0), "world_ned", "auv_m/base_link_frd")
-    os_ = state_to_odometry(Odometry(), xs, ns_to_stamp(0), "world_ned", "auv_s/base_link_frd")
-    if odometry_problem(os_) is not None:  # only the |theta| check may trip, within rounding of the limit
+    om = odometry_msg(xm, 0, "world_ned", "auv_m/base_link_frd")
+    os_ = odometry_msg(xs, 0, "world_ned", "auv_s/base_link_frd")
+    # Only the |theta| check may trip here, within rounding of the limit.
+    if odometry_problem(*values_of(os_)[1:]) is not None:
         assert abs(pitch) > THETA_LIMIT - 1e-6
         return
     res, _ = command_path(ctrl)(t, om, os_, ctrl.initial_state())
