@@ -1,13 +1,118 @@
-"""`auv-sync launch` (placeholder until its owner lands it)."""
+"""`auv-sync launch`: the whole ROS 2 graph, one OS process per node, until the mission ends.
+
+Loopback-only DDS in a free domain by default; ``--network`` opts out. Progress (sim time,
+real-time factor, sync error) on stderr; Ctrl-C stops every node (recorder last). Exit 0 when every
+node exited 0; a dead node stops the rest and the command exits 1 naming it.
+"""
+
+from __future__ import annotations
 
 import argparse
+import math
+import sys
+import time
+from pathlib import Path
 
-HELP = "launch (not built yet)"
+from auv_sync_ros.commands.common import add_scenario_arguments, scenario_from_args
+from auv_sync_ros.errors import ConfigError, GraphError
+
+NAME = "launch"
+HELP = "run the ROS 2 graph (plants, controller, monitor, clock, recorder) in lockstep or realtime"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    pass
+    add_scenario_arguments(parser)
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                        help="lockstep: deterministic, as fast as possible (default); realtime: wall time x rtf")
+    parser.add_argument("--rtf", type=float, default=1.0, metavar="X", help="real-time factor of realtime mode")
+    rec = parser.add_mutually_exclusive_group()
+    rec.add_argument("--record", type=Path, metavar="DIR",
+                     help="rosbag2 directory to record into (default: runs/launch-<time>/bag)")
+    rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    parser.add_argument("--domain-id", type=int, metavar="N", help="ROS_DOMAIN_ID (default: a free one)")
+    parser.add_argument("--network", action="store_true",
+                        help="allow DDS traffic beyond loopback (default: 127.0.0.1 and shared memory only)")
+    parser.add_argument("--work-dir", type=Path, metavar="DIR",
+                        help="where node logs and parameter files go (default: next to the bag, or a temp dir)")  # fmt: skip
+
+
+class ProgressLine:
+    """Prints ``t = ... s / ... s, rtf ..x, |E1| = ... m`` on stderr (one line redrawn on a terminal)."""
+
+    def __init__(self, duration: float) -> None:
+        self.duration = duration
+        self.tty = sys.stderr.isatty()
+        self._last = 0.0
+
+    def __call__(self, p: object) -> None:
+        from auv_sync_ros.launch import Progress
+
+        assert isinstance(p, Progress)
+        e1 = "n/a" if math.isnan(p.e1_norm) else f"{p.e1_norm:.4f} m"
+        line = (f"launch: t = {p.sim_time:7.2f} s / {self.duration:.0f} s, rtf {p.rtf:5.1f}x, "
+                f"|E1| = {e1}, wall {p.wall_time:5.1f} s")  # fmt: skip
+        if self.tty:
+            sys.stderr.write("\r" + line + "\x1b[K")
+        elif time.monotonic() - self._last >= 5.0:
+            sys.stderr.write(line + "\n")
+            self._last = time.monotonic()
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.tty:
+            sys.stderr.write("\n")
+
+
+def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path | None) -> tuple[dict, float]:
+    """Build, run and stop the graph of ``args``; return (per-node stats, mission wall time)."""
+    from auv_sync_ros.launch import Graph
+
+    sc = scenario_from_args(args)
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise ConfigError("--domain-id", f"must be in [0, 232], got {args.domain_id}")
+    bar = ProgressLine(sc.duration)
+    graph = Graph(sc, controller=args.controller, mode=args.mode, rtf=args.rtf, record_dir=record,
+                  domain_id=args.domain_id, network=args.network, work_dir=work_dir, progress=bar)  # fmt: skip
+    try:
+        graph.start()
+        print(f"launch: domain {graph.domain_id}, {'network' if args.network else 'loopback-only'} DDS, "
+              f"{args.mode}, logs in {graph.work_dir / 'logs'}", file=sys.stderr)  # fmt: skip
+        startup = graph.wait_ready()
+        print(f"launch: graph connected in {startup:.1f} s; running {sc.duration:g} s of sim time", file=sys.stderr)
+        wall = graph.wait()
+    except KeyboardInterrupt:
+        bar.close()
+        print("launch: interrupted, stopping the graph", file=sys.stderr)
+        graph.stop()
+        raise
+    finally:
+        bar.close()
+        graph.stop()
+    bad = {n: rc for n, rc in graph.exit_codes.items() if rc != 0}
+    if bad:
+        name, rc = next(iter(bad.items()))
+        raise GraphError(f"node {name} exited with code {rc}; log: {graph.nodes[name].log_file}")
+    print(f"launch: {sc.duration:g} s of sim time in {wall:.2f} s wall ({sc.duration / wall:.1f}x real time)",
+          file=sys.stderr)  # fmt: skip
+    return graph.stats, wall
+
+
+def default_record_dir() -> Path:
+    return Path("runs") / time.strftime("launch-%Y%m%d-%H%M%S") / "bag"
 
 
 def run(args: argparse.Namespace) -> int:
-    raise SystemExit("auv-sync launch: not built yet")
+    record = None if args.no_record else (args.record if args.record is not None else default_record_dir())
+    work = args.work_dir
+    if work is None and record is not None:
+        work = record.parent / "graph"
+    if record is not None:
+        record.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        launch_graph(args, record, work)
+    except GraphError as exc:
+        print(f"auv-sync launch: error: {exc}", file=sys.stderr)
+        return 1
+    if record is not None:
+        print(f"bag: {record}")
+    return 0

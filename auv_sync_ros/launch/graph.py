@@ -325,7 +325,7 @@ class Graph:
         """
         assert self._probe is not None
         probe = self._probe
-        self._until(lambda: probe.graph_complete(self.record_dir is not None), timeout,
+        self._until(lambda: probe.graph_complete(self.record_dir is not None, self.mode == "lockstep"), timeout,
                     "the graph did not come up")  # fmt: skip
         if not probe.set_paused(False, timeout=max(5.0, timeout / 2)):
             self._check_alive()
@@ -441,7 +441,7 @@ class _Probe:
         captured: dict[str, list[tuple[int, bytes]]],
     ) -> None:
         # Fast DDS and rcl read these from the process environment when the context starts.
-        for key in ("FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
+        for key in (*dds.PROFILE_VARS, "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
             if key in env:
                 os.environ[key] = env[key]
             else:
@@ -500,7 +500,7 @@ class _Probe:
                 return False
         return True
 
-    def graph_complete(self, with_recorder: bool) -> bool:
+    def graph_complete(self, with_recorder: bool, lockstep: bool) -> bool:
         """Every topic exists with its type, and every expected publisher and subscriber is there."""
         types = self._types()
         for topic, type_name in T.TOPIC_TYPES.items():
@@ -510,9 +510,11 @@ class _Probe:
                 T.WRENCH_CMD: {"controller"}, T.CONTROLLER_STATUS: {"controller"},
                 T.SYNC_E1: {"monitor"}, T.SYNC_E2: {"monitor"}, T.SYNC_S: {"monitor"}, T.SYNC_RHO: {"monitor"},
                 T.DIAGNOSTICS: {"monitor", "controller"}}  # fmt: skip
+        # In lockstep the clock also listens to the states and the command it waits for.
+        gate = {"clock"} if lockstep else set()
         subs = {T.CLOCK: {"auv_m_plant", "auv_s_plant", "controller", "monitor"},
-                T.ODOM_MASTER: {"controller", "monitor", "clock"}, T.ODOM_SLAVE: {"controller", "monitor", "clock"},
-                T.WRENCH_CMD: {"auv_s_plant", "monitor", "clock"}, T.CONTROLLER_STATUS: {"monitor"}}  # fmt: skip
+                T.ODOM_MASTER: {"controller", "monitor"} | gate, T.ODOM_SLAVE: {"controller", "monitor"} | gate,
+                T.WRENCH_CMD: {"auv_s_plant", "monitor"} | gate, T.CONTROLLER_STATUS: {"monitor"}}  # fmt: skip
         for topic, names in pubs.items():
             if not names <= {i.node_name for i in self.node.get_publishers_info_by_topic(topic)}:
                 return False

@@ -1,6 +1,6 @@
 """DDS isolation: the loopback-only environment every graph runs in, and free domain IDs.
 
-A graph gets ``FASTDDS_DEFAULT_PROFILES_FILE`` pointing at the shipped ``fastdds_loopback.xml``
+A graph gets ``FASTDDS_DEFAULT_PROFILES_FILE`` (and ``FASTRTPS_DEFAULT_PROFILES_FILE``) pointing at the shipped ``fastdds_loopback.xml``
 (UDPv4 restricted to 127.0.0.1 plus shared memory), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
 a ``ROS_DOMAIN_ID`` no other graph on this machine holds (an ``flock`` on a file under the temp
 directory; the lock dies with the process that holds it, so a crash never leaks a domain).
@@ -18,6 +18,11 @@ from typing import IO
 from auv_sync_ros.errors import GraphError
 
 PROFILE_NAME = "fastdds_loopback.xml"
+PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
+"""Both names of the profile variable. The Fast DDS 2.14 of the Jazzy wheels reads only
+``FASTRTPS_DEFAULT_PROFILES_FILE`` (measured with ``ss -uanp``: with only ``FASTDDS_...`` set, the
+participant binds 0.0.0.0 and the LAN address; with ``FASTRTPS_...`` its discovery and data sockets
+bind 127.0.0.1). Fast DDS 3 reads ``FASTDDS_...``; setting both is right for either."""
 DOMAIN_RANGE = range(10, 101)
 """Domain IDs the launcher hands out when none is given (all valid with the default port mapping)."""
 
@@ -58,10 +63,12 @@ def graph_env(domain_id: int, *, network: bool = False, base: dict[str, str] | N
     # Children print their stats line at shutdown; unbuffered so nothing is lost on SIGINT.
     env["PYTHONUNBUFFERED"] = "1"
     if network:
-        env.pop("FASTDDS_DEFAULT_PROFILES_FILE", None)
+        for var in PROFILE_VARS:
+            env.pop(var, None)
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     else:
-        env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile_path())
+        for var in PROFILE_VARS:
+            env[var] = str(profile_path())
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         env.pop("ROS_STATIC_PEERS", None)
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")

@@ -9,10 +9,12 @@ Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (see :fu
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import sys
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -20,6 +22,7 @@ from typing import Any
 import rclpy
 from types import FrameType
 
+from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -104,11 +107,29 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
             close = getattr(obj, "close", None)
             if close is not None:
                 close()
+            flush_publishers(obj.node)
             print(obj.stats.line(), flush=True)
             obj.node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
     return code
+
+
+def flush_publishers(node: Node, budget_s: float = 3.0) -> None:
+    """Wait (at most ``budget_s`` in all) until every reliable reader acknowledged every sample.
+
+    Destroying a writer discards what a slow reader (the recorder) has not acknowledged yet: a
+    node stopped at the end of a mission would lose its last samples from the bag.
+    """
+    deadline = time.monotonic() + budget_s
+    for pub in list(node.publishers):
+        if pub.topic_name in ("/rosout", "/parameter_events"):
+            continue  # nobody reliable reads them here; waiting would only cost the budget
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return
+        with contextlib.suppress(Exception):
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
 
 SPIN_TIMEOUT_S = 0.1
