@@ -203,6 +203,8 @@ class Graph:
         self.wall_time = 0.0
         self.failed: str | None = None
         self._stopped = False
+        self.topic_types: dict[str, list[str]] = {}
+        """Topic names and types on the graph when it became ready."""
 
     # -- properties ----------------------------------------------------------------------------
 
@@ -327,6 +329,7 @@ class Graph:
         probe = self._probe
         self._until(lambda: probe.graph_complete(self.record_dir is not None, self.mode == "lockstep"), timeout,
                     "the graph did not come up")  # fmt: skip
+        self.topic_types = probe.topic_types()
         if not probe.set_paused(False, timeout=max(5.0, timeout / 2)):
             self._check_alive()
             self.stop()
@@ -419,6 +422,20 @@ class Graph:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
+    # -- interacting with the running graph ------------------------------------------------------
+
+    def set_parameters(self, node: str, values: dict[str, Any], timeout: float = 10.0) -> list[tuple[bool, str]]:
+        """``set_parameters`` on a running node; one ``(successful, reason)`` per value."""
+        if self._probe is None:
+            raise GraphError("the graph is not running")
+        return self._probe.set_parameters(node, values, timeout)
+
+    def publish(self, topic: str, data: bytes) -> None:
+        """Publish serialized ``data`` on a graph topic from the launcher's node (fault injection in tests)."""
+        if self._probe is None:
+            raise GraphError("the graph is not running")
+        self._probe.publish(topic, data)
+
     # -- progress ------------------------------------------------------------------------------
 
     def _on_diagnostics(self, statuses: list[tuple[str, int, str, dict[str, str]]]) -> None:
@@ -476,6 +493,8 @@ class _Probe:
 
             self.node.create_subscription(msg_type, topic, on_raw, qos_for(topic), raw=True)
         self._param_client: Any = None
+        self._clients: dict[str, Any] = {}
+        self._pubs: dict[str, Any] = {}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="auv_sync_launcher", daemon=True)
         self._thread.start()
@@ -489,8 +508,42 @@ class _Probe:
 
     # -- graph queries -------------------------------------------------------------------------
 
-    def _types(self) -> dict[str, list[str]]:
-        return dict(self.node.get_topic_names_and_types())
+    def topic_types(self) -> dict[str, list[str]]:
+        """Every topic on the graph with its type names."""
+        return {name: list(types) for name, types in self.node.get_topic_names_and_types()}
+
+    _types = topic_types
+
+    def publish(self, topic: str, data: bytes) -> None:
+        """Publish raw bytes on ``topic`` (a publisher per topic, made on first use)."""
+        from auv_sync_ros.ros.qos import qos_for
+
+        pub = self._pubs.get(topic)
+        if pub is None:
+            pkg, _, name = T.TOPIC_TYPES[topic].split("/")
+            msg_type = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
+            pub = self._pubs[topic] = self.node.create_publisher(msg_type, topic, qos_for(topic))
+            time.sleep(0.5)  # let the readers match before the first sample
+        pub.publish(data)
+
+    def set_parameters(self, node: str, values: dict[str, Any], timeout: float) -> list[tuple[bool, str]]:
+        """Set parameters of ``node`` through its parameter service."""
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = self._clients.get(node)
+        if client is None:
+            client = self._clients[node] = AsyncParameterClient(self.node, node)
+        if not client.wait_for_services(timeout_sec=timeout):
+            raise GraphError(f"{node}: parameter service not available")
+        fut = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        deadline = time.monotonic() + timeout
+        while not fut.done():
+            if time.monotonic() > deadline:
+                raise GraphError(f"{node}: set_parameters timed out")
+            time.sleep(0.01)
+        res = fut.result()
+        return [(bool(r.successful), str(r.reason)) for r in res.results] if res is not None else []
 
     def recorder_subscribed(self) -> bool:
         """The recorder has a subscription on every topic of the table."""

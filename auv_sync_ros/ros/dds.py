@@ -86,7 +86,7 @@ class DomainLease:
         lock is still held so the automatic choice of other launchers avoids it.
     """
 
-    def __init__(self, domain_id: int | None = None) -> None:
+    def __init__(self, domain_id: int | None = None, candidates: range = DOMAIN_RANGE) -> None:
         self._file: IO[str] | None = None
         lock_dir = Path(tempfile.gettempdir()) / "auv_sync_ros-domains"
         lock_dir.mkdir(exist_ok=True)
@@ -96,13 +96,13 @@ class DomainLease:
             self.domain_id = domain_id
             self._file = self._try_lock(lock_dir, domain_id)
             return
-        for d in DOMAIN_RANGE:
+        for d in candidates:
             f = self._try_lock(lock_dir, d)
             if f is not None:
                 self.domain_id = d
                 self._file = f
                 return
-        raise GraphError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}")
+        raise GraphError(f"no free ROS_DOMAIN_ID in {candidates.start}..{candidates.stop - 1}")
 
     @staticmethod
     def _try_lock(lock_dir: Path, d: int) -> IO[str] | None:

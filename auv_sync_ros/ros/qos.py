@@ -11,7 +11,9 @@ Why these choices
 * KEEP_LAST with a deep history (:data:`HISTORY_DEPTH` samples, 10 s at 100 Hz) instead of
   KEEP_ALL: a stalled reader can never block a publisher (which would stall the simulation), and
   any reader that keeps within 10 s of the writer loses nothing.
-* ``/diagnostics`` follows the ROS convention (volatile) with a shorter history: it is 1 Hz.
+* ``/diagnostics`` is transient-local too (with a shorter history: it is ~1 Hz per publisher), so the
+  recorder also gets the first reports, sent while it was still matching the publishers; a
+  volatile reader (the ROS convention, e.g. a diagnostic aggregator) still matches.
 """
 
 from __future__ import annotations
@@ -45,8 +47,8 @@ COMMAND_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
 STATUS_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
 """``/auv_s/controller/status`` and ``/sync/*``: reliable, transient-local, depth 1000."""
 
-DIAGNOSTICS_QOS = _profile(100, DurabilityPolicy.VOLATILE)
-"""``/diagnostics``: reliable, volatile, depth 100 (1 Hz per publisher)."""
+DIAGNOSTICS_QOS = _profile(100, DurabilityPolicy.TRANSIENT_LOCAL)
+"""``/diagnostics``: reliable, transient-local, depth 100 (about 1 Hz per publisher)."""
 
 QOS_BY_TOPIC: dict[str, QoSProfile] = {
     topics.CLOCK: CLOCK_QOS,

@@ -1,0 +1,82 @@
+"""Shared fixtures of the graph tests: private DDS domains and one recorded lockstep graph.
+
+Graph tests take their ROS_DOMAIN_ID from 10-39 (the range of this test set) through
+:class:`auv_sync_ros.ros.dds.DomainLease`, so concurrent test runs never share a domain. The
+``lockstep_run`` fixture runs the launcher once per session (20 s of sim time with the recorder and
+the launcher's own capture of the states and commands) and every lockstep test reads its results:
+this keeps the whole graph test set to a few wall minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from auv_sync_ros.core import Scenario
+from auv_sync_ros.errors import GraphError
+from auv_sync_ros.ros import dds
+from auv_sync_ros.ros import topics as T
+
+TEST_DOMAINS = range(10, 40)
+LOCKSTEP_DURATION = 20.0
+
+
+def lease_test_domain() -> dds.DomainLease:
+    """A free domain of :data:`TEST_DOMAINS` (held until released)."""
+    return dds.DomainLease(candidates=TEST_DOMAINS)
+
+
+@pytest.fixture
+def domain() -> Iterator[int]:
+    """A private ROS_DOMAIN_ID for one test; the graph under test is started in it."""
+    lease = lease_test_domain()
+    try:
+        yield lease.domain_id
+    finally:
+        lease.release()
+
+
+@pytest.fixture
+def ros_env(domain: int) -> dict[str, str]:
+    """The loopback-only environment of the test's domain (for processes a test starts itself)."""
+    return dds.graph_env(domain)
+
+
+@dataclass
+class GraphRun:
+    """What one finished graph run left behind."""
+
+    scenario: Scenario
+    graph: Any
+    wall: float
+    startup: float
+    bag: Path
+    error: str | None
+
+
+@pytest.fixture(scope="session")
+def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GraphRun]:
+    """The default scenario, 20 s, lockstep, recorded, with the states and commands captured."""
+    from auv_sync_ros.launch import Graph
+
+    base = tmp_path_factory.mktemp("lockstep")
+    sc = replace(Scenario(), duration=LOCKSTEP_DURATION)
+    lease = lease_test_domain()
+    graph = Graph(sc, mode="lockstep", record_dir=base / "bag", domain_id=lease.domain_id, work_dir=base / "graph",
+                  capture=(T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS))  # fmt: skip
+    error = None
+    wall = startup = 0.0
+    try:
+        graph.start()
+        startup = graph.wait_ready(90.0)
+        wall = graph.wait(300.0)
+    except GraphError as exc:
+        error = str(exc)
+    finally:
+        graph.stop()
+        lease.release()
+    yield GraphRun(sc, graph, wall, startup, base / "bag", error)
