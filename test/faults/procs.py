@@ -49,28 +49,11 @@ def cmdline(pid: int) -> list[str]:
         return []
 
 
-def find_node_pid(tag: str, node: str, role: str | None = None) -> int | None:
-    """PID of the tagged process that runs node executable ``node`` (optionally ``role:=<role>``).
-
-    Matches the node's console script (``.../bin/<node>``) or ``-m auv_sync_ros.nodes.<node>``.
-    """
+def find_node_pid(tag: str, node: str) -> int | None:
+    """PID of the tagged process running the node named ``node`` (the launcher's ``-r __node:=<node>``)."""
     for pid in tagged_pids(tag):
-        argv = cmdline(pid)
-        joined = " ".join(argv)
-        is_node = any(Path(a).name == node for a in argv[:2]) or f"auv_sync_ros.nodes.{node}" in joined
-        if is_node and (role is None or f"role:={role}" in joined or f"{role}" in joined.split("/")):
+        if f"__node:={node}" in cmdline(pid):
             return pid
-    return None
-
-
-def wait_node_pid(tag: str, node: str, timeout: float, role: str | None = None) -> int | None:
-    """Poll :func:`find_node_pid` for up to ``timeout`` wall seconds."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        pid = find_node_pid(tag, node, role)
-        if pid is not None:
-            return pid
-        time.sleep(0.05)
     return None
 
 

@@ -1,0 +1,219 @@
+"""Fault table rows 9-11, with the real ``auv-sync launch`` executable:
+
+* row 9: any node SIGKILLed mid-run -> the launcher notices within 1 s, stops the rest, exits
+  non-zero naming the node; the bag up to the crash is readable (rosbags, mcap) and analysable;
+* row 10: Ctrl-C at any moment, startup included -> no process left, bag closed, exit code reported;
+* row 11: two graphs at once -> both succeed, no cross-talk.
+
+Every process a launch starts inherits a unique environment tag, so "no orphans" is checked on
+``/proc`` for exactly the processes of that launch (see ``faults.procs``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from test.faults.bags import check_bag
+from test.faults.domains import fault_domains
+from test.faults.injector import FaultInjector, dds_env, prepare_process_env, wait_for
+from test.faults.procs import TAG_VAR, Launch, auv_sync, find_node_pid, new_tag, tagged_pids
+
+NODES = ("recorder", "clock", "auv_m_plant", "auv_s_plant", "controller", "monitor")
+DT_NS = 10_000_000
+
+
+def _launch(tmp_path: Path, domain: int, *extra: str, duration: float = 120.0) -> Launch:
+    args = ["launch", "--duration", str(duration), "--record", str(tmp_path / "bag"),
+            "--work-dir", str(tmp_path / "work"), "--domain-id", str(domain), *extra]  # fmt: skip
+    return auv_sync(args, dds_env(domain))
+
+
+def _auv_sync_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    exe = str(Path(sys.executable).with_name("auv-sync"))
+    return subprocess.run([exe, *args], capture_output=True, text=True, timeout=120, check=False)
+
+
+def _analyze(bag: Path, out: Path) -> dict[str, Any]:
+    """``auv-sync analyze BAG --out OUT --no-figures``; the metrics of its one run."""
+    ana = _auv_sync_cli("analyze", str(bag), "--out", str(out), "--no-figures")
+    assert ana.returncode == 0, ana.stderr
+    runs: dict[str, Any] = json.loads((out / "metrics.json").read_text())
+    assert len(runs) == 1, list(runs)
+    return runs
+
+
+def _check_bag_after_crash(bag: Path, victim: str, min_commands: int) -> int:
+    """The bag up to the crash: closed (or repaired, if the recorder itself died), readable, analysable,
+    holding at least ``min_commands`` wrench commands."""
+    if victim == "recorder":  # killed before it could close the bag: repair it first
+        rec = _auv_sync_cli("bag", "recover", str(bag), "--json")
+        assert rec.returncode == 0, rec.stderr
+    assert (bag / "metadata.yaml").is_file(), "the bag was not closed"
+    chk = check_bag(bag)
+    assert chk.counts_rosbags == chk.counts_mcap
+    n = chk.counts_rosbags.get("/auv_s/wrench_cmd", 0)
+    assert n >= min_commands, chk.counts_rosbags
+    assert chk.wrench_nonfinite == 0
+    (metrics,) = _analyze(bag, bag.parent / "analysis").values()
+    assert metrics["samples"] >= min_commands, metrics.get("samples")
+    return n
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize("victim", NODES)
+def test_sigkill_of_any_node_is_noticed_named_and_the_bag_survives(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, victim: str
+) -> None:
+    """Through the launcher API, so the moment it reacts can be timed: the call of ``Graph.stop``."""
+    prepare_process_env()
+    from auv_sync_ros.errors import GraphError
+    from auv_sync_ros.launch.graph import Graph
+
+    tag = new_tag()
+    monkeypatch.setenv(TAG_VAR, tag)  # the graph's processes inherit it
+    reacted: list[float] = []
+    real_stop = Graph.stop
+
+    def timed_stop(self: Graph) -> Any:
+        reacted.append(time.monotonic())
+        return real_stop(self)
+
+    monkeypatch.setattr(Graph, "stop", timed_stop)
+    with fault_domains(1) as (d,), FaultInjector(d) as inj:
+        g = Graph(duration=120.0, mode="lockstep", record_dir=tmp_path / "bag", domain_id=d,
+                  work_dir=tmp_path / "work")  # fmt: skip
+        try:
+            g.start()
+            g.wait_ready()
+            assert wait_for(lambda: inj.clock_ns() >= 200 * DT_NS, 60.0), "the graph never ran"
+            time.sleep(2.0)  # > the recorder's flush period of wall time into the run
+            pid = g.nodes[victim].proc.pid
+            t_kill = time.monotonic()
+            os.kill(pid, signal.SIGKILL)
+            with pytest.raises(GraphError) as err:
+                g.wait(timeout=60)
+            t_done = time.monotonic()
+        finally:
+            real_stop(g)
+        # Commands on the graph before the crash, as a second reliable subscriber (the injector) got
+        # them. A SIGKILLed controller takes the samples still in flight with it: those may have
+        # reached one reader and not the other, so it is compared up to 0.1 s before the kill.
+        cut = t_kill - 0.1 if victim == "controller" else reacted[0]
+        before_stop = len([w for w in inj.wrenches() if w.wall < cut])
+        flush = 1.0  # the recorder's flush_period (wall s): what a SIGKILL of the recorder may lose
+        before_flush = len([w for w in inj.wrenches() if w.wall < t_kill - flush - 0.2])
+    noticed = reacted[0] - t_kill
+    down = t_done - t_kill
+    print(f"SIGKILL {victim}: stop began after {noticed * 1000:.0f} ms, graph down after {down:.2f} s")
+    assert noticed <= 1.0, f"the launcher reacted after {noticed:.2f} s"
+    assert f"node {victim} died" in str(err.value), str(err.value)
+    codes = g.exit_codes
+    assert codes[victim] == -signal.SIGKILL, codes
+    assert all(rc is not None for rc in codes.values()), codes
+    assert tagged_pids(tag) == [], "processes left behind"
+    # The recorder drains and closes the bag when stopped: nothing is lost, unless it is the victim,
+    # when at most its last flush period may be.
+    want = before_flush if victim == "recorder" else before_stop
+    n = _check_bag_after_crash(tmp_path / "bag", victim, max(want, 1))
+    print(f"  bag: {n} commands; {before_stop} seen before the stop, {before_flush} by kill - 1.2 s")
+
+
+@pytest.mark.graph
+def test_sigkill_through_the_cli_exits_non_zero_naming_the_node(tmp_path: Path) -> None:
+    """The same fault end to end: ``auv-sync launch`` exits non-zero with one line naming the node."""
+    with fault_domains(1) as (d,), FaultInjector(d) as inj:
+        run = _launch(tmp_path, d)
+        try:
+            assert wait_for(lambda: inj.clock_ns() >= 200 * DT_NS, 90.0), "the graph never ran"
+            pid = find_node_pid(run.tag, "controller")
+            assert pid is not None
+            t_kill = time.monotonic()
+            os.kill(pid, signal.SIGKILL)
+            rc, _out, err = run.finish(timeout=60)
+            took = time.monotonic() - t_kill
+        finally:
+            run.kill_all()
+    print(f"SIGKILL controller via the CLI: launcher exit {rc} after {took:.2f} s")
+    assert rc not in (0, None), err
+    died = [ln for ln in err.splitlines() if "died" in ln]
+    assert len(died) == 1 and "controller" in died[0] and "-9" in died[0], err
+    assert tagged_pids(run.tag) == [], "processes left behind"
+    _check_bag_after_crash(tmp_path / "bag", "controller", 150)
+
+
+SIGINT_AT = {
+    "startup_immediately": ("start", 0.3),
+    "startup_nodes_spawning": ("start", 1.5),
+    "mid_run": ("clock", 1.0),
+}
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize("when", list(SIGINT_AT))
+def test_ctrl_c_at_any_moment_leaves_nothing_and_closes_the_bag(tmp_path: Path, when: str) -> None:
+    ref, delay = SIGINT_AT[when]
+    with fault_domains(1) as (d,), FaultInjector(d) as inj:
+        run = _launch(tmp_path, d)
+        try:
+            if ref == "clock":
+                assert wait_for(lambda: inj.clock_ns() >= 100 * DT_NS, 90.0), "the graph never ran"
+                time.sleep(delay)
+            else:
+                time.sleep(max(0.0, run.started + delay - time.monotonic()))
+            seen = tagged_pids(run.tag)
+            t_int = time.monotonic()
+            # Ctrl-C in a terminal signals the foreground process group: the launcher's.
+            os.killpg(run.proc.pid, signal.SIGINT)
+            rc, _out, err = run.finish(timeout=60)
+            took = time.monotonic() - t_int
+        finally:
+            run.kill_all()
+    print(f"SIGINT {when}: {len(seen)} processes at the time, launcher exit {rc} after {took:.2f} s")
+    assert tagged_pids(run.tag) == [], "orphans left behind"
+    assert rc == 130, (rc, err)
+    assert "interrupted" in err, err
+    assert "Traceback" not in err, err
+    bag = tmp_path / "bag"
+    if bag.exists():  # the recorder had started: its bag must be closed, not left for recovery
+        assert (bag / "metadata.yaml").is_file(), "bag not closed"
+        chk = check_bag(bag)
+        assert chk.counts_rosbags == chk.counts_mcap
+        if ref == "clock":
+            assert chk.counts_rosbags.get("/auv_s/wrench_cmd", 0) >= 100
+
+
+@pytest.mark.graph
+def test_two_graphs_at_once_do_not_cross_talk(tmp_path: Path) -> None:
+    """Two launches side by side in two domains, different controllers and lengths; each bag holds
+    exactly its own graph's messages."""
+    plans = {"a": ("osm_adp", 3.0), "b": ("adp", 2.0)}
+    runs: dict[str, Launch] = {}
+    with fault_domains(2) as domains:
+        try:
+            for (name, (ctrl, dur)), d in zip(plans.items(), domains, strict=True):
+                runs[name] = _launch(tmp_path / name, d, "--controller", ctrl, duration=dur)
+            results = {name: r.finish(timeout=120) for name, r in runs.items()}
+        finally:
+            for r in runs.values():
+                r.kill_all()
+    for name, (ctrl, dur) in plans.items():
+        rc, _out, err = results[name]
+        assert rc == 0, (name, err)
+        assert tagged_pids(runs[name].tag) == []
+        bag = tmp_path / name / "bag"
+        chk = check_bag(bag)
+        n = round(dur / 0.01) + 1
+        # Exactly one command per step of this graph: a second graph's commands would add to it.
+        assert chk.counts_rosbags["/auv_s/wrench_cmd"] == n, (name, chk.counts_rosbags)
+        assert sorted(chk.wrench_stamps_ns) == [k * DT_NS for k in range(n)]
+        assert chk.clock_last_ns == round(dur * 1e9)
+        assert list(_analyze(bag, tmp_path / name / "analysis")) == [ctrl]
