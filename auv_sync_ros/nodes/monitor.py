@@ -104,7 +104,9 @@ class MonitorNode:
         self.disagreement = 0.0
         self.ref_ns: int | None = None
         # Receive times (monotonic ns) for the timing statistics.
+        # Per stamp: receive time of the later state, and of the command (whichever comes first).
         self.state_rx: dict[int, int] = {}
+        self.cmd_rx: dict[int, int] = {}
         self.cmd_rx_last: int | None = None
         self.periods: list[int] = []
         self.latencies: list[int] = []
@@ -150,7 +152,12 @@ class MonitorNode:
             for d in self.pending.values():
                 for old in [s for s in d if s <= ns]:
                     del d[old]
-            self.state_rx[ns] = rx
+            cmd = self.cmd_rx.pop(ns, None)
+            if cmd is not None:
+                # The command overtook our copy of the state: the reorder is ours, count it as 0.
+                self.latencies.append(max(0, cmd - rx))
+            else:
+                self.state_rx[ns] = rx
             self._pair(ns, xm, xs)
         elif len(mine) > 64:
             del mine[min(mine)]
@@ -189,8 +196,11 @@ class MonitorNode:
         t_state = self.state_rx.pop(ns, None)
         if t_state is not None:
             self.latencies.append(rx - t_state)
-        if len(self.state_rx) > 256:
-            del self.state_rx[min(self.state_rx)]
+        elif ns > self.last_pair_ns:
+            self.cmd_rx[ns] = rx
+        for d in (self.state_rx, self.cmd_rx):
+            if len(d) > 256:
+                del d[min(d)]
         w = force_torque_to_wrench(ft)
         if any(abs(w[i]) >= self.limit[i] * (1.0 - 1e-9) for i in range(5)):
             self.saturated_in_period += 1
