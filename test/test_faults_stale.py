@@ -1,0 +1,156 @@
+"""Fault table row 1: a state older than ``state_timeout`` (50 ms of ROS time) or never received.
+
+Required: the controller publishes an explicit zero wrench (not silence), freezes weight
+adaptation, reports ERROR on ``/diagnostics``, and resumes by itself when fresh states return.
+
+* A state stream that stops: the master plant of a realtime graph is frozen with SIGSTOP for a
+  second of wall time (its process and DDS threads stop dead, as a hung node would), then
+  continued with SIGCONT.
+* A state never received: the controller node runs alone; the injector drives ``/clock`` and at
+  first publishes no state at all, then fresh pairs of states.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from auv_sync_ros.core import Scenario
+from auv_sync_ros.ros import topics as T
+from test.faults.domains import fault_domains
+from test.faults.graphs import assert_commands_sane, live_graph
+from test.faults.injector import ERROR, FaultInjector, dds_env, odometry_msg, wait_for
+
+SC = Scenario()
+DT_NS = 10_000_000
+TIMEOUT_NS = 50_000_000  # the default state_timeout
+WATCHDOG_NS = 10_000_000  # 1 / watchdog_rate (100 Hz)
+
+
+@pytest.mark.graph
+def test_stopped_state_stream_gives_zero_wrench_error_frozen_weights_then_resumes(tmp_path: Path) -> None:
+    pause_s = 1.0
+    with live_graph(tmp_path, mode="realtime", rtf=1.0, duration=60.0) as (g, inj):
+        assert wait_for(lambda: inj.clock_ns() > 150 * DT_NS, 20.0), "clock did not run"
+        master = g.nodes["auv_m_plant"].proc.pid
+        os.kill(master, signal.SIGSTOP)
+        t_stop = time.monotonic()
+        try:
+            time.sleep(pause_s)
+        finally:
+            os.kill(master, signal.SIGCONT)
+        t_cont = time.monotonic()
+        # Resumes by itself: fresh, non-zero commands and a non-ERROR controller diagnostic.
+        assert wait_for(lambda: any(not w.is_zero for w in inj.wrenches(since=t_cont + 0.2)), 10.0), \
+            "control did not resume"
+        cleared = lambda: any(d.level != ERROR for d in inj.diags(since=t_cont, match="controller: inputs"))  # noqa: E731
+        assert wait_for(cleared, 5.0), "the controller's ERROR did not clear"
+        time.sleep(0.5)
+        codes = g.stop()
+        stats = g.stats
+    assert all(rc == 0 for rc in codes.values()), codes
+
+    # Zero wrench, not silence: explicit zero commands at the watchdog rate while the master is frozen.
+    last_master_ns = max(o.stamp_ns for o in inj.odom(T.ODOM_MASTER) if o.wall < t_stop)
+    paused = [w for w in inj.wrenches() if t_stop <= w.wall <= t_cont]
+    zeros = [w for w in paused if w.is_zero]
+    assert zeros, "no zero command while the master state was stale"
+    first_zero = min(w.stamp_ns for w in zeros)
+    late_ns = first_zero - last_master_ns
+    print(f"stale: first zero wrench {late_ns / 1e6:.1f} ms of ROS time after the last master state; "
+          f"{len(zeros)} zero commands in {pause_s:.1f} s")  # fmt: skip
+    assert late_ns <= TIMEOUT_NS + WATCHDOG_NS + 10_000_000, f"zero wrench only after {late_ns / 1e6:.1f} ms"
+    span_ns = max(w.stamp_ns for w in zeros) - first_zero
+    assert len(zeros) >= 0.8 * span_ns / WATCHDOG_NS, (len(zeros), span_ns)
+    # Nothing but zeros once stale (no command from the stale pair).
+    assert all(w.is_zero for w in paused if w.stamp_ns >= first_zero), "non-zero command while stale"
+    # ERROR on /diagnostics, naming the stale input.
+    errors = [d for d in inj.diags(match="controller: inputs") if t_stop <= d.wall <= t_cont + 0.1]
+    assert any(d.level == ERROR and T.ODOM_MASTER in d.message for d in errors), \
+        [(d.level, d.message) for d in errors]
+    # Frozen adaptation: across the outage the weights do not move, and the first step after it does
+    # not adapt.
+    statuses = inj.statuses()
+    before = [s for s in statuses if s.wall < t_stop]
+    after = [s for s in statuses if s.wall > t_cont]
+    assert before and after
+    assert after[0].fields["weights"] == before[-1].fields["weights"]
+    assert after[0].fields["adapting"] == [0.0]
+    assert any(s.fields["adapting"] == [1.0] for s in after), "adaptation never resumed"
+    ctrl = stats["controller"]
+    assert ctrl is not None and ctrl["stale_events"] >= 1 and ctrl["frozen_steps"] >= 1, ctrl
+    assert_commands_sane(inj.wrenches(), SC.wrench_limit)
+
+
+@pytest.fixture
+def lone_controller(tmp_path: Path) -> Iterator[tuple[subprocess.Popen[str], FaultInjector]]:
+    """The controller executable alone on a fault domain, with an injector that owns ``/clock``."""
+    with fault_domains(1) as (d,):
+        inj = FaultInjector(d, publish=[T.CLOCK, T.ODOM_MASTER, T.ODOM_SLAVE])
+        exe = Path(sys.executable).with_name("controller")
+        proc = subprocess.Popen([str(exe)], env=dds_env(d), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)  # fmt: skip
+        try:
+            yield proc, inj
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+            try:
+                proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.communicate()
+            inj.close()
+
+
+@pytest.mark.graph
+def test_state_never_received_gives_zero_wrench_and_error_then_fresh_states_resume(
+    lone_controller: tuple[subprocess.Popen[str], FaultInjector],
+) -> None:
+    proc, inj = lone_controller
+    assert inj.wait_matched(T.ODOM_MASTER) and inj.wait_matched(T.CLOCK), "controller not on the graph"
+    # Matching is seen from our side first; rclpy's /clock reader (best effort) may need a moment more,
+    # and ticks it misses would not count as ROS time having passed.
+    time.sleep(0.5)
+    ns = 0
+
+    def tick(n: int, states: bool) -> None:
+        nonlocal ns
+        for _ in range(n):
+            ns += DT_NS
+            inj.publish(T.CLOCK, inj.clock_msg(ns))
+            if states:
+                inj.publish(T.ODOM_MASTER, odometry_msg(SC.x0_master, ns, T.FRAME_WORLD, T.FRAME_MASTER))
+                inj.publish(T.ODOM_SLAVE, odometry_msg(SC.x0_slave, ns, T.FRAME_WORLD, T.FRAME_SLAVE))
+            time.sleep(0.01)
+
+    t0 = time.monotonic()
+    tick(100, states=False)  # 1 s of ROS time with no state at all
+    t_fresh = time.monotonic()
+    fresh_from = ns + DT_NS
+    tick(50, states=True)
+    time.sleep(0.3)
+    assert proc.poll() is None, "the controller exited"
+    silent = inj.wrenches(since=t0)
+    zeros = [w for w in silent if w.wall < t_fresh]
+    assert zeros and all(w.is_zero for w in zeros), "expected explicit zero commands before any state"
+    first = min(w.stamp_ns for w in zeros)
+    assert first <= TIMEOUT_NS + 2 * WATCHDOG_NS, f"first zero command at {first / 1e6:.0f} ms of ROS time"
+    assert len(zeros) >= 80, len(zeros)
+    errs = [d for d in inj.diags(match="controller: inputs") if d.wall < t_fresh]
+    seen = [(d.level, d.message) for d in errs]
+    assert any(d.level == ERROR and "no state" in d.message for d in errs), seen
+    # Fresh states return: the controller steps on every pair, stamped with the states' time.
+    stepped = [w for w in inj.wrenches() if w.stamp_ns >= fresh_from and not w.is_zero]
+    assert len(stepped) >= 45, len(stepped)
+    assert {w.stamp_ns for w in stepped} <= {fresh_from + k * DT_NS for k in range(50)}
+    later = [d for d in inj.diags(match="controller: inputs") if d.wall >= t_fresh]
+    assert later and later[-1].level != ERROR, [(d.level, d.message) for d in later]
+    assert_commands_sane(inj.wrenches(), SC.wrench_limit)
