@@ -1,0 +1,103 @@
+"""Fault table rows 3 and 4, against a live lockstep graph (so the outcome can be compared with the
+offline simulation of the same scenario):
+
+* row 3: |s_i| >= rho_i from the start (initial offset beyond rho0): finite, bounded commands
+  through the documented guard (``StepResult.guard``, ``guard`` in the status), WARN/ERROR on
+  ``/diagnostics``, counted in the metrics (``envelope_violations`` of ``auv-sync analyze``);
+* row 4: weight updates that would leave the bound (learning rate k1 = 1e6): the update is refused
+  and the weights held (adaptation frozen for that sample, the core's documented choice), ERROR on
+  ``/diagnostics``, commands finite and bounded.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auv_sync_ros.core import ControllerState, Scenario, make_controller, simulate
+from test.faults.graphs import assert_commands_sane, live_graph
+from test.faults.injector import ERROR, WARN
+
+DURATION = 3.0
+
+
+def _statuses(inj: object) -> list[dict[str, list[float]]]:
+    return [s.fields for s in sorted(inj.statuses(), key=lambda s: s.fields["t"][0])]  # type: ignore[attr-defined]
+
+
+@pytest.mark.graph
+def test_envelope_violation_goes_through_the_guard_is_diagnosed_and_counted(tmp_path: Path) -> None:
+    base = Scenario()
+    # Slave 10 m behind the master's x: s_x(0) = -12 m/s, four times rho0 = 3.
+    sc = replace(base, eta0_slave=(-10.0, 0.0, 0.0, 0.0, 0.0), duration=DURATION)
+    with live_graph(tmp_path, scenario=sc, mode="lockstep", duration=DURATION, record=True) as (g, inj):
+        g.wait(timeout=120)
+        codes = g.stop()
+    assert all(rc == 0 for rc in codes.values()), codes
+    st = _statuses(inj)
+    n = round(DURATION / sc.dt) + 1
+    assert len(st) == n
+    guard = np.array([s["guard"][0] for s in st]) > 0.5
+    ratio = np.array([max(abs(a) / b for a, b in zip(s["s"], s["rho"], strict=True)) for s in st])
+    assert guard[0] and ratio[0] >= 1.0, (guard[0], ratio[0])
+    # The documented guard, bit for bit as offline: same samples guarded, same commands.
+    ref = simulate(sc, "osm_adp")
+    assert np.array_equal(guard, ref.guard)
+    wrench = np.array([s["wrench"] for s in st])
+    assert np.max(np.abs(wrench - ref.wrench_s)) <= 1e-9
+    tau = np.array([s["tau"] for s in st])
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) < np.array(sc.osm_adp.gamma))
+    assert_commands_sane(inj.wrenches(), sc.wrench_limit)
+    # Diagnosed: the monitor's envelope status reached ERROR (|s|/rho >= 1).
+    env = inj.diags(match="monitor: envelope")
+    assert any(d.level == ERROR for d in env), [(d.level, d.message) for d in env]
+    # Counted in the metrics of the recorded run.
+    out = tmp_path / "analysis"
+    exe = str(Path(sys.executable).with_name("auv-sync"))
+    p = subprocess.run([exe, "analyze", str(tmp_path / "bag"), "--out", str(out), "--no-figures"],
+                       capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    (metrics,) = json.loads((out / "metrics.json").read_text()).values()
+    violations = int(np.count_nonzero(ratio >= 1.0))
+    print(f"envelope: {int(guard.sum())} guarded samples, {violations} with |s|/rho >= 1, "
+          f"metrics envelope_violations = {metrics['envelope_violations']}")  # fmt: skip
+    assert metrics["envelope_violations"] == violations > 0
+
+
+@pytest.mark.graph
+def test_weights_beyond_their_bound_are_refused_held_and_diagnosed(tmp_path: Path) -> None:
+    base = Scenario()
+    sc = replace(base, osm_adp=replace(base.osm_adp, k1=1.0e6), duration=DURATION)
+    # How often the core refuses the update in this scenario (the same call sequence as the graph).
+    ref = simulate(sc, "osm_adp")
+    ctrl = make_controller("osm_adp", sc)
+    rows = zip(ref.t, ref.eta_m, ref.nu_m, ref.eta_s, ref.nu_s, ref.weights, strict=True)
+    rejected = sum(
+        ctrl.step(float(t), (*em, *nm), (*es, *ns), ControllerState(tuple(w))).weights_rejected
+        for t, em, nm, es, ns, w in rows
+    )
+    assert rejected > 100  # the scenario really exercises the bound
+    with live_graph(tmp_path, scenario=sc, mode="lockstep", duration=DURATION) as (g, inj):
+        g.wait(timeout=120)
+        codes = g.stop()
+    assert all(rc == 0 for rc in codes.values()), codes
+    st = _statuses(inj)
+    weights = np.array([s["weights"] for s in st])
+    limit = sc.osm_adp.weight_limit
+    assert np.all(np.isfinite(weights)) and np.all(np.abs(weights) <= limit)
+    # Held, as the core documents: the graph's weights are the offline ones (W after each update).
+    assert np.max(np.abs(weights[:-1] - ref.weights[1:])) <= 1e-9
+    assert_commands_sane(inj.wrenches(), sc.wrench_limit)
+    # ERROR on /diagnostics: the controller must say its adaptation is refusing updates.
+    ctrl_diags = inj.diags(match="controller")
+    flagged = [d for d in ctrl_diags
+               if d.level >= WARN and "weight" in (d.message + " ".join(d.values)).lower()]  # fmt: skip
+    print(f"weights: {rejected} refused updates offline; controller diagnostics seen: "
+          f"{sorted({(d.level, d.message) for d in ctrl_diags})[:4]}")  # fmt: skip
+    assert any(d.level == ERROR for d in flagged), "no ERROR on /diagnostics for refused weight updates"
