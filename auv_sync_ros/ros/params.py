@@ -327,7 +327,9 @@ def declare(node: Node, specs: Iterable[Spec]) -> dict[str, Any]:
                 kind = "double (write 1.0, not 1)"
             raise ParameterError(spec.name, f"must be a {kind}") from None
         except InvalidParameterValueException:
-            raise ParameterError(spec.name, f"must be {spec.constraint()}") from None
+            given = getattr(node, "_parameter_overrides", {}).get(spec.name)
+            got = f", got {given.value}" if given is not None else ""
+            raise ParameterError(spec.name, f"must be {spec.constraint()}{got}") from None
         values[spec.name] = spec.check(p.value)
     return values
 

@@ -1,0 +1,121 @@
+"""The nodes' direct CDR codec against rclpy's own (de)serialization, and the state conversions."""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from auv_sync_ros.ros import cdr
+from auv_sync_ros.ros.conversions import (
+    YawUnwrapper,
+    attitude_to_quaternion,
+    odometry_problem,
+    pose_twist_to_state,
+    quaternion_to_attitude,
+    state_to_pose_twist,
+    status_layout,
+)
+
+floats = st.floats(allow_nan=False, allow_infinity=False, width=64)
+frames = st.text(alphabet="abcdefghijklmnopqrstuvwxyz_/", max_size=24)
+stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(stamps, frames, frames, st.lists(floats, min_size=13, max_size=13))
+def test_odometry_round_trip(ns: int, frame: str, child: str, values: list[float]) -> None:
+    data = cdr.OdometryEncoder(frame, child).encode(ns, values[:7], values[7:])
+    msg = deserialize_message(data, Odometry)
+    assert msg.header.frame_id == frame and msg.child_frame_id == child
+    assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == ns
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    assert [p.x, p.y, p.z, o.x, o.y, o.z, o.w] == values[:7]
+    tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
+    assert [tl.x, tl.y, tl.z, ta.x, ta.y, ta.z] == values[7:]
+    # And our decoder reads what rclpy writes.
+    assert cdr.decode_odometry(serialize_message(msg)) == (ns, tuple(values[:7]), tuple(values[7:]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(stamps, frames, st.lists(floats, min_size=6, max_size=6))
+def test_wrench_round_trip(ns: int, frame: str, values: list[float]) -> None:
+    data = cdr.WrenchEncoder(frame).encode(ns, values)
+    msg = deserialize_message(data, WrenchStamped)
+    assert msg.header.frame_id == frame
+    f, t = msg.wrench.force, msg.wrench.torque
+    assert [f.x, f.y, f.z, t.x, t.y, t.z] == values
+    ref = WrenchStamped()
+    ref.header.stamp = Time(sec=ns // 10**9, nanosec=ns % 10**9)
+    ref.header.frame_id = frame
+    ref.wrench.force.x, ref.wrench.force.y, ref.wrench.force.z = values[:3]
+    ref.wrench.torque.x, ref.wrench.torque.y, ref.wrench.torque.z = values[3:]
+    assert cdr.decode_wrench(serialize_message(ref)) == (ns, tuple(values))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(frames, st.integers(0, 50), st.integers(0, 50)), max_size=4),
+       st.lists(floats, max_size=20))  # fmt: skip
+def test_float64_array_round_trip(dims: list[tuple[str, int, int]], data: list[float]) -> None:
+    raw = cdr.Float64ArrayEncoder(dims).encode(data)
+    msg = deserialize_message(raw, Float64MultiArray)
+    assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == dims
+    assert list(msg.data) == data
+    ref = Float64MultiArray()
+    ref.layout.dim = [MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in dims]
+    ref.data = data
+    assert cdr.decode_float64_array(serialize_message(ref)) == (dims, tuple(data))
+
+
+def test_clock_and_stamp() -> None:
+    raw = cdr.encode_clock(12 * 10**9 + 345)
+    msg = deserialize_message(raw, Clock)
+    assert (msg.clock.sec, msg.clock.nanosec) == (12, 345)
+    assert cdr.stamp_ns(serialize_message(msg)) == 12 * 10**9 + 345
+
+
+def test_status_layout_is_contiguous() -> None:
+    dims = status_layout(10)
+    assert dims[0] == ("t", 1, 0)
+    assert dims[-1][0] == "weights" and dims[-1][1] == 10
+    for (_, size, off), (_, _, nxt) in zip(dims, dims[1:], strict=False):
+        assert off + size == nxt
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-1.45, 1.45), st.floats(-50.0, 50.0))
+def test_quaternion_round_trip_and_unwrap(theta: float, psi: float) -> None:
+    q = attitude_to_quaternion(theta, psi)
+    assert math.isclose(sum(v * v for v in q), 1.0, rel_tol=1e-12)
+    roll, th, ps = quaternion_to_attitude(*q)
+    assert abs(roll) < 1e-9
+    assert abs(th - theta) < 1e-9
+    # The quaternion carries psi mod 2 pi; unwrapping against a nearby reference restores it.
+    assert abs(YawUnwrapper(psi + 0.3)(ps) - psi) < 1e-9
+
+
+def test_unwrap_follows_a_continuous_yaw() -> None:
+    unwrap = YawUnwrapper()
+    for k in range(2000):
+        psi = 0.05 * k  # ten turns
+        _, _, wrapped = quaternion_to_attitude(*attitude_to_quaternion(0.1, psi))
+        assert abs(unwrap(wrapped) - psi) < 1e-9
+
+
+def test_state_round_trip_and_problems() -> None:
+    x = (1.0, -2.0, 3.0, 0.2, 7.0, 0.5, -0.1, 0.05, 0.01, -0.02)
+    pose, twist = state_to_pose_twist(x)
+    back = pose_twist_to_state(pose, twist, YawUnwrapper(7.0))
+    assert max(abs(a - b) for a, b in zip(back, x, strict=True)) < 1e-12
+    assert odometry_problem(pose, twist) is None
+    assert "non-finite" in str(odometry_problem((math.nan, *pose[1:]), twist))
+    assert "theta" in str(odometry_problem(state_to_pose_twist((0, 0, 0, 1.53, 0, 0, 0, 0, 0, 0))[0], twist))
+    assert "velocity" in str(odometry_problem(pose, (1e3, 0, 0, 0, 0, 0)))
+    assert "quaternion" in str(odometry_problem((*pose[:3], 0.0, 0.0, 0.0, 0.5), twist))
