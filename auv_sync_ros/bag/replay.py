@@ -132,7 +132,7 @@ def _msg_class(type_name: str) -> Any:
 
 
 def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscribers: float = 2.0,
-           should_stop: Callable[[], bool] = lambda: False) -> dict[str, Any]:
+           should_stop: Callable[[], bool] = lambda: False, settle: float = 1.0) -> dict[str, Any]:
     """Publish the plan (needs an initialised rclpy context); returns the stats mapping.
 
     Parameters
@@ -143,6 +143,8 @@ def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscriber
         Start over at the end until ``should_stop()``.
     wait_subscribers : float
         Seconds to wait, before the first message, for every topic to have a subscriber.
+    settle : float
+        Seconds to wait after that (see below).
     """
     from builtin_interfaces.msg import Time as TimeMsg
     from rclpy.node import Node
@@ -162,6 +164,11 @@ def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscriber
     deadline = time.monotonic() + wait_subscribers
     while time.monotonic() < deadline and any(pub.get_subscription_count() == 0 for pub in pubs):
         time.sleep(0.02)
+    # Matching is per direction: a writer that counts a reader does not mean the reader has
+    # matched the writer yet; samples sent before that arrive late (reliable repair), skewed
+    # against the other topics, and a consumer that pairs topics by stamp (the monitor) may drop
+    # them. A settle time lets discovery finish in both directions.
+    time.sleep(max(0.0, settle))
     raws = [p.contents.raw[t] for t in p.topics]
     published = dict.fromkeys(p.topics, 0)
     if clock_pub is not None:

@@ -31,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--network", action="store_true", help="allow DDS traffic beyond loopback")
     parser.add_argument("--wait-subscribers", type=float, default=2.0, metavar="S",
                         help="wait up to S seconds for subscribers before the first message (default 2)")
+    parser.add_argument("--settle", type=float, default=1.0, metavar="S",
+                        help="then wait S more seconds for discovery to complete both ways (default 1)")
 
 
 def _loopback_env(network: bool, domain_id: int | None) -> None:
@@ -84,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"auv-sync replay: {n} messages on {len(p.topics)} topics, "
               f"{(p.end_ns - p.start_ns) / 1e9:.2f} s of bag time at rate {args.rate:g}"
               + (", looping" if args.loop else ""), file=sys.stderr)
-        stats = rp.replay(p, args.rate, args.loop, args.wait_subscribers, lambda: stop["flag"])
+        stats = rp.replay(p, args.rate, args.loop, args.wait_subscribers, lambda: stop["flag"], args.settle)
     finally:
         if rclpy.ok():
             rclpy.shutdown()
