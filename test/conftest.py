@@ -66,8 +66,14 @@ def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GraphRun]
     base = tmp_path_factory.mktemp("lockstep")
     sc = replace(Scenario(), duration=LOCKSTEP_DURATION)
     lease = lease_test_domain()
-    graph = Graph(sc, mode="lockstep", record_dir=base / "bag", domain_id=lease.domain_id, work_dir=base / "graph",
-                  capture=(T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS))  # fmt: skip
+    graph = Graph(
+        sc,
+        mode="lockstep",
+        record_dir=base / "bag",
+        domain_id=lease.domain_id,
+        work_dir=base / "graph",
+        capture=(T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS),
+    )
     error = None
     wall = startup = 0.0
     try:

@@ -84,8 +84,13 @@ def test_dead_node_noticed_within_one_second(domain: int, tmp_path) -> None:
 
 
 def test_watchdog_zero_wrench_then_resume(domain: int, tmp_path) -> None:
-    g = Graph(duration=8.0, mode="realtime", domain_id=domain, work_dir=tmp_path,
-              capture=(T.WRENCH_CMD, T.DIAGNOSTICS))  # fmt: skip
+    g = Graph(
+        duration=8.0,
+        mode="realtime",
+        domain_id=domain,
+        work_dir=tmp_path,
+        capture=(T.WRENCH_CMD, T.DIAGNOSTICS),
+    )
     with g:
         g.wait_ready(90.0)
         time.sleep(2.0)

@@ -130,8 +130,17 @@ def test_stats_zero_loss(lockstep_run) -> None:
     for s in stats.values():
         for topic, count in s["published"].items():
             published[topic] = published.get(topic, 0) + count
-    for topic in (T.CLOCK, T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS,
-                  T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO):  # fmt: skip
+    for topic in (
+        T.CLOCK,
+        T.ODOM_MASTER,
+        T.ODOM_SLAVE,
+        T.WRENCH_CMD,
+        T.CONTROLLER_STATUS,
+        T.SYNC_E1,
+        T.SYNC_E2,
+        T.SYNC_S,
+        T.SYNC_RHO,
+    ):
         assert published[topic] == n, (topic, published[topic])
     # Every reader of the loop received everything its publishers sent.
     assert stats["controller"]["received"] == {T.ODOM_MASTER: n, T.ODOM_SLAVE: n}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from builtin_interfaces.msg import Time
@@ -21,7 +22,7 @@ from auv_sync_ros.ros.conversions import (
     pose_twist_to_state,
     quaternion_to_attitude,
     state_to_pose_twist,
-    status_layout,
+    status_dims,
 )
 
 floats = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -61,8 +62,10 @@ def test_wrench_round_trip(ns: int, frame: str, values: list[float]) -> None:
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(frames, st.integers(0, 50), st.integers(0, 50)), max_size=4),
-       st.lists(floats, max_size=20))  # fmt: skip
+@given(
+    st.lists(st.tuples(frames, st.integers(0, 50), st.integers(0, 50)), max_size=4),
+    st.lists(floats, max_size=20),
+)
 def test_float64_array_round_trip(dims: list[tuple[str, int, int]], data: list[float]) -> None:
     raw = cdr.Float64ArrayEncoder(dims).encode(data)
     msg = deserialize_message(raw, Float64MultiArray)
@@ -81,11 +84,11 @@ def test_clock_and_stamp() -> None:
     assert cdr.stamp_ns(serialize_message(msg)) == 12 * 10**9 + 345
 
 
-def test_status_layout_is_contiguous() -> None:
-    dims = status_layout(10)
+def test_status_dims_is_contiguous() -> None:
+    dims = status_dims(10)
     assert dims[0] == ("t", 1, 0)
     assert dims[-1][0] == "weights" and dims[-1][1] == 10
-    for (_, size, off), (_, _, nxt) in zip(dims, dims[1:], strict=False):
+    for (_, size, off), (_, _, nxt) in itertools.pairwise(dims):
         assert off + size == nxt
 
 

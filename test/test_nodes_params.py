@@ -20,7 +20,11 @@ BAD = [
     ("plant", ["-p", "vehicle.inertia:=[1.0,2.0]"], "vehicle.inertia: must have 5 values, got 2"),
     ("plant", ["-p", "initial_eta:=[0.0,0.0,0.0,1.55,0.0]"], "initial_eta"),
     ("plant", ["-p", "vehicle.buoyancy:=1.0"], "vehicle.buoyancy"),
-    ("controller", ["-p", "osm_adp.rho_inf:=[5.0,5.0,5.0,5.0,5.0]"], "osm_adp.rho_inf[0]: must be < osm_adp.rho0[0]"),
+    (
+        "controller",
+        ["-p", "osm_adp.rho_inf:=[5.0,5.0,5.0,5.0,5.0]"],
+        "osm_adp.rho_inf[0]: must be < osm_adp.rho0[0]",
+    ),
     ("controller", ["-p", "osm_adp.K:=[1,1,1,1,1]"], "osm_adp.K: must be a list of doubles"),
     ("controller", ["-p", "osm_adp.k1:=-1.0"], "osm_adp.k1: must be in [0, 1e+06], got -1.0"),
     ("controller", ["-p", "controller:=pid"], "controller: must be one of osm_adp, adp"),
@@ -31,11 +35,16 @@ BAD = [
 
 
 @pytest.mark.parametrize(("node", "args", "message"), BAD)
-def test_bad_startup_parameter_exits_2_with_one_line(ros_env, node: str, args: list[str], message: str) -> None:
-    proc = subprocess.run(
+def test_bad_startup_parameter_exits_2_with_one_line(
+    ros_env, node: str, args: list[str], message: str
+) -> None:
+    proc = subprocess.run(  # noqa: PLW1510 - the return code is asserted
         [sys.executable, "-m", f"auv_sync_ros.nodes.{node}", "--ros-args", *args],
-        env=ros_env, capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, proc.stderr
@@ -62,8 +71,13 @@ def test_params_files_hold_the_paper_values() -> None:
 
 def test_every_parameter_has_a_descriptor_with_units_and_range() -> None:
     sc = Scenario()
-    for specs in (P.plant_specs(sc, "master"), P.plant_specs(sc, "slave"), P.controller_specs(sc),
-                  P.monitor_specs(sc), P.clock_specs(sc)):  # fmt: skip
+    for specs in (
+        P.plant_specs(sc, "master"),
+        P.plant_specs(sc, "slave"),
+        P.controller_specs(sc),
+        P.monitor_specs(sc),
+        P.clock_specs(sc),
+    ):
         for s in specs:
             d = s.descriptor()
             assert d.description, s.name

@@ -35,11 +35,24 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for name in ("resource", "config", "auv_sync_ros"):
         shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
     colcon = VENV_BIN / "colcon"
-    proc = subprocess.run(
-        [str(colcon), "--log-base", "log", "build", "--base-paths", "src", "--build-base", "build",
-         "--install-base", "install"],
-        cwd=ws, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    proc = subprocess.run(  # noqa: PLW1510 - the return code is asserted
+        [
+            str(colcon),
+            "--log-base",
+            "log",
+            "build",
+            "--base-paths",
+            "src",
+            "--build-base",
+            "build",
+            "--install-base",
+            "install",
+        ],
+        cwd=ws,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return ws / "install"
 
@@ -70,12 +83,20 @@ def test_layout(install: Path) -> None:
     share = pkg / "share" / "auv_sync_ros"
     assert (share / "package.xml").is_file()
     assert (pkg / "share" / "ament_index" / "resource_index" / "packages" / "auv_sync_ros").is_file()
-    for f in ("fastdds_loopback.xml", "plant_master.yaml", "plant_slave.yaml", "controller.yaml",
-              "monitor.yaml", "clock.yaml"):  # fmt: skip
+    for f in (
+        "fastdds_loopback.xml",
+        "plant_master.yaml",
+        "plant_slave.yaml",
+        "controller.yaml",
+        "monitor.yaml",
+        "clock.yaml",
+    ):
         assert (share / "config" / f).is_file(), f
 
 
-def test_installed_nodes_import_nothing_pip_only(install: Path, ros_env: dict[str, str], tmp_path: Path) -> None:
+def test_installed_nodes_import_nothing_pip_only(
+    install: Path, ros_env: dict[str, str], tmp_path: Path
+) -> None:
     code = (
         "import sys, importlib\n"
         f"for n in {NODES!r}: importlib.import_module('auv_sync_ros.nodes.' + n)\n"
@@ -86,8 +107,14 @@ def test_installed_nodes_import_nothing_pip_only(install: Path, ros_env: dict[st
         "print(profile_path())\n"
     )
     # cwd away from the checkout: ``-c`` puts the working directory first on sys.path.
-    proc = subprocess.run([BASE_PYTHON, "-s", "-c", code], env=_env(install, ros_env), capture_output=True,
-                          text=True, timeout=120, cwd=tmp_path)  # fmt: skip
+    proc = subprocess.run(  # noqa: PLW1510 - the return code is asserted
+        [BASE_PYTHON, "-s", "-c", code],
+        env=_env(install, ros_env),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr
     where, loaded, profile = proc.stdout.splitlines()
     assert where.startswith(str(install)), where
@@ -100,21 +127,45 @@ def test_installed_nodes_run(install: Path, ros_env: dict[str, str], tmp_path: P
     share = install / "auv_sync_ros" / "share" / "auv_sync_ros" / "config"
     env = _env(install, ros_env)
     # A bad parameter: one line, exit 2.
-    bad = subprocess.run([BASE_PYTHON, "-s", str(lib / "plant"), "--ros-args", "-p", "dt:=5.0"], env=env, capture_output=True,
-                         text=True, timeout=60)  # fmt: skip
+    bad = subprocess.run(  # noqa: PLW1510 - the return code is asserted
+        [BASE_PYTHON, "-s", str(lib / "plant"), "--ros-args", "-p", "dt:=5.0"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode == 2 and bad.stderr.strip().startswith("plant: error: dt:"), bad.stderr
     # The installed clock and slave plant with the shipped parameter files: the plant follows /clock.
     clock_params = yaml.safe_load((share / "clock.yaml").read_text())
     clock_params["/**"]["ros__parameters"]["duration"] = 3.0
     clock_file = tmp_path / "clock.yaml"
     clock_file.write_text(yaml.safe_dump(clock_params))
-    plant = subprocess.Popen([BASE_PYTHON, "-s", str(lib / "plant"), "--ros-args", "--params-file", str(share / "plant_master.yaml"),
-                              "-r", "__node:=auv_m_plant"], env=env, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+    plant = subprocess.Popen(
+        [
+            BASE_PYTHON,
+            "-s",
+            str(lib / "plant"),
+            "--ros-args",
+            "--params-file",
+            str(share / "plant_master.yaml"),
+            "-r",
+            "__node:=auv_m_plant",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         time.sleep(3.0)
-        clock = subprocess.run([BASE_PYTHON, "-s", str(lib / "clock"), "--ros-args", "--params-file", str(clock_file)], env=env,
-                               capture_output=True, text=True, timeout=60)  # fmt: skip
+        clock = subprocess.run(  # noqa: PLW1510 - the return code is asserted
+            [BASE_PYTHON, "-s", str(lib / "clock"), "--ros-args", "--params-file", str(clock_file)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert clock.returncode == 0, clock.stderr
         time.sleep(0.5)
     finally:

@@ -22,18 +22,35 @@ HELP = "run the ROS 2 graph (plants, controller, monitor, clock, recorder) in lo
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser)
-    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
-                        help="lockstep: deterministic, as fast as possible (default); realtime: wall time x rtf")
-    parser.add_argument("--rtf", type=float, default=1.0, metavar="X", help="real-time factor of realtime mode")
+    parser.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: deterministic, as fast as possible (default); realtime: wall time x rtf",
+    )
+    parser.add_argument(
+        "--rtf", type=float, default=1.0, metavar="X", help="real-time factor of realtime mode"
+    )
     rec = parser.add_mutually_exclusive_group()
-    rec.add_argument("--record", type=Path, metavar="DIR",
-                     help="rosbag2 directory to record into (default: runs/launch-<time>/bag)")
+    rec.add_argument(
+        "--record",
+        type=Path,
+        metavar="DIR",
+        help="rosbag2 directory to record into (default: runs/launch-<time>/bag)",
+    )
     rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
     parser.add_argument("--domain-id", type=int, metavar="N", help="ROS_DOMAIN_ID (default: a free one)")
-    parser.add_argument("--network", action="store_true",
-                        help="allow DDS traffic beyond loopback (default: 127.0.0.1 and shared memory only)")
-    parser.add_argument("--work-dir", type=Path, metavar="DIR",
-                        help="where node logs and parameter files go (default: next to the bag, or a temp dir)")  # fmt: skip
+    parser.add_argument(
+        "--network",
+        action="store_true",
+        help="allow DDS traffic beyond loopback (default: 127.0.0.1 and shared memory only)",
+    )
+    parser.add_argument(
+        "--work-dir",
+        type=Path,
+        metavar="DIR",
+        help="where node logs and parameter files go (default: next to the bag, or a temp dir)",
+    )
 
 
 class ProgressLine:
@@ -49,8 +66,10 @@ class ProgressLine:
 
         assert isinstance(p, Progress)
         e1 = "n/a" if math.isnan(p.e1_norm) else f"{p.e1_norm:.4f} m"
-        line = (f"launch: t = {p.sim_time:7.2f} s / {self.duration:.0f} s, rtf {p.rtf:5.1f}x, "
-                f"|E1| = {e1}, wall {p.wall_time:5.1f} s")  # fmt: skip
+        line = (
+            f"launch: t = {p.sim_time:7.2f} s / {self.duration:.0f} s, rtf {p.rtf:5.1f}x, "
+            f"|E1| = {e1}, wall {p.wall_time:5.1f} s"
+        )
         if self.tty:
             sys.stderr.write("\r" + line + "\x1b[K")
         elif time.monotonic() - self._last >= 5.0:
@@ -71,14 +90,29 @@ def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path |
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError("--domain-id", f"must be in [0, 232], got {args.domain_id}")
     bar = ProgressLine(sc.duration)
-    graph = Graph(sc, controller=args.controller, mode=args.mode, rtf=args.rtf, record_dir=record,
-                  domain_id=args.domain_id, network=args.network, work_dir=work_dir, progress=bar)  # fmt: skip
+    graph = Graph(
+        sc,
+        controller=args.controller,
+        mode=args.mode,
+        rtf=args.rtf,
+        record_dir=record,
+        domain_id=args.domain_id,
+        network=args.network,
+        work_dir=work_dir,
+        progress=bar,
+    )
     try:
         graph.start()
-        print(f"launch: domain {graph.domain_id}, {'network' if args.network else 'loopback-only'} DDS, "
-              f"{args.mode}, logs in {graph.work_dir / 'logs'}", file=sys.stderr)  # fmt: skip
+        print(
+            f"launch: domain {graph.domain_id}, {'network' if args.network else 'loopback-only'} DDS, "
+            f"{args.mode}, logs in {graph.work_dir / 'logs'}",
+            file=sys.stderr,
+        )
         startup = graph.wait_ready()
-        print(f"launch: graph connected in {startup:.1f} s; running {sc.duration:g} s of sim time", file=sys.stderr)
+        print(
+            f"launch: graph connected in {startup:.1f} s; running {sc.duration:g} s of sim time",
+            file=sys.stderr,
+        )
         wall = graph.wait()
     except KeyboardInterrupt:
         bar.close()
@@ -92,8 +126,10 @@ def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path |
     if bad:
         name, rc = next(iter(bad.items()))
         raise GraphError(f"node {name} exited with code {rc}; log: {graph.nodes[name].log_file}")
-    print(f"launch: {sc.duration:g} s of sim time in {wall:.2f} s wall ({sc.duration / wall:.1f}x real time)",
-          file=sys.stderr)  # fmt: skip
+    print(
+        f"launch: {sc.duration:g} s of sim time in {wall:.2f} s wall ({sc.duration / wall:.1f}x real time)",
+        file=sys.stderr,
+    )
     return graph.stats, wall
 
 

@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     out = prepare_out_dir(out)
     args.mode, args.rtf = "lockstep", 1.0
     try:
-        stats, wall = launch_cmd.launch_graph(args, bag, out / "graph")
+        launch_cmd.launch_graph(args, bag, out / "graph")
     except GraphError as exc:
         print(f"auv-sync run: error: {exc}", file=sys.stderr)
         return 1

@@ -186,7 +186,9 @@ class Graph:
         self.network = network
         self._requested_domain = domain_id
         self._lease: dds.DomainLease | None = None
-        self.work_dir = Path(work_dir) if work_dir is not None else Path(tempfile.mkdtemp(prefix="auv_sync_graph-"))
+        self.work_dir = (
+            Path(work_dir) if work_dir is not None else Path(tempfile.mkdtemp(prefix="auv_sync_graph-"))
+        )
         self.node_params = node_params or {}
         self.progress_cb = progress
         self.capture = tuple(capture)
@@ -244,12 +246,17 @@ class Graph:
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
-            self.nodes[name] = NodeProcess(name, module, self._write_params(name, values, sim_time=sim_time),
-                                           logs / f"{name}.log", **kw)  # fmt: skip
+            self.nodes[name] = NodeProcess(
+                name, module, self._write_params(name, values, sim_time=sim_time), logs / f"{name}.log", **kw
+            )
 
         if self.record_dir is not None:
-            add("recorder", "recorder", {"bag_path": str(self.record_dir), "topics": list(T.TOPIC_TYPES)},
-                stop_last=True)  # fmt: skip
+            add(
+                "recorder",
+                "recorder",
+                {"bag_path": str(self.record_dir), "topics": list(T.TOPIC_TYPES)},
+                stop_last=True,
+            )
         clock = P.scenario_values(sc, "clock")
         clock.update(mode=self.mode, rtf=self.rtf, paused=True, duration=sc.duration, dt=sc.dt)
         add("clock", "clock", clock, ends_run=True, sim_time=False)
@@ -275,8 +282,11 @@ class Graph:
         rec = self.nodes.get("recorder")
         if rec is not None:
             self._spawn(rec)
-            self._until(lambda: self._probe is not None and self._probe.recorder_subscribed(), 30.0,
-                        "the recorder did not subscribe to every topic")  # fmt: skip
+            self._until(
+                lambda: self._probe is not None and self._probe.recorder_subscribed(),
+                30.0,
+                "the recorder did not subscribe to every topic",
+            )
         for n in self.nodes.values():
             if n.proc is None:
                 self._spawn(n)
@@ -284,14 +294,27 @@ class Graph:
 
     def _spawn(self, n: NodeProcess) -> None:
         module = n.module if "." in n.module else f"auv_sync_ros.nodes.{n.module}"
-        cmd = [sys.executable, "-m", module, "--ros-args",
-               "-r", f"__node:={n.name}", "--params-file", str(n.params_file)]  # fmt: skip
-        log = open(n.log_file, "wb")  # noqa: SIM115 - handed to the child, closed right after
+        cmd = [
+            sys.executable,
+            "-m",
+            module,
+            "--ros-args",
+            "-r",
+            f"__node:={n.name}",
+            "--params-file",
+            str(n.params_file),
+        ]
+        log = open(n.log_file, "wb")
         try:
             n.proc = subprocess.Popen(
-                cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=self.env,
-                preexec_fn=_child_setup, close_fds=True,
-            )  # fmt: skip
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                env=self.env,
+                preexec_fn=_child_setup,  # noqa: PLW1509 - only setsid and prctl, async-signal-safe
+                close_fds=True,
+            )
         finally:
             log.close()
         n.started_at = time.monotonic()
@@ -327,8 +350,11 @@ class Graph:
         """
         assert self._probe is not None
         probe = self._probe
-        self._until(lambda: probe.graph_complete(self.record_dir is not None, self.mode == "lockstep"), timeout,
-                    "the graph did not come up")  # fmt: skip
+        self._until(
+            lambda: probe.graph_complete(self.record_dir is not None, self.mode == "lockstep"),
+            timeout,
+            "the graph did not come up",
+        )
         self.topic_types = probe.topic_types()
         if not probe.set_paused(False, timeout=max(5.0, timeout / 2)):
             self._check_alive()
@@ -424,14 +450,16 @@ class Graph:
 
     # -- interacting with the running graph ------------------------------------------------------
 
-    def set_parameters(self, node: str, values: dict[str, Any], timeout: float = 10.0) -> list[tuple[bool, str]]:
+    def set_parameters(
+        self, node: str, values: dict[str, Any], timeout: float = 10.0
+    ) -> list[tuple[bool, str]]:
         """``set_parameters`` on a running node; one ``(successful, reason)`` per value."""
         if self._probe is None:
             raise GraphError("the graph is not running")
         return self._probe.set_parameters(node, values, timeout)
 
     def publish(self, topic: str, data: bytes) -> None:
-        """Publish serialized ``data`` on a graph topic from the launcher's node (fault injection in tests)."""
+        """Publish serialized ``data`` on a graph topic from the launcher's node (fault injection)."""
         if self._probe is None:
             raise GraphError("the graph is not running")
         self._probe.publish(topic, data)
@@ -480,8 +508,17 @@ class _Probe:
         self._on_diag = on_diag
 
         def diag_cb(msg: DiagnosticArray) -> None:
-            on_diag([(s.name, int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level),
-                      s.message, {kv.key: kv.value for kv in s.values}) for s in msg.status])  # fmt: skip
+            on_diag(
+                [
+                    (
+                        s.name,
+                        int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level),
+                        s.message,
+                        {kv.key: kv.value for kv in s.values},
+                    )
+                    for s in msg.status
+                ]
+            )
 
         self.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, diag_cb, qos_for(T.DIAGNOSTICS))
         for topic, store in captured.items():
@@ -559,23 +596,34 @@ class _Probe:
         for topic, type_name in T.TOPIC_TYPES.items():
             if type_name not in types.get(topic, []):
                 return False
-        pubs = {T.CLOCK: {"clock"}, T.ODOM_MASTER: {"auv_m_plant"}, T.ODOM_SLAVE: {"auv_s_plant"},
-                T.WRENCH_CMD: {"controller"}, T.CONTROLLER_STATUS: {"controller"},
-                T.SYNC_E1: {"monitor"}, T.SYNC_E2: {"monitor"}, T.SYNC_S: {"monitor"}, T.SYNC_RHO: {"monitor"},
-                T.DIAGNOSTICS: {"monitor", "controller"}}  # fmt: skip
+        pubs = {
+            T.CLOCK: {"clock"},
+            T.ODOM_MASTER: {"auv_m_plant"},
+            T.ODOM_SLAVE: {"auv_s_plant"},
+            T.WRENCH_CMD: {"controller"},
+            T.CONTROLLER_STATUS: {"controller"},
+            T.SYNC_E1: {"monitor"},
+            T.SYNC_E2: {"monitor"},
+            T.SYNC_S: {"monitor"},
+            T.SYNC_RHO: {"monitor"},
+            T.DIAGNOSTICS: {"monitor", "controller"},
+        }
         # In lockstep the clock also listens to the states and the command it waits for.
         gate = {"clock"} if lockstep else set()
-        subs = {T.CLOCK: {"auv_m_plant", "auv_s_plant", "controller", "monitor"},
-                T.ODOM_MASTER: {"controller", "monitor"} | gate, T.ODOM_SLAVE: {"controller", "monitor"} | gate,
-                T.WRENCH_CMD: {"auv_s_plant", "monitor"} | gate, T.CONTROLLER_STATUS: {"monitor"}}  # fmt: skip
+        subs = {
+            T.CLOCK: {"auv_m_plant", "auv_s_plant", "controller", "monitor"},
+            T.ODOM_MASTER: {"controller", "monitor"} | gate,
+            T.ODOM_SLAVE: {"controller", "monitor"} | gate,
+            T.WRENCH_CMD: {"auv_s_plant", "monitor"} | gate,
+            T.CONTROLLER_STATUS: {"monitor"},
+        }
         for topic, names in pubs.items():
             if not names <= {i.node_name for i in self.node.get_publishers_info_by_topic(topic)}:
                 return False
         for topic, names in subs.items():
             have = {i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)}
-            if with_recorder:
-                names = names | {"recorder"}
-            if not names <= have:
+            want = names | {"recorder"} if with_recorder else names
+            if not want <= have:
                 return False
         return True
 

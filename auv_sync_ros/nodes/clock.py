@@ -32,9 +32,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
-from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import seconds_to_ns
 from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, run_node
@@ -48,7 +48,9 @@ class ClockNode:
 
     def __init__(self) -> None:
         # The time source must not follow /clock itself.
-        self.node = Node(NODE_NAME, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, False)])
+        self.node = Node(
+            NODE_NAME, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, False)]
+        )
         self.stats = Stats(NODE_NAME)
         v = P.declare(self.node, P.clock_specs(Scenario()))
         self.mode: str = v["mode"]

@@ -36,9 +36,9 @@ from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, make_controller
 from auv_sync_ros.errors import AuvSyncError
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
-from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
     NS_PER_S,
     YawUnwrapper,
@@ -46,7 +46,7 @@ from auv_sync_ros.ros.conversions import (
     odometry_problem,
     pose_twist_to_state,
     seconds_to_ns,
-    status_layout,
+    status_dims,
     wrench_to_force_torque,
 )
 from auv_sync_ros.ros.qos import qos_for
@@ -92,13 +92,15 @@ class ControllerNode:
 
         # Hot path in raw CDR (ros.cdr): message objects cost more than the control law.
         self.wrench_enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
-        self.status_enc = cdr.Float64ArrayEncoder(status_layout(len(self.state.weights)))
+        self.status_enc = cdr.Float64ArrayEncoder(status_dims(len(self.state.weights)))
         self.wrench_pub = self.node.create_publisher(WrenchStamped, T.WRENCH_CMD, qos_for(T.WRENCH_CMD))
         self.status_pub = self.node.create_publisher(
             Float64MultiArray, T.CONTROLLER_STATUS, qos_for(T.CONTROLLER_STATUS)
         )
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
-        self.node.create_subscription(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER), raw=True)
+        self.node.create_subscription(
+            Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER), raw=True
+        )
         self.node.create_subscription(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE), raw=True)
         rate = float(self.values["watchdog_rate"])
         self.node.create_timer(1.0 / rate, self._watchdog, clock=self.node.get_clock())
@@ -112,7 +114,9 @@ class ControllerNode:
                 continue
             spec = self.specs.get(p.name)
             if spec is None:
-                return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of {NODE_NAME}")
+                return SetParametersResult(
+                    successful=False, reason=f"{p.name}: not a parameter of {NODE_NAME}"
+                )
             if spec.read_only:
                 return SetParametersResult(successful=False, reason=f"{p.name}: read-only")
             try:
@@ -150,8 +154,7 @@ class ControllerNode:
         if ns <= self.last_step_ns:
             return  # a repeat or an old sample: already used
         x = pose_twist_to_state(pose, twist, self.unwrap[topic])
-        if ns > self.latest_ns[topic]:
-            self.latest_ns[topic] = ns
+        self.latest_ns[topic] = max(self.latest_ns[topic], ns)
         mine = self.pending[topic]
         mine[ns] = x
         other = self.pending[T.ODOM_SLAVE if topic == T.ODOM_MASTER else T.ODOM_MASTER]
@@ -186,10 +189,25 @@ class ControllerNode:
         self.last_result = res
         self.wrench_pub.publish(self.wrench_enc.encode(ns, wrench_to_force_torque(res.wrench)))
         self.stats.published[T.WRENCH_CMD] += 1
-        self.status_pub.publish(self.status_enc.encode([
-            t, *res.s, *res.rho, *res.S, *res.tau, *res.wrench, res.cost, res.critic, res.hjb,
-            float(res.guard), float(res.saturated), float(adapt), *self.state.weights,
-        ]))  # fmt: skip
+        self.status_pub.publish(
+            self.status_enc.encode(
+                [
+                    t,
+                    *res.s,
+                    *res.rho,
+                    *res.S,
+                    *res.tau,
+                    *res.wrench,
+                    res.cost,
+                    res.critic,
+                    res.hjb,
+                    float(res.guard),
+                    float(res.saturated),
+                    float(adapt),
+                    *self.state.weights,
+                ]
+            )
+        )
         self.stats.published[T.CONTROLLER_STATUS] += 1
         if ns >= self._next_diag_ns:
             self._diagnose(ns)

@@ -40,9 +40,9 @@ from std_msgs.msg import Float64MultiArray
 from auv_sync_ros.core import Scenario, body_to_earth
 from auv_sync_ros.core.performance import rho
 from auv_sync_ros.errors import ParameterError
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
-from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
     DOF_LAYOUT,
     NS_PER_S,
@@ -242,7 +242,9 @@ class MonitorNode:
         st.hardware_id = "auv_sync"
         st.level = level
         st.message = message
-        st.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()]
+        st.values = [
+            KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()
+        ]
         return st
 
     def _envelope(self) -> DiagnosticStatus:
@@ -258,9 +260,15 @@ class MonitorNode:
     def _saturation(self) -> DiagnosticStatus:
         n = self.saturated_in_period
         if n:
-            return self._status("saturation", DiagnosticStatus.WARN, f"{n} command(s) at the wrench limit",
-                                {"saturated_commands": n})  # fmt: skip
-        return self._status("saturation", DiagnosticStatus.OK, "below the wrench limit", {"saturated_commands": 0})
+            return self._status(
+                "saturation",
+                DiagnosticStatus.WARN,
+                f"{n} command(s) at the wrench limit",
+                {"saturated_commands": n},
+            )
+        return self._status(
+            "saturation", DiagnosticStatus.OK, "below the wrench limit", {"saturated_commands": 0}
+        )
 
     def _inputs(self, now: int) -> DiagnosticStatus:
         assert self.ref_ns is not None
@@ -276,13 +284,21 @@ class MonitorNode:
         if stale:
             return self._status("inputs", DiagnosticStatus.ERROR, "stale: " + ", ".join(stale), values)
         if self.disagreement > AGREEMENT_TOL:
-            return self._status("inputs", DiagnosticStatus.WARN,
-                                f"controller s differs from ours by {self.disagreement:.3g}", values)  # fmt: skip
+            return self._status(
+                "inputs",
+                DiagnosticStatus.WARN,
+                f"controller s differs from ours by {self.disagreement:.3g}",
+                values,
+            )
         return self._status("inputs", DiagnosticStatus.OK, "all inputs fresh", values)
 
     def _sync(self, now: int) -> DiagnosticStatus:
-        return self._status("sync", DiagnosticStatus.OK, "synchronization errors",
-                            {"t": now * 1e-9, "e1_norm": self.e1_norm, "s_over_rho": self.ratio_now})  # fmt: skip
+        return self._status(
+            "sync",
+            DiagnosticStatus.OK,
+            "synchronization errors",
+            {"t": now * 1e-9, "e1_norm": self.e1_norm, "s_over_rho": self.ratio_now},
+        )
 
     def close(self) -> None:
         """Put the timing statistics into the stats line."""

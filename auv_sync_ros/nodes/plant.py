@@ -31,9 +31,9 @@ from rosgraph_msgs.msg import Clock
 
 from auv_sync_ros.core import Scenario, body_rhs, check_state, rk4_step
 from auv_sync_ros.errors import ModelError
+from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
-from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
     force_torque_to_wrench,
     ns_to_stamp,
@@ -45,8 +45,13 @@ from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
 NODE_NAME = "plant"
-ROLE_SPEC = P.Spec("role", "master", "which vehicle: master (AUV-M, fixed input) or slave (AUV-S, commanded)",
-                   choices=("master", "slave"), read_only=True)  # fmt: skip
+ROLE_SPEC = P.Spec(
+    "role",
+    "master",
+    "which vehicle: master (AUV-M, fixed input) or slave (AUV-S, commanded)",
+    choices=("master", "slave"),
+    read_only=True,
+)
 DIAG_PERIOD_NS = 1_000_000_000
 
 
@@ -103,8 +108,7 @@ class PlantNode:
     def _on_clock(self, data: bytes) -> None:
         self.stats.received[T.CLOCK] += 1
         ns = cdr.stamp_ns(data)
-        if ns > self.clock_ns:
-            self.clock_ns = ns
+        self.clock_ns = max(self.clock_ns, ns)
         self._progress()
 
     def _on_wrench(self, data: bytes) -> None:
@@ -116,7 +120,9 @@ class PlantNode:
             self.rejected += 1
             self.stats.rejected[T.WRENCH_CMD] += 1
             self.last_reject = problem
-            self.node.get_logger().warning(f"refused command stamped {ns * 1e-9:.3f} s: {problem}; holding the last")
+            self.node.get_logger().warning(
+                f"refused command stamped {ns * 1e-9:.3f} s: {problem}; holding the last"
+            )
             self._diagnose(force=True)
             # Lockstep must still advance: the refused command counts as received, the held one applies.
             self.cmd_ns = max(self.cmd_ns, ns)
@@ -186,12 +192,16 @@ class PlantNode:
             st.message = "fixed body input"
         elif self.rejected:
             st.level = DiagnosticStatus.WARN
-            st.message = f"{self.rejected} command(s) refused, last: {self.last_reject}; holding the last valid one"
+            st.message = (
+                f"{self.rejected} command(s) refused, last: {self.last_reject}; holding the last valid one"
+            )
         else:
             st.level = DiagnosticStatus.OK
             st.message = "commands valid"
         values: dict[str, Any] = {"t": t_ns * 1e-9, "rejected": self.rejected, "theta": self.x[3]}
-        st.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()]
+        st.values = [
+            KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()
+        ]
         arr = DiagnosticArray()
         arr.header.stamp = ns_to_stamp(t_ns)
         arr.status = [st]

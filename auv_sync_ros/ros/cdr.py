@@ -84,7 +84,7 @@ class OdometryEncoder:
         self._layout = _HeaderedLayout((frame_id, child_frame_id))
 
     def encode(self, ns: int, pose: Sequence[float], twist: Sequence[float]) -> bytes:
-        """``pose`` = position x, y, z + quaternion x, y, z, w; ``twist`` = linear x, y, z + angular x, y, z."""
+        """Serialized message; ``pose`` = position + quaternion (x, y, z, w), ``twist`` = linear + angular."""
         return b"".join(
             (
                 ENCAPSULATION,
@@ -99,7 +99,7 @@ class OdometryEncoder:
 
 
 def decode_odometry(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
-    """``(stamp ns, pose 7 values, twist 6 values)`` of a serialized nav_msgs/Odometry (covariances skipped)."""
+    """``(stamp ns, pose 7 values, twist 6 values)`` of a serialized nav_msgs/Odometry (no covariances)."""
     body = memoryview(data)[4:]
     off = _skip_string(body, 8)
     off = _skip_string(body, off)
@@ -117,7 +117,9 @@ class WrenchEncoder:
 
     def encode(self, ns: int, force_torque: Sequence[float]) -> bytes:
         """``force_torque`` = force x, y, z + torque x, y, z."""
-        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._layout.after_stamp, _TWIST_VALUES.pack(*force_torque)))
+        return b"".join(
+            (ENCAPSULATION, _stamp_bytes(ns), self._layout.after_stamp, _TWIST_VALUES.pack(*force_torque))
+        )
 
 
 def decode_wrench(data: bytes) -> tuple[int, tuple[float, ...]]:

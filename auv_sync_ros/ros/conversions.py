@@ -16,8 +16,9 @@ import math
 from collections.abc import Sequence
 
 from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 NS_PER_S = 1_000_000_000
 TWO_PI = 2.0 * math.pi
@@ -115,6 +116,32 @@ def odometry_values(msg: Odometry) -> tuple[tuple[float, ...], tuple[float, ...]
     return (p.x, p.y, p.z, o.x, o.y, o.z, o.w), (tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
 
 
+def state_to_odometry(
+    msg: Odometry, x: Sequence[float], stamp: TimeMsg, frame_id: str, child_frame_id: str
+) -> Odometry:
+    """Fill the Odometry ``msg`` from the 10-state ``x`` (message-object form of the nodes' encoding)."""
+    pose, twist = state_to_pose_twist(x)
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z, o.x, o.y, o.z, o.w = pose
+    tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
+    tl.x, tl.y, tl.z, ta.x, ta.y, ta.z = twist
+    return msg
+
+
+def wrench_to_msg(
+    msg: WrenchStamped, wrench: Sequence[float], stamp: TimeMsg, frame_id: str
+) -> WrenchStamped:
+    """Fill the WrenchStamped ``msg`` from the body wrench ``[X, Y, Z, M, N]``; torque x = 0."""
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = wrench_to_force_torque(wrench)
+    return msg
+
+
 def odometry_to_state(msg: Odometry, unwrap: YawUnwrapper | None = None) -> tuple[float, ...]:
     """10-state from an Odometry message (see :func:`pose_twist_to_state`)."""
     pose, twist = odometry_values(msg)
@@ -189,7 +216,7 @@ STATUS_FIELDS_FIXED: tuple[tuple[str, int], ...] = (
 )
 
 
-def status_layout(n_weights: int) -> list[tuple[str, int, int]]:
+def status_dims(n_weights: int) -> list[tuple[str, int, int]]:
     """Layout dimensions ``(label, size, offset)`` of the controller status, ``weights`` last."""
     dims = []
     offset = 0
@@ -197,6 +224,11 @@ def status_layout(n_weights: int) -> list[tuple[str, int, int]]:
         dims.append((label, size, offset))
         offset += size
     return dims
+
+
+def status_layout(n_weights: int) -> list[MultiArrayDimension]:
+    """:func:`status_dims` as the ``MultiArrayDimension`` list of a Float64MultiArray's layout."""
+    return [MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in status_dims(n_weights)]
 
 
 def status_fields(msg: Float64MultiArray) -> dict[str, list[float]]:

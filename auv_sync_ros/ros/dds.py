@@ -1,10 +1,11 @@
 """DDS isolation: the loopback-only environment every graph runs in, and free domain IDs.
 
-A graph gets ``FASTDDS_DEFAULT_PROFILES_FILE`` (and ``FASTRTPS_DEFAULT_PROFILES_FILE``) pointing at the shipped ``fastdds_loopback.xml``
-(UDPv4 restricted to 127.0.0.1 plus shared memory), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
-a ``ROS_DOMAIN_ID`` no other graph on this machine holds (an ``flock`` on a file under the temp
-directory; the lock dies with the process that holds it, so a crash never leaks a domain).
-Standard library only: the launcher imports this before any rclpy process exists.
+A graph gets ``FASTDDS_DEFAULT_PROFILES_FILE`` (and ``FASTRTPS_DEFAULT_PROFILES_FILE``) pointing at
+the shipped ``fastdds_loopback.xml`` (UDPv4 restricted to 127.0.0.1 plus shared memory),
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` no other graph on this machine
+holds (an ``flock`` on a file under the temp directory; the lock dies with the process that holds
+it, so a crash never leaks a domain). Standard library only: the launcher imports this before any
+rclpy process exists.
 """
 
 from __future__ import annotations
@@ -106,7 +107,7 @@ class DomainLease:
 
     @staticmethod
     def _try_lock(lock_dir: Path, d: int) -> IO[str] | None:
-        f = open(lock_dir / f"domain-{d}.lock", "a")  # noqa: SIM115 - held for the lease's lifetime
+        f = open(lock_dir / f"domain-{d}.lock", "a")
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

@@ -166,22 +166,42 @@ def vehicle_specs(prefix: str, v: VehicleParams, *, read_only: bool = True) -> l
         value = getattr(v, field)
         if n == 1:
             positive = field == "mass"
-            out.append(Spec(f"{prefix}{field}", float(value), desc, lo=0.0, hi=1e7, positive=positive,
-                            read_only=read_only))  # fmt: skip
+            out.append(
+                Spec(
+                    f"{prefix}{field}",
+                    float(value),
+                    desc,
+                    lo=0.0,
+                    hi=1e7,
+                    positive=positive,
+                    read_only=read_only,
+                )
+            )
         else:
             positive = field != "quadratic_damping"
-            out.append(Spec(f"{prefix}{field}", [float(x) for x in value], desc, lo=0.0, hi=1e7,
-                            positive=positive, length=5, read_only=read_only))  # fmt: skip
+            out.append(
+                Spec(
+                    f"{prefix}{field}",
+                    [float(x) for x in value],
+                    desc,
+                    lo=0.0,
+                    hi=1e7,
+                    positive=positive,
+                    length=5,
+                    read_only=read_only,
+                )
+            )
     return out
 
 
 def vehicle_from(values: dict[str, Any], prefix: str, name: str) -> VehicleParams:
     """Build VehicleParams from declared values (core validation errors name the ROS parameter)."""
+    kw: dict[str, Any] = {
+        field: (tuple(values[prefix + field]) if n == 5 else values[prefix + field])
+        for field, _, n in _VEHICLE
+    }
     try:
-        return VehicleParams(
-            name=name,
-            **{field: (tuple(values[prefix + field]) if n == 5 else values[prefix + field]) for field, _, n in _VEHICLE},
-        )
+        return VehicleParams(name=name, **kw)
     except ConfigError as exc:
         raise ParameterError(_ros_key(exc.key, {f"{name}.": prefix}), exc.constraint) from None
 
@@ -200,11 +220,23 @@ def _f5(v: Sequence[float]) -> list[float]:
 def timing_specs(sc: Scenario) -> list[Spec]:
     """``dt`` and ``plant_substeps`` (read-only: the graph's sampling)."""
     return [
-        Spec("dt", float(sc.dt), "controller sample period and zero-order-hold interval (s)",
-             lo=1e-4, hi=0.1, read_only=True),
-        Spec("plant_substeps", int(sc.plant_substeps), "RK4 steps of each plant per sample (1)",
-             lo=1, hi=1000, read_only=True),
-    ]  # fmt: skip
+        Spec(
+            "dt",
+            float(sc.dt),
+            "controller sample period and zero-order-hold interval (s)",
+            lo=1e-4,
+            hi=0.1,
+            read_only=True,
+        ),
+        Spec(
+            "plant_substeps",
+            int(sc.plant_substeps),
+            "RK4 steps of each plant per sample (1)",
+            lo=1,
+            hi=1000,
+            read_only=True,
+        ),
+    ]
 
 
 def plant_specs(sc: Scenario, role: str) -> list[Spec]:
@@ -216,35 +248,89 @@ def plant_specs(sc: Scenario, role: str) -> list[Spec]:
     return [
         *timing_specs(sc),
         *vehicle_specs("vehicle.", v),
-        Spec("initial_eta", _f5(eta0), "initial pose x, y, z (m, NED), theta, psi (rad)",
-             lo=-1e6, hi=1e6, length=5, read_only=True),
-        Spec("initial_nu", _f5(nu0), "initial body velocity u, v, w (m/s), q, r (rad/s)",
-             lo=-100.0, hi=100.0, length=5, read_only=True),
-        Spec("body_input", _f5(sc.master_input), "fixed body input X, Y, Z (N), M, N (N m) of the master "
-             "(role master only)", lo=-1e6, hi=1e6, length=5, read_only=True),
-        Spec("wrench_limit", _f5(sc.wrench_limit), "largest |command| accepted per axis X, Y, Z (N), M, N "
-             "(N m); a larger or non-finite command is refused and the last valid one held (role slave)",
-             lo=0.0, hi=1e7, positive=True, length=5, read_only=True),
-        Spec("time_mode", "realtime", "lockstep: integrate [t_k, t_k+1) only with the command stamped t_k; "
-             "realtime: hold the last command when the clock moves on", choices=("lockstep", "realtime"),
-             read_only=True),
-    ]  # fmt: skip
+        Spec(
+            "initial_eta",
+            _f5(eta0),
+            "initial pose x, y, z (m, NED), theta, psi (rad)",
+            lo=-1e6,
+            hi=1e6,
+            length=5,
+            read_only=True,
+        ),
+        Spec(
+            "initial_nu",
+            _f5(nu0),
+            "initial body velocity u, v, w (m/s), q, r (rad/s)",
+            lo=-100.0,
+            hi=100.0,
+            length=5,
+            read_only=True,
+        ),
+        Spec(
+            "body_input",
+            _f5(sc.master_input),
+            "fixed body input X, Y, Z (N), M, N (N m) of the master (role master only)",
+            lo=-1e6,
+            hi=1e6,
+            length=5,
+            read_only=True,
+        ),
+        Spec(
+            "wrench_limit",
+            _f5(sc.wrench_limit),
+            "largest |command| accepted per axis X, Y, Z (N), M, N "
+            "(N m); a larger or non-finite command is refused and the last valid one held (role slave)",
+            lo=0.0,
+            hi=1e7,
+            positive=True,
+            length=5,
+            read_only=True,
+        ),
+        Spec(
+            "time_mode",
+            "realtime",
+            "lockstep: integrate [t_k, t_k+1) only with the command stamped t_k; "
+            "realtime: hold the last command when the clock moves on",
+            choices=("lockstep", "realtime"),
+            read_only=True,
+        ),
+    ]
 
 
 def controller_specs(sc: Scenario) -> list[Spec]:
     """Parameters of the controller node; defaults from ``sc``. Gains are tunable at runtime."""
     o, a = sc.osm_adp, sc.adp
-    gain = dict(lo=0.0, hi=1e6, positive=True, length=5)
+    gain: dict[str, Any] = dict(lo=0.0, hi=1e6, positive=True, length=5)
     return [
-        Spec("controller", "osm_adp", "controller: osm_adp (OSM-ADP, Section 3.2) or adp (baseline, 3.1)",
-             choices=("osm_adp", "adp"), read_only=True),
+        Spec(
+            "controller",
+            "osm_adp",
+            "controller: osm_adp (OSM-ADP, Section 3.2) or adp (baseline, 3.1)",
+            choices=("osm_adp", "adp"),
+            read_only=True,
+        ),
         *timing_specs(sc)[:1],
         *vehicle_specs("master.", sc.master),
         *vehicle_specs("slave.", sc.slave),
-        Spec("master_input", _f5(sc.master_input), "body input of AUV-M the model-based controller assumes "
-             "X, Y, Z (N), M, N (N m)", lo=-1e6, hi=1e6, length=5, read_only=True),
-        Spec("wrench_limit", _f5(sc.wrench_limit), "clip of the published body wrench X, Y, Z (N), M, N (N m)",
-             lo=0.0, hi=1e7, positive=True, length=5, read_only=True),
+        Spec(
+            "master_input",
+            _f5(sc.master_input),
+            "body input of AUV-M the model-based controller assumes X, Y, Z (N), M, N (N m)",
+            lo=-1e6,
+            hi=1e6,
+            length=5,
+            read_only=True,
+        ),
+        Spec(
+            "wrench_limit",
+            _f5(sc.wrench_limit),
+            "clip of the published body wrench X, Y, Z (N), M, N (N m)",
+            lo=0.0,
+            hi=1e7,
+            positive=True,
+            length=5,
+            read_only=True,
+        ),
         Spec("osm_adp.K", _f5(o.K), "sliding-surface gain, s = K E1 + E2 (1/s)", **gain),
         Spec("osm_adp.Q1", _f5(o.Q1), "state weight of U = S'Q1 S + Phi(tau) (1)", **gain),
         Spec("osm_adp.R1", _f5(o.R1), "input weight of Phi(tau) (1)", **gain),
@@ -253,60 +339,131 @@ def controller_specs(sc: Scenario) -> list[Spec]:
         Spec("osm_adp.rho_inf", _f5(o.rho_inf), "final performance bound, < rho0 (m/s; rad/s)", **gain),
         Spec("osm_adp.mu", _f5(o.mu), "convergence rate of rho(t) (1/s)", **gain),
         Spec("osm_adp.k1", float(o.k1), "learning rate of the weight law (1)", lo=0.0, hi=1e6),
-        Spec("osm_adp.W0", _f5(o.W0), "initial critic weights (1)", lo=-1e4, hi=1e4, length=5,
-             read_only=True),
-        Spec("osm_adp.sdot", o.sdot, "dS/dt form: paper (drops -M s rho_dot/rho) or exact",
-             choices=("paper", "exact")),
-        Spec("osm_adp.weight_limit", float(o.weight_limit), "weights beyond +-limit are refused (1)",
-             lo=1e-6, hi=1e12),
-        Spec("adp.Q", [float(x) for x in a.Q], "diagonal of Q in U = E'Q E + tau'R tau, E = [E1; E2] (1)",
-             lo=0.0, hi=1e6, positive=True, length=10),
+        Spec(
+            "osm_adp.W0", _f5(o.W0), "initial critic weights (1)", lo=-1e4, hi=1e4, length=5, read_only=True
+        ),
+        Spec(
+            "osm_adp.sdot",
+            o.sdot,
+            "dS/dt form: paper (drops -M s rho_dot/rho) or exact",
+            choices=("paper", "exact"),
+        ),
+        Spec(
+            "osm_adp.weight_limit",
+            float(o.weight_limit),
+            "weights beyond +-limit are refused (1)",
+            lo=1e-6,
+            hi=1e12,
+        ),
+        Spec(
+            "adp.Q",
+            [float(x) for x in a.Q],
+            "diagonal of Q in U = E'Q E + tau'R tau, E = [E1; E2] (1)",
+            lo=0.0,
+            hi=1e6,
+            positive=True,
+            length=10,
+        ),
         Spec("adp.R", _f5(a.R), "diagonal of R (1)", **gain),
         Spec("adp.gamma", _f5(a.gamma), "hard saturation |tau_i| <= gamma_i (m/s^2; rad/s^2)", **gain),
         Spec("adp.k1", float(a.k1), "learning rate (1)", lo=0.0, hi=1e6),
-        Spec("adp.W0", [float(x) for x in a.W0], "initial critic weights (1)", lo=-1e4, hi=1e4, length=10,
-             read_only=True),
-        Spec("adp.weight_limit", float(a.weight_limit), "weights beyond +-limit are refused (1)",
-             lo=1e-6, hi=1e12),
-        Spec("state_timeout", 0.05, "a state older than this (ROS time) stops the controller: zero wrench, "
-             "adaptation frozen, ERROR on /diagnostics (s)", lo=1e-3, hi=10.0),
-        Spec("watchdog_rate", 100.0, "rate of the staleness check on ROS time (Hz)", lo=1.0, hi=1000.0,
-             read_only=True),
-    ]  # fmt: skip
+        Spec(
+            "adp.W0",
+            [float(x) for x in a.W0],
+            "initial critic weights (1)",
+            lo=-1e4,
+            hi=1e4,
+            length=10,
+            read_only=True,
+        ),
+        Spec(
+            "adp.weight_limit",
+            float(a.weight_limit),
+            "weights beyond +-limit are refused (1)",
+            lo=1e-6,
+            hi=1e12,
+        ),
+        Spec(
+            "state_timeout",
+            0.05,
+            "a state older than this (ROS time) stops the controller: zero wrench, "
+            "adaptation frozen, ERROR on /diagnostics (s)",
+            lo=1e-3,
+            hi=10.0,
+        ),
+        Spec(
+            "watchdog_rate",
+            100.0,
+            "rate of the staleness check on ROS time (Hz)",
+            lo=1.0,
+            hi=1000.0,
+            read_only=True,
+        ),
+    ]
 
 
 def monitor_specs(sc: Scenario) -> list[Spec]:
     """Parameters of the monitor node (its own copy of the surface and bound, for an independent check)."""
     o = sc.osm_adp
-    gain = dict(lo=0.0, hi=1e6, positive=True, length=5)
+    gain: dict[str, Any] = dict(lo=0.0, hi=1e6, positive=True, length=5)
     return [
         Spec("osm_adp.K", _f5(o.K), "sliding-surface gain, s = K E1 + E2 (1/s)", **gain),
         Spec("osm_adp.rho0", _f5(o.rho0), "initial performance bound (m/s; rad/s)", **gain),
         Spec("osm_adp.rho_inf", _f5(o.rho_inf), "final performance bound, < rho0 (m/s; rad/s)", **gain),
         Spec("osm_adp.mu", _f5(o.mu), "convergence rate of rho(t) (1/s)", **gain),
-        Spec("wrench_limit", _f5(sc.wrench_limit), "actuator limit used to flag saturation X, Y, Z (N), M, N (N m)",
-             lo=0.0, hi=1e7, positive=True, length=5),
+        Spec(
+            "wrench_limit",
+            _f5(sc.wrench_limit),
+            "actuator limit used to flag saturation X, Y, Z (N), M, N (N m)",
+            lo=0.0,
+            hi=1e7,
+            positive=True,
+            length=5,
+        ),
         Spec("envelope_warn", 0.8, "WARN when max |s_i|/rho_i reaches this (1)", lo=0.0, hi=1.0),
-        Spec("state_timeout", 0.05, "an input older than this (ROS time) is stale: ERROR (s)", lo=1e-3, hi=10.0),
+        Spec(
+            "state_timeout", 0.05, "an input older than this (ROS time) is stale: ERROR (s)", lo=1e-3, hi=10.0
+        ),
         Spec("diagnostics_period", 1.0, "period of /diagnostics on ROS time (s)", lo=0.01, hi=60.0),
-    ]  # fmt: skip
+    ]
 
 
 def clock_specs(sc: Scenario) -> list[Spec]:
     """Parameters of the clock node."""
     return [
-        Spec("mode", "realtime", "lockstep: t advances by dt once both states and the command of t are seen; "
-             "realtime: t follows wall time x rtf", choices=("lockstep", "realtime"), read_only=True),
+        Spec(
+            "mode",
+            "realtime",
+            "lockstep: t advances by dt once both states and the command of t are seen; "
+            "realtime: t follows wall time x rtf",
+            choices=("lockstep", "realtime"),
+            read_only=True,
+        ),
         Spec("dt", float(sc.dt), "step of the published time (s)", lo=1e-4, hi=0.1, read_only=True),
         Spec("rtf", 1.0, "real-time factor of realtime mode (1)", lo=0.01, hi=1000.0, read_only=True),
-        Spec("duration", float(sc.duration), "last time published (s); 0 runs until stopped", lo=0.0, hi=1e7,
-             read_only=True),
-        Spec("paused", False, "hold the time; the launcher starts the clock paused and unpauses it once the "
-             "graph is connected"),
-        Spec("stall_timeout", 0.0, "lockstep: exit 1 if no step completes for this long (wall s); 0 = wait "
-             "forever", lo=0.0, hi=3600.0, read_only=True),
+        Spec(
+            "duration",
+            float(sc.duration),
+            "last time published (s); 0 runs until stopped",
+            lo=0.0,
+            hi=1e7,
+            read_only=True,
+        ),
+        Spec(
+            "paused",
+            False,
+            "hold the time; the launcher starts the clock paused and unpauses it once the graph is connected",
+        ),
+        Spec(
+            "stall_timeout",
+            0.0,
+            "lockstep: exit 1 if no step completes for this long (wall s); 0 = wait forever",
+            lo=0.0,
+            hi=3600.0,
+            read_only=True,
+        ),
         Spec("exit_at_end", True, "exit 0 after publishing the last time", read_only=True),
-    ]  # fmt: skip
+    ]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -336,7 +493,7 @@ def declare(node: Node, specs: Iterable[Spec]) -> dict[str, Any]:
 
 def osm_adp_from(values: dict[str, Any], base: OsmAdpParams) -> OsmAdpParams:
     """OsmAdpParams from ``osm_adp.*`` values (missing keys keep ``base``)."""
-    kw = {}
+    kw: dict[str, Any] = {}
     for f in ("K", "Q1", "R1", "gamma", "rho0", "rho_inf", "mu", "W0"):
         if f"osm_adp.{f}" in values:
             kw[f] = tuple(values[f"osm_adp.{f}"])
@@ -351,7 +508,7 @@ def osm_adp_from(values: dict[str, Any], base: OsmAdpParams) -> OsmAdpParams:
 
 def adp_from(values: dict[str, Any], base: AdpParams) -> AdpParams:
     """AdpParams from ``adp.*`` values (missing keys keep ``base``)."""
-    kw = {}
+    kw: dict[str, Any] = {}
     for f in ("Q", "R", "gamma", "W0"):
         if f"adp.{f}" in values:
             kw[f] = tuple(values[f"adp.{f}"])
@@ -389,7 +546,7 @@ def controller_scenario(values: dict[str, Any]) -> Scenario:
 
 
 def scenario_values(sc: Scenario, node: str, *, role: str = "master") -> dict[str, Any]:
-    """Parameter values of ``node`` (``plant``, ``controller``, ``monitor``, ``clock``) for scenario ``sc``."""
+    """Parameter values of ``node`` (plant, controller, monitor or clock) for scenario ``sc``."""
     if node == "plant":
         specs = plant_specs(sc, role)
         vals: dict[str, Any] = {"role": role}
