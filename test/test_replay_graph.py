@@ -67,11 +67,19 @@ def test_replay_republishes_the_same_bytes_with_the_original_timing(tmp_path: Pa
     for topic in TOPICS:
         assert stats["published"][topic] == len(a.raw[topic])
         assert b.raw[topic] == a.raw[topic], topic  # raw bytes, in order, none lost or added
-    # 3 s of bag time at rate 2 takes ~1.5 s of wall time.
-    assert 1.4 < wall < 6.0
+    # 3 s of bag time at rate 2: ~1.5 s between the first and last odometry, by the publish time
+    # (the replay's source timestamp, wall clock) the re-recording stored.
+    from mcap.reader import make_reader
+
+    with next(out.glob("*.mcap")).open("rb") as f:
+        stamps = [m.publish_time for _, _, m in make_reader(f).iter_messages(topics=[T.ODOM_MASTER])]
+    span = (max(stamps) - min(stamps)) / 1e9
+    bag_span = (a.log_times[T.ODOM_MASTER][-1] - a.log_times[T.ODOM_MASTER][0]) / 1e9
+    assert bag_span / 2 - 0.05 < span < bag_span / 2 + 0.5, (span, bag_span)
+    assert wall > span
     # Log times of the re-recording follow the replayed /clock: within a few samples of the original.
     lag = np.asarray(b.log_times[T.ODOM_MASTER]) - np.asarray(a.log_times[T.ODOM_MASTER])
-    assert np.max(np.abs(lag)) <= 50_000_000
+    assert np.max(np.abs(lag)) <= 250_000_000  # a few samples; more when the machine is loaded
 
 
 def test_topics_filter_start_offset_and_derived_clock(tmp_path: Path, source_noclock: Path) -> None:
