@@ -22,7 +22,12 @@ import pytest
 from auv_sync_ros.bench import NOT_AVAILABLE, SCHEMA, render, validate_report
 from auv_sync_ros.bench.machine import machine_info
 from auv_sync_ros.bench.results import figure, not_available, spread
-from auv_sync_ros.bench.timing import command_period_jitter_ms, mission_span, state_to_command_latency_ms
+from auv_sync_ros.bench.timing import (
+    command_period_jitter_ms,
+    mission_span,
+    responses,
+    state_to_command_latency_ms,
+)
 from auv_sync_ros.cli import main
 from auv_sync_ros.ros import topics
 
@@ -158,6 +163,21 @@ def test_duplicate_samples_keep_the_first():
     for key in w:  # a transient-local re-delivery of every sample, written "later"
         w[key] = w[key] + [v + (10**9 if key != "stamp_ns" else 0) for v in w[key]]
     assert float(state_to_command_latency_ms(rec).max()) == pytest.approx(0.1)
+
+
+def test_watchdog_commands_are_counted_not_timed():
+    n, dt = 30, 0.01
+    rec = _recording(n, dt, np.full(n, 10_000_000), np.full(n, 200_000))
+    w, om = rec[topics.WRENCH_CMD], rec[topics.ODOM_SLAVE]
+    # A stale-input zero wrench stamped t_10, written before the (late) states of t_10.
+    w["stamp_ns"].insert(10, om["stamp_ns"][10])
+    w["source_ns"].insert(10, om["source_ns"][10] - 50_000_000)
+    w["received_ns"].insert(10, om["source_ns"][10] - 49_000_000)
+    answers, others = responses(rec)
+    assert others == 1 and len(answers) == n
+    lat = state_to_command_latency_ms(rec)
+    assert float(lat.min()) == pytest.approx(0.2) and float(lat.max()) == pytest.approx(0.2)
+    assert float(command_period_jitter_ms(rec, dt).max()) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_mission_span_from_commands():

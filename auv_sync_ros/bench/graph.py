@@ -22,6 +22,7 @@ from auv_sync_ros.bench.timing import (
     command_period_jitter_ms,
     lockstep_stages_ms,
     mission_span,
+    responses,
     state_to_command_latency_ms,
 )
 from auv_sync_ros.core import Scenario
@@ -224,9 +225,11 @@ def realtime_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
         peaks.setdefault(k, []).append(v)
     jit = command_period_jitter_ms(rec, sc.dt)
     lat = state_to_command_latency_ms(rec)
-    _, _, n = mission_span(rec)
-    cond = {"length_s": length, "rtf": 1.0, "recorder": "on", "commands": n,
-            "expected_commands": round(length / sc.dt) + 1, "dds_delivery_ms": round(_delivery_ms(rec), 3),
+    answers, others = responses(rec)
+    cond = {"length_s": length, "rtf": 1.0, "recorder": "on", "answered_samples": len(answers),
+            "expected_samples": round(length / sc.dt) + 1, "other_commands": others,
+            "other_commands_are": "watchdog zero wrenches (stale input) and duplicates: counted, not timed",
+            "dds_delivery_ms": round(_delivery_ms(rec), 3),
             "timestamps": "DDS source timestamps of the writers (system clock)",
             "cpu_cores_by_node": r.cpu_cores(), "cpu_cores_total": round(sum(r.cpu_cores().values()), 2)}
     return realtime_figures(jit, lat, cond)

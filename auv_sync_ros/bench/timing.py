@@ -25,19 +25,48 @@ def by_stamp(rec: Mapping[str, Sequence[int]], field: str = "source_ns") -> dict
     return out
 
 
+def responses(recording: Recording) -> tuple[dict[int, int], int]:
+    """The command that answered each pair of states, and how many commands answered none.
+
+    For every stamp t_k the answer is the first command stamped t_k written after both states
+    stamped t_k (writer clocks). Any other command (the controller's stale-input watchdog publishes
+    a zero wrench stamped "now", which can precede the late states of that stamp) is counted, not
+    timed: it is not a response to the states.
+
+    Returns
+    -------
+    answers : dict
+        ``{stamp_ns: command source_ns}``.
+    others : int
+        Commands that are not an answer (watchdog commands, duplicates, stamps without both states).
+    """
+    om = by_stamp(recording[topics.ODOM_MASTER])
+    os_ = by_stamp(recording[topics.ODOM_SLAVE])
+    cmd = recording[topics.WRENCH_CMD]
+    answers: dict[int, int] = {}
+    others = 0
+    for s_raw, c_raw in zip(cmd["stamp_ns"], cmd["source_ns"], strict=True):
+        s, c = int(s_raw), int(c_raw)
+        if s in answers or s not in om or s not in os_ or c < max(om[s], os_[s]):
+            others += 1
+        else:
+            answers[s] = c
+    return answers, others
+
+
 def command_period_jitter_ms(recording: Recording, dt: float, rtf: float = 1.0) -> NDArray[np.float64]:
-    """``|period - dt / rtf|`` (ms) between consecutive commands, from the writer's source timestamps.
+    """``|period - dt / rtf|`` (ms) between the answers to consecutive samples (writer timestamps).
 
     Parameters
     ----------
     recording : Recording
-        Must hold :data:`topics.WRENCH_CMD`.
+        Must hold both odometry topics and :data:`topics.WRENCH_CMD`.
     dt : float
         Controller sample period (s, simulated time).
     rtf : float
         Real-time factor of the clock (wall period = dt / rtf).
     """
-    cmd = by_stamp(recording[topics.WRENCH_CMD])
+    cmd, _ = responses(recording)
     stamps = sorted(cmd)
     if len(stamps) < 3:
         return np.zeros(0)
@@ -51,12 +80,11 @@ def command_period_jitter_ms(recording: Recording, dt: float, rtf: float = 1.0) 
 
 
 def state_to_command_latency_ms(recording: Recording) -> NDArray[np.float64]:
-    """Per sample k: command written minus the later of the two states stamped t_k written (ms)."""
-    cmd = by_stamp(recording[topics.WRENCH_CMD])
+    """Per sample k: the answering command written minus the later of the two states written (ms)."""
     om = by_stamp(recording[topics.ODOM_MASTER])
     os_ = by_stamp(recording[topics.ODOM_SLAVE])
-    lat = [(c - max(om[s], os_[s])) / 1e6 for s, c in cmd.items() if s in om and s in os_]
-    return np.array(lat, dtype=float)
+    cmd, _ = responses(recording)
+    return np.array([(c - max(om[s], os_[s])) / 1e6 for s, c in cmd.items()], dtype=float)
 
 
 def mission_span(recording: Recording) -> tuple[float, float, int]:
