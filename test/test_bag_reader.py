@@ -190,3 +190,17 @@ def test_analyze_bad_input_is_one_line_exit_2(tmp_path: Path, capsys: pytest.Cap
     assert main(["analyze", str(b), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_compare_accepts_two_bags(runs: dict[str, object], tmp_path: Path,
+                                  capsys: pytest.CaptureFixture[str]) -> None:
+    for name in ("osm_adp", "adp"):
+        trajectory_to_bag(runs[name], tmp_path / name)
+    out = tmp_path / "cmp"
+    assert main(["compare", str(tmp_path / "osm_adp"), str(tmp_path / "adp"), "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert list(metrics) == ["osm_adp", "adp"]
+    for name in ("osm_adp", "adp"):
+        expected = compute_metrics(runs[name])
+        key = "steady_state_abs_error"
+        np.testing.assert_allclose(metrics[name][key], expected[key], rtol=1e-9)
