@@ -337,11 +337,8 @@ def trajectory_from_contents(bc: BagContents) -> Any:
         raise BagError(f"{T.CONTROLLER_STATUS}: layout has no field(s) {', '.join(lacking)} "
                        f"(labels found: {', '.join(layout) or 'none'})")
 
-    def field_of(label: str) -> Array:
-        off, size = layout[label]
-        return status[:, off:off + size]
-
-    st = np.asarray(np.rint(field_of("t")[:, 0] * 1e9), dtype=np.int64)
+    t_off = layout["t"][0]
+    st = np.asarray(np.rint(status[:, t_off] * 1e9), dtype=np.int64)
     keys = {T.ODOM_MASTER: _key(sm), T.ODOM_SLAVE: _key(ss), T.WRENCH_CMD: _key(sw),
             T.CONTROLLER_STATUS: _key(st)}
     common = keys[T.ODOM_MASTER]
