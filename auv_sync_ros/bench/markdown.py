@@ -7,6 +7,32 @@ from typing import Any
 
 from auv_sync_ros.bench.results import NOT_AVAILABLE
 
+METHODS = """\
+## How each figure is measured
+
+- **controller step**: `make_controller(...).step` over states spread across a real closed-loop
+  mission (transient and steady state), garbage collector off, one warm-up pass; the figure is the
+  median over passes of the mean step time. *CPU time* counts only the time this thread ran, so
+  it shows what the step costs when other processes compete for the cores.
+- **offline mission**: `simulate()` of the scenario (200 s at dt = 0.01 s) after a 1-s warm-up
+  mission; real-time ratio = simulated s / wall s.
+- **lockstep graph**: the launcher's graph (clock, two plants, controller, monitor; no recorder) on
+  a private loopback-only domain; a probe process records the DDS source timestamp of every
+  `/clock`, state and command sample. Wall time runs from the first to the last command;
+  `median_hop_ms` splits one step into clock -> states -> command -> next clock.
+- **realtime graph**: the same graph at real-time factor 1 with the recorder on. Jitter is
+  |period - dt| between the commands answering consecutive samples; latency is the command's
+  source timestamp minus the later of the two states it answers. Stale-input zero wrenches of the
+  controller's watchdog are counted (`other_commands`), not timed.
+- **recorder**: `auv_sync_ros.bag.bench.recorder_max_rate`, a synthetic publisher at increasing
+  rates, counts in the bag compared with the counts published; a "≥" value means every rate tried
+  was loss-free (the publisher, not the recorder, set the limit).
+- **auv-sync analyze**: `auv_sync_ros.bag.bench.analyze_speed` on a bag written from an offline
+  run: read + metrics + report (+ the figure set, the command's default).
+- **peak memory**: `VmHWM` of `/proc/<pid>/status` of every node process, sampled about once a
+  second while each graph runs.
+"""
+
 
 def _num(v: float) -> str:
     a = abs(v)
@@ -89,4 +115,4 @@ def render(report: Mapping[str, Any]) -> str:
             cond = ", ".join(f"{k}={v}" for k, v in f["conditions"].items())
             shared.setdefault(cond, []).append(f"`{f['id']}`")
     lines += [f"- {', '.join(ids)}: {cond}" for cond, ids in shared.items()]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n\n" + METHODS
