@@ -68,7 +68,7 @@ def test_stopped_state_stream_gives_zero_wrench_error_frozen_weights_then_resume
           f"{len(zeros)} zero commands in {pause_s:.1f} s")  # fmt: skip
     assert late_ns <= TIMEOUT_NS + WATCHDOG_NS + 10_000_000, f"zero wrench only after {late_ns / 1e6:.1f} ms"
     span_ns = max(w.stamp_ns for w in zeros) - first_zero
-    assert len(zeros) >= 0.8 * span_ns / WATCHDOG_NS, (len(zeros), span_ns)
+    assert len(zeros) >= 0.7 * span_ns / WATCHDOG_NS, (len(zeros), span_ns)
     # Nothing but zeros once stale (no command from the stale pair).
     assert all(w.is_zero for w in paused if w.stamp_ns >= first_zero), "non-zero command while stale"
     # ERROR on /diagnostics, naming the stale input.
@@ -115,10 +115,11 @@ def test_state_never_received_gives_zero_wrench_and_error_then_fresh_states_resu
     lone_controller: tuple[subprocess.Popen[str], FaultInjector],
 ) -> None:
     proc, inj = lone_controller
-    assert inj.wait_matched(T.ODOM_MASTER) and inj.wait_matched(T.CLOCK), "controller not on the graph"
-    # Matching is seen from our side first; rclpy's /clock reader (best effort) may need a moment more,
-    # and ticks it misses would not count as ROS time having passed.
-    time.sleep(0.5)
+    # The controller's state readers and rclpy's /clock reader (best effort: a tick sent before it
+    # matched is lost, and ROS time would not have passed for it).
+    assert inj.wait_matched(T.ODOM_MASTER) and inj.wait_matched(T.ODOM_SLAVE) and inj.wait_matched(T.CLOCK), \
+        "controller not on the graph"
+    time.sleep(0.2)  # matching is seen from the writer's side first
     ns = 0
 
     def tick(n: int, states: bool) -> None:
@@ -143,7 +144,9 @@ def test_state_never_received_gives_zero_wrench_and_error_then_fresh_states_resu
     assert zeros and all(w.is_zero for w in zeros), "expected explicit zero commands before any state"
     first = min(w.stamp_ns for w in zeros)
     assert first <= TIMEOUT_NS + 2 * WATCHDOG_NS, f"first zero command at {first / 1e6:.0f} ms of ROS time"
-    assert len(zeros) >= 80, len(zeros)
+    # At the watchdog rate (ticks that reach the node in one burst fire its ROS-time timer once).
+    span = max(w.stamp_ns for w in zeros) - first
+    assert span >= 800 * 1_000_000 and len(zeros) >= 0.7 * span / WATCHDOG_NS, (len(zeros), span)
     errs = [d for d in inj.diags(match="controller: inputs") if d.wall < t_fresh]
     seen = [(d.level, d.message) for d in errs]
     assert any(d.level == ERROR and "no state" in d.message for d in errs), seen

@@ -290,6 +290,8 @@ class FaultInjector:
         self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, qos_for(topics.CLOCK))
         for t in (topics.ODOM_MASTER, topics.ODOM_SLAVE):
             self.node.create_subscription(Odometry, t, lambda m, t=t: self._on_odom(t, m), qos_for(t))
+        self._subscribed = {topics.WRENCH_CMD, topics.CONTROLLER_STATUS, topics.DIAGNOSTICS, topics.CLOCK,
+                            topics.ODOM_MASTER, topics.ODOM_SLAVE}
         self._executor = SingleThreadedExecutor(context=self._ctx)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name=f"injector-{domain_id}", daemon=True)
@@ -427,9 +429,13 @@ class FaultInjector:
         return Clock(clock=ns_to_stamp(ns))
 
     def wait_matched(self, topic: str, count: int = 1, timeout: float = 10.0) -> bool:
-        """Wait until the publisher on ``topic`` has ``count`` matched subscriptions."""
+        """Wait until the publisher on ``topic`` has ``count`` matched subscriptions of other nodes.
+
+        The injector's own subscription on the topic (it records every graph topic) is not counted.
+        """
         pub = self._pubs[topic]
-        return wait_for(lambda: pub.get_subscription_count() >= count, timeout)
+        own = 1 if topic in self._subscribed else 0
+        return wait_for(lambda: pub.get_subscription_count() - own >= count, timeout)
 
     # -- parameters -----------------------------------------------------------------------------
 
