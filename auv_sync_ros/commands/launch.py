@@ -41,6 +41,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
     parser.add_argument("--domain-id", type=int, metavar="N", help="ROS_DOMAIN_ID (default: a free one)")
     parser.add_argument(
+        "--rt-priority",
+        type=int,
+        metavar="P",
+        help="SCHED_RR priority of the nodes (default: 20 in realtime mode, 0 = normal in lockstep; "
+        "needs CAP_SYS_NICE, ignored without it)",
+    )
+    parser.add_argument(
         "--network",
         action="store_true",
         help="allow DDS traffic beyond loopback (default: 127.0.0.1 and shared memory only)",
@@ -97,6 +104,7 @@ def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path |
         rtf=args.rtf,
         record_dir=record,
         domain_id=args.domain_id,
+        rt_priority=getattr(args, "rt_priority", None),
         network=args.network,
         work_dir=work_dir,
         progress=bar,

@@ -302,8 +302,11 @@ class MonitorNode:
 
     def close(self) -> None:
         """Put the timing statistics into the stats line."""
+        med = float(np.median(self.periods)) if self.periods else 0.0
         self.stats.extra["timing"] = {
             "command_period_ms": percentiles_ms(self.periods),
+            # Jitter: |period - median period| (the median is the nominal period dt / rtf).
+            "command_jitter_ms": percentiles_ms([round(abs(p - med)) for p in self.periods]),
             "state_to_command_ms": percentiles_ms(self.latencies),
         }
         self.stats.extra["s_disagreement"] = self.disagreement
