@@ -8,9 +8,11 @@ Why these choices
   discovery is asynchronous, so a reader that matches a little late still receives the samples
   published before it matched (the lockstep protocol would otherwise deadlock on a lost first
   sample). Readers in our nodes request TRANSIENT_LOCAL for the same reason.
-* KEEP_LAST with a deep history (:data:`HISTORY_DEPTH` samples, 10 s at 100 Hz) instead of
+* KEEP_LAST with a deep history (:data:`HISTORY_DEPTH` samples, 100 s at 100 Hz) instead of
   KEEP_ALL: a stalled reader can never block a publisher (which would stall the simulation), and
-  any reader that keeps within 10 s of the writer loses nothing.
+  any reader that keeps within 100 s of sim time of the writer loses nothing. 1000 samples were
+  not enough: on a machine at load 12 the recorder fell more than 1000 samples behind the monitor
+  in a lockstep mission (19077 of 20001 ``/sync/*`` samples recorded).
 * ``/diagnostics`` is transient-local too (with a shorter history: it is ~1 Hz per publisher), so the
   recorder also gets the first reports, sent while it was still matching the publishers; a
   volatile reader (the ROS convention, e.g. a diagnostic aggregator) still matches.
@@ -22,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from auv_sync_ros.ros import topics
 
-HISTORY_DEPTH = 1000
+HISTORY_DEPTH = 10000
 """Writer and reader history of the 100 Hz topics (samples)."""
 
 
@@ -36,16 +38,16 @@ def _profile(depth: int, durability: DurabilityPolicy) -> QoSProfile:
 
 
 CLOCK_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
-"""``/clock``: reliable, transient-local, depth 1000."""
+"""``/clock``: reliable, transient-local, depth :data:`HISTORY_DEPTH`."""
 
 STATE_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
-"""``/auv_m/odom``, ``/auv_s/odom``: reliable, transient-local, depth 1000."""
+"""``/auv_m/odom``, ``/auv_s/odom``: reliable, transient-local, depth :data:`HISTORY_DEPTH`."""
 
 COMMAND_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
-"""``/auv_s/wrench_cmd``: reliable, transient-local, depth 1000."""
+"""``/auv_s/wrench_cmd``: reliable, transient-local, depth :data:`HISTORY_DEPTH`."""
 
 STATUS_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
-"""``/auv_s/controller/status`` and ``/sync/*``: reliable, transient-local, depth 1000."""
+"""``/auv_s/controller/status`` and ``/sync/*``: reliable, transient-local, depth :data:`HISTORY_DEPTH`."""
 
 DIAGNOSTICS_QOS = _profile(100, DurabilityPolicy.TRANSIENT_LOCAL)
 """``/diagnostics``: reliable, transient-local, depth 100 (about 1 Hz per publisher)."""
