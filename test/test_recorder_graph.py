@@ -183,6 +183,38 @@ def test_params_file_records_every_graph_topic(tmp_path: Path) -> None:
     assert _bag_counts(bag) == received
 
 
+def test_wildcard_records_discovered_topics(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    env = h.ros_env(44)
+    bag = tmp_path / "bag"
+    rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER, "*"])
+    code = (
+        "import time, rclpy\n"
+        "from rclpy.qos import QoSProfile, DurabilityPolicy\n"
+        "from std_msgs.msg import String\n"
+        "rclpy.init(); n = rclpy.create_node('extra')\n"
+        "p = n.create_publisher(String, '/extra/chatter', QoSProfile(depth=100, "
+        "durability=DurabilityPolicy.TRANSIENT_LOCAL))\n"
+        "t = time.time()\n"
+        "while p.get_subscription_count() == 0 and time.time() - t < 30: time.sleep(0.05)\n"
+        "for i in range(20): p.publish(String(data=f'm{i}'))\n"
+        "p.wait_for_all_acked(rclpy.duration.Duration(seconds=10))\n"
+    )
+    pub = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60,
+                         check=False)
+    rc, out, err = h.stop(rec)
+    assert pub.returncode == 0, pub.stderr[-500:]
+    assert rc == 0, err
+    received = h.parse_stats(out)[0]["received"]
+    assert received["/extra/chatter"] == 20
+    assert "/rosout" not in received
+    with AnyReader([bag]) as r:
+        types = {c.topic: c.msgtype for c in r.connections}
+    assert types["/extra/chatter"] == "std_msgs/msg/String"
+
+
 @pytest.mark.slow
 def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path) -> None:
     """The nominal graph's traffic in realtime for 60 s of sim time: /clock + 4 topics at 100 Hz."""

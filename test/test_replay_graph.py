@@ -162,6 +162,7 @@ def test_lockstep_bag_metrics_equal_the_offline_simulator(live: tuple[Path, dict
             assert m_bag[k] == v, k
 
 
+@pytest.mark.slow
 def test_replay_into_the_monitor_gives_the_live_diagnostics(tmp_path: Path, live: tuple[Path, dict]) -> None:
     import yaml
     from rosbags.typesys import Stores, get_typestore
