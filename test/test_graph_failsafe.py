@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -151,3 +152,20 @@ def test_runtime_parameters(domain: int, tmp_path) -> None:
         assert not ok and "read-only" in reason.lower()
         g.stop()
     assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+
+
+def test_lockstep_stall_is_reported(domain: int, tmp_path) -> None:
+    g = Graph(duration=60.0, mode="lockstep", domain_id=domain, work_dir=tmp_path,
+              node_params={"clock": {"stall_timeout": 2.0}})  # fmt: skip
+    with g:
+        g.wait_ready(90.0)
+        ctrl = g.nodes["controller"].proc
+        assert ctrl is not None
+        os.kill(ctrl.pid, signal.SIGSTOP)  # hung, not dead
+        try:
+            with pytest.raises(GraphError, match="clock") as err:
+                g.wait(60.0)
+        finally:
+            with contextlib.suppress(ProcessLookupError):  # stop() may have killed it already
+                os.kill(ctrl.pid, signal.SIGCONT)
+    assert "stalled" in str(err.value) and T.WRENCH_CMD in str(err.value)

@@ -56,6 +56,7 @@ MODES = ("lockstep", "realtime")
 STOP_TIMEOUT_S = 5.0
 RECORDER_STOP_TIMEOUT_S = 20.0
 POLL_S = 0.1
+STALL_TIMEOUT_S = 30.0
 REALTIME_PRIORITY = 20
 """SCHED_RR priority of the nodes in realtime mode (see :class:`Graph`'s ``rt_priority``)."""
 
@@ -278,7 +279,16 @@ class Graph:
                 stop_last=True,
             )
         clock = P.scenario_values(sc, "clock")
-        clock.update(mode=self.mode, rtf=self.rtf, paused=True, duration=sc.duration, dt=sc.dt)
+        # A hung (not dead) node would stall lockstep forever: the clock gives up after 30 s without
+        # a step and names what it waits for, and the launcher reports it like a dead node.
+        clock.update(
+            mode=self.mode,
+            rtf=self.rtf,
+            paused=True,
+            duration=sc.duration,
+            dt=sc.dt,
+            stall_timeout=STALL_TIMEOUT_S,
+        )
         add("clock", "clock", clock, ends_run=True, sim_time=False)
         for role, name in (("master", "auv_m_plant"), ("slave", "auv_s_plant")):
             v = P.scenario_values(sc, "plant", role=role)
