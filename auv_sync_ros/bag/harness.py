@@ -4,7 +4,6 @@ synthetic publisher on a private loopback-only domain, and read their stats line
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -13,31 +12,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from auv_sync_ros.ros.dds import profile_path
+from auv_sync_ros.ros.dds import graph_env
 
 STATS_PREFIX = "auv_sync_ros.stats "
 
 
 def ros_env(domain_id: int) -> dict[str, str]:
-    """Environment of a loopback-only graph on ``domain_id``.
-
-    Fast DDS 2.14 (the Jazzy wheels) reads ``FASTRTPS_DEFAULT_PROFILES_FILE``; the
-    ``FASTDDS_...`` name alone is ignored by it, so both are set.
-    """
-    try:
-        profile = profile_path()
-    except IndexError:  # dds.profile_path indexes parents[5], which a shallow checkout lacks
-        profile = Path(__file__).resolve().parents[2] / "config" / "fastdds_loopback.xml"
-    # The same settings as ros.dds.graph_env (which calls profile_path and so fails the same way).
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["PYTHONUNBUFFERED"] = "1"
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("ROS_STATIC_PEERS", None)
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
-    env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile)
-    return env
+    """Environment of a loopback-only graph on ``domain_id`` (:func:`auv_sync_ros.ros.dds.graph_env`)."""
+    return graph_env(domain_id)
 
 
 def parse_stats(text: str) -> list[dict[str, Any]]:

@@ -35,26 +35,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="then wait S more seconds for discovery to complete both ways (default 1)")
 
 
-def _loopback_env(network: bool, domain_id: int | None) -> None:
-    # Fast DDS reads these when rclpy creates the participant, so setting them here is enough.
-    if domain_id is not None:
-        if not 0 <= domain_id <= 232:
-            raise ConfigError("--domain-id", f"must be in [0, 232], got {domain_id}")
-        os.environ["ROS_DOMAIN_ID"] = str(domain_id)
-    if network:
-        return
-    profile = Path(__file__).resolve().parents[2] / "config" / "fastdds_loopback.xml"
-    try:
-        from auv_sync_ros.ros.dds import profile_path
+def _graph_env(network: bool, domain_id: int | None) -> None:
+    """Put this process on the graph's DDS settings (read when rclpy creates the participant)."""
+    if domain_id is not None and not 0 <= domain_id <= 232:
+        raise ConfigError("--domain-id", f"must be in [0, 232], got {domain_id}")
+    from auv_sync_ros.ros.dds import graph_env
 
-        profile = profile_path()
-    except Exception:  # fall back to the repository's copy
-        pass
-    # Fast DDS 2.x reads FASTRTPS_..., 3.x FASTDDS_...: set both.
-    os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
-    os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.pop("ROS_STATIC_PEERS", None)
+    domain = domain_id if domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    env = graph_env(domain, network=network)
+    for key in set(os.environ) - set(env):
+        del os.environ[key]
+    os.environ.update(env)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     p = rp.plan(args.bag, args.topics, args.start_offset)
     for w in p.contents.warnings:
         print(f"auv-sync replay: warning: {w}", file=sys.stderr)
-    _loopback_env(args.network, args.domain_id)
+    _graph_env(args.network, args.domain_id)
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
