@@ -113,6 +113,11 @@ def test_validate_names_each_problem(mutate, problem):
     assert any(problem in p for p in problems), problems
 
 
+def test_validate_refuses_nan_in_free_form_conditions():
+    r = _report([figure("a", "g", "l", "s", 1.0, conditions={"hop_ms": math.nan})])
+    assert any("strict JSON" in p for p in validate_report(r))
+
+
 def test_validate_refuses_duplicate_ids_and_wrong_schema():
     r = _report([figure("a", "g", "l", "s", 1.0), figure("a", "g", "l", "s", 2.0)])
     r["schema"] = "other"

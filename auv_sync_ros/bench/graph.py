@@ -6,7 +6,6 @@ timestamp probe (:mod:`auv_sync_ros.bench.probe`) subscribed to the states and t
 
 from __future__ import annotations
 
-import math
 import tempfile
 import time
 from collections.abc import Callable
@@ -40,6 +39,7 @@ NODES = ("clock", "auv_m_plant", "auv_s_plant", "controller", "monitor", "record
 _LOCK = "lockstep graph"
 _RT = "realtime graph"
 _RSS = "peak memory (RSS)"
+_STARTUP = "start-up (launch to every node connected)"
 
 
 def _lockstep_na(reason: str) -> list[Figure]:
@@ -47,7 +47,7 @@ def _lockstep_na(reason: str) -> list[Figure]:
         not_available("lockstep.wall_s", _LOCK, "mission wall time", "s", reason),
         not_available("lockstep.rtf", _LOCK, "real-time ratio", "x", reason,
                       target=(">=", LOCKSTEP_RTF_TARGET)),
-        not_available("lockstep.startup_s", _LOCK, "start to first command", "s", reason),
+        not_available("lockstep.startup_s", _LOCK, _STARTUP, "s", reason),
     ]
 
 
@@ -83,7 +83,7 @@ def lockstep_figures(runs: list[tuple[float, float, float, int]], mission_s: flo
                spread_=spread(walls), conditions=cond),
         figure("lockstep.rtf", _LOCK, "real-time ratio", "x", spread(rtf)["median"], spread_=spread(rtf),
                target=(">=", LOCKSTEP_RTF_TARGET), conditions=cond),
-        figure("lockstep.startup_s", _LOCK, "start to first command", "s", spread(starts)["median"],
+        figure("lockstep.startup_s", _LOCK, _STARTUP, "s", spread(starts)["median"],
                spread_=spread(starts), conditions=cond),
     ]
 
@@ -136,16 +136,17 @@ class _Run:
         self.cpu_first: dict[str, tuple[float, float]] = {}
         self.cpu_last: dict[str, tuple[float, float]] = {}
         self.graph = Graph(sc, duration=duration, mode=mode, domain_id=domain_id, record_dir=record_dir,
-                           progress=lambda _p: self.sample_rss())
+                           progress=lambda _p: self.sample())
 
-    def sample_rss(self) -> None:
+    def sample(self, cpu: bool = True) -> None:
+        """Read every live node's peak RSS (and CPU time, while the mission runs)."""
         # VmHWM only grows, so the last reading before a process exits is its peak.
         for name, n in self.graph.nodes.items():
             if n.proc is not None and n.proc.poll() is None:
                 v = peak_rss_mib(n.proc.pid)
                 if v is not None:
                     self.peaks[name] = max(v, self.peaks.get(name, 0.0))
-                c = cpu_seconds(n.proc.pid)
+                c = cpu_seconds(n.proc.pid) if cpu else None
                 if c is not None:
                     self.cpu_first.setdefault(name, (time.monotonic(), c))
                     self.cpu_last[name] = (time.monotonic(), c)
@@ -166,19 +167,20 @@ class _Run:
             g.start()
             with Probe(g.env) as probe:
                 startup = g.wait_ready(ready_timeout)
-                self.sample_rss()
+                self.sample()
                 g.wait(timeout)
-                self.sample_rss()
+                # After the end the nodes idle (the clock waits for the monitor): memory only.
+                self.sample(cpu=False)
                 rec = probe.stop()
         finally:
             g.stop()
         return rec, startup
 
 
-def _delivery_ms(rec: dict[str, Any]) -> float:
+def _delivery_ms(rec: dict[str, Any]) -> float | None:
     """Median DDS delivery delay to the probe (received - source, ms) over every probed topic."""
     d = [(r - s) / 1e6 for t in rec.values() for s, r in zip(t["source_ns"], t["received_ns"], strict=True)]
-    return float(np.median(d)) if d else math.nan
+    return round(float(np.median(d)), 3) if d else None
 
 
 def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
@@ -200,17 +202,16 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
         runs.append((sim, wall, startup, n))
         cores.append(r.cpu_cores())
         stages.append(lockstep_stages_ms(rec, sc.dt))
-        delivery.append(_delivery_ms(rec))
+        if (dd := _delivery_ms(rec)) is not None:
+            delivery.append(dd)
     figs = lockstep_figures(runs, mission)
     hop = {k: round(float(np.median([s[k] for s in stages if k in s])), 3) for k in stages[0]}
     for f in figs:
         f["conditions"]["median_hop_ms"] = hop
-        f["conditions"]["dds_delivery_ms"] = round(float(np.median(delivery)), 3)
+        f["conditions"]["dds_delivery_ms"] = round(float(np.median(delivery)), 3) if delivery else None
         f["conditions"]["recorder"] = "off"
         f["conditions"]["cpu_cores_by_node"] = cores[-1]
         f["conditions"]["cpu_cores_total"] = round(sum(cores[-1].values()), 2)
-    # Start-up is launch to every endpoint connected, not first command: relabel its statistic.
-    figs[2]["label"] = "start-up (launch to graph connected)"
     return figs
 
 
@@ -229,7 +230,7 @@ def realtime_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
     cond = {"length_s": length, "rtf": 1.0, "recorder": "on", "answered_samples": len(answers),
             "expected_samples": round(length / sc.dt) + 1, "other_commands": others,
             "other_commands_are": "watchdog zero wrenches (stale input) and duplicates: counted, not timed",
-            "dds_delivery_ms": round(_delivery_ms(rec), 3),
+            "dds_delivery_ms": _delivery_ms(rec),
             "timestamps": "DDS source timestamps of the writers (system clock)",
             "cpu_cores_by_node": r.cpu_cores(), "cpu_cores_total": round(sum(r.cpu_cores().values()), 2)}
     return realtime_figures(jit, lat, cond)

@@ -20,6 +20,7 @@ benchmark that cannot measure a figure says why instead of inventing a number.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
@@ -162,4 +163,8 @@ def validate_report(report: Mapping[str, Any]) -> list[str]:
                     problems.append(f"{fid}: spread[{k}] = {x!r} is not a finite number")
         if f["target"] is not None and f["target"].get("op") not in ("<=", ">="):
             problems.append(f"{fid}: target op must be '<=' or '>='")
+    try:  # conditions and machine are free-form: they must still be strict JSON
+        json.dumps(report, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        problems.append(f"report is not strict JSON: {exc}")
     return problems
