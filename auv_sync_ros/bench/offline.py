@@ -16,7 +16,6 @@ OFFLINE_WALL_TARGET_S = 1.0
 OFFLINE_RTF_TARGET = 200.0
 
 _STEP_GROUP = "controller step"
-_OFFLINE_GROUP = "offline 200-s mission"
 
 
 def mission_runs(
@@ -46,14 +45,15 @@ def offline_figures(scenario: Scenario, controller: str, walls: Sequence[float],
     cond = {"controller": controller, "mission_s": scenario.duration, "dt_s": scenario.dt,
             "runs": len(walls), "statistic": "median over runs after a 1-s warm-up mission"}
     rtf = [scenario.duration / w for w in walls]
+    group = f"offline {scenario.duration:g}-s mission"
     return [
-        figure(f"offline.{controller}.wall_s", _OFFLINE_GROUP, f"{controller} wall time", "s",
+        figure(f"offline.{controller}.wall_s", group, f"{controller} wall time", "s",
                spread(walls)["median"], spread_=spread(walls), target=("<=", OFFLINE_WALL_TARGET_S),
                conditions=cond),
-        figure(f"offline.{controller}.rtf", _OFFLINE_GROUP, f"{controller} real-time ratio", "x",
+        figure(f"offline.{controller}.rtf", group, f"{controller} real-time ratio", "x",
                spread(rtf)["median"], spread_=spread(rtf), target=(">=", OFFLINE_RTF_TARGET),
                conditions=cond),
-        figure(f"offline.{controller}.cpu_s", _OFFLINE_GROUP, f"{controller} CPU time", "s",
+        figure(f"offline.{controller}.cpu_s", group, f"{controller} CPU time", "s",
                spread(cpus)["median"], spread_=spread(cpus), conditions=cond),
     ]
 

@@ -81,6 +81,9 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     from auv_sync_ros.bench import bagfigs, graph, offline
 
     sc = scenario or Scenario()
+    if not budget.quick:
+        # The full run times whole missions of the scenario (the paper's: 200 s).
+        budget = dataclasses.replace(budget, lockstep_mission_s=sc.duration, analyze_mission_s=sc.duration)
     t_start = time.perf_counter()
     load_start = load_average()
     date = datetime.now(UTC).replace(microsecond=0).isoformat()

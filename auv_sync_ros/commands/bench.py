@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from auv_sync_ros.commands.common import add_scenario_arguments, scenario_from_args, write_json
+from auv_sync_ros.commands.common import scenario_from_args, write_json
 from auv_sync_ros.errors import ConfigError
 
 NAME = "bench"
@@ -22,7 +22,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the Markdown page (the format of docs/performance.md)")
     parser.add_argument("--domain-id", type=int, metavar="N",
                         help="ROS_DOMAIN_ID of the benchmark graphs (default: a free one)")
-    add_scenario_arguments(parser, controller=False)
+    parser.add_argument("--config", metavar="FILE", help="scenario YAML (default: the paper's scenario)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one scenario value, e.g. --set dt=0.005 (repeatable); the full run's "
+                        "missions are the scenario's duration")
+    # The figures are defined on whole missions: the length comes from the scenario, not a flag.
+    parser.set_defaults(duration=None)
 
 
 def _check_file(option: str, value: str | None) -> Path | None:
