@@ -96,6 +96,18 @@ def test_validate_accepts_numbers_and_not_available():
     assert "not available: launcher missing" in render(r)
 
 
+def test_page_marks_lower_bounds_and_misses():
+    from auv_sync_ros.bench.bagfigs import LOWER_BOUND
+
+    bound = figure("r", "recorder", "rate ratio", "x", 5.0, target=(">=", 10.0),
+                   conditions={"bound": LOWER_BOUND})
+    bound["meets_target"] = None  # as recorder_figures sets it: the publisher set the limit
+    miss = figure("s", "step", "osm_adp step", "µs", 30.0, target=("<=", 20.0))
+    page = render(_report([bound, miss]))
+    assert "≥ 5 x" in page and "undetermined (lower bound)" in page
+    assert "| 30 µs |" in page and "**no**" in page
+
+
 @pytest.mark.parametrize(
     ("mutate", "problem"),
     [
