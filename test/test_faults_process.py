@@ -94,8 +94,8 @@ def test_sigkill_of_any_node_is_noticed_named_and_the_bag_survives(
         try:
             g.start()
             g.wait_ready()
-            assert wait_for(lambda: inj.clock_ns() >= 200 * DT_NS, 60.0), "the graph never ran"
-            time.sleep(2.0)  # > the recorder's flush period of wall time into the run
+            assert wait_for(lambda: inj.clock_ns() >= 100 * DT_NS, 60.0), "the graph never ran"
+            time.sleep(1.5)  # past the recorder's flush period (1 s of wall time) into the run
             pid = g.nodes[victim].proc.pid
             t_kill = time.monotonic()
             os.kill(pid, signal.SIGKILL)

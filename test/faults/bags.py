@@ -54,9 +54,14 @@ def check_bag(bag: Path) -> BagCheck:
         out.counts_rosbags = dict(counts)
     (mcap_file,) = sorted(Path(bag).glob("*.mcap"))
     with open(mcap_file, "rb") as fh:
+        # Every record walked; the commands also decoded (rosbags decoded everything already).
         r = make_reader(fh, decoder_factories=[DecoderFactory()])
         mc: Counter[str] = Counter()
-        for _schema, channel, _message, _decoded in r.iter_decoded_messages():
+        for _schema, channel, _message in r.iter_messages():
             mc[channel.topic] += 1
+        fh.seek(0)
+        r = make_reader(fh, decoder_factories=[DecoderFactory()])
+        decoded = sum(1 for _ in r.iter_decoded_messages(topics=["/auv_s/wrench_cmd"]))
+        assert decoded == mc["/auv_s/wrench_cmd"]
         out.counts_mcap = dict(mc)
     return out
