@@ -53,8 +53,9 @@ from auv_sync_ros.ros import topics as T
 
 STATS_PREFIX = "auv_sync_ros.stats "
 MODES = ("lockstep", "realtime")
-STOP_TIMEOUT_S = 5.0
-RECORDER_STOP_TIMEOUT_S = 20.0
+STOP_TIMEOUT_S = 20.0
+"""SIGINT-to-SIGTERM wait of the nodes (s): above their acknowledgement budget (runtime.FLUSH_BUDGET_S)."""
+RECORDER_STOP_TIMEOUT_S = 30.0
 POLL_S = 0.1
 STALL_TIMEOUT_S = 30.0
 REALTIME_PRIORITY = 20

@@ -114,11 +114,18 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
     return code
 
 
-def flush_publishers(node: Node, budget_s: float = 3.0) -> None:
+FLUSH_BUDGET_S = 15.0
+"""Longest a stopping node waits for its readers' acknowledgements (s); the launcher waits longer."""
+
+
+def flush_publishers(node: Node, budget_s: float = FLUSH_BUDGET_S) -> None:
     """Wait (at most ``budget_s`` in all) until every reliable reader acknowledged every sample.
 
-    Destroying a writer discards what a slow reader (the recorder) has not acknowledged yet: a
-    node stopped at the end of a mission would lose its last samples from the bag.
+    Destroying a writer discards what a slow reader has not acknowledged yet. The recorder can be
+    seconds behind the loop at the end of a lockstep mission on a loaded machine (its KEEP_ALL
+    reader stops acknowledging while its history is full): with a 3 s budget the monitor lost 743
+    of 20001 ``/sync/*`` samples from the bag at load 4-7. Returns as soon as everything is acked,
+    so a normal stop is not slowed down.
     """
     deadline = time.monotonic() + budget_s
     for pub in list(node.publishers):
