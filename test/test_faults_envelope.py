@@ -1,7 +1,8 @@
-"""Fault table rows 3 and 4, against a live lockstep graph (so the outcome can be compared with the
-offline simulation of the same scenario):
+"""Fault table rows 3 and 4, against a live graph (lockstep where the outcome can be compared with
+the offline simulation of the same scenario):
 
-* row 3: |s_i| >= rho_i from the start (initial offset beyond rho0): finite, bounded commands
+* row 3: |s_i| >= rho_i from the start (initial offset beyond rho0), and after a disturbance kick
+  mid-run (realtime, no offline reference): finite, bounded commands
   through the documented guard (``StepResult.guard``, ``guard`` in the status), WARN/ERROR on
   ``/diagnostics``, counted in the metrics (``envelope_violations`` of ``auv-sync analyze``);
 * row 4: weight updates that would leave the bound (learning rate k1 = 1e6): the update is refused
@@ -14,6 +15,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,10 +23,12 @@ import numpy as np
 import pytest
 
 from auv_sync_ros.core import ControllerState, Scenario, make_controller, simulate
+from auv_sync_ros.ros import topics as T
 from test.faults.graphs import assert_commands_sane, live_graph
-from test.faults.injector import ERROR, WARN
+from test.faults.injector import ERROR, WARN, wait_for
 
 DURATION = 3.0
+NS = 1_000_000_000
 
 
 def _statuses(inj: object) -> list[dict[str, list[float]]]:
@@ -68,6 +72,35 @@ def test_envelope_violation_goes_through_the_guard_is_diagnosed_and_counted(tmp_
     print(f"envelope: {int(guard.sum())} guarded samples, {violations} with |s|/rho >= 1, "
           f"metrics envelope_violations = {metrics['envelope_violations']}")  # fmt: skip
     assert metrics["envelope_violations"] == violations > 0
+
+
+@pytest.mark.graph
+def test_disturbance_kick_beyond_the_envelope_stays_bounded_and_is_diagnosed(tmp_path: Path) -> None:
+    """A kick mid-run (realtime): the injector floods the slave with a valid but large surge force for
+    0.3 s, so |s| leaves the shrunken envelope; the controller goes on through the guard."""
+    sc = Scenario()
+    kick = (sc.wrench_limit[0], 0.0, 0.0, 0.0, 0.0)  # 5 kN surge, at the limit: accepted by the plant
+    with live_graph(tmp_path, mode="realtime", duration=60.0, publish=[T.WRENCH_CMD]) as (g, inj):
+        assert wait_for(lambda: inj.clock_ns() > 3 * NS, 30.0), "clock did not run"
+        t_kick = time.monotonic()
+        while time.monotonic() < t_kick + 0.3:
+            inj.publish(T.WRENCH_CMD, inj.wrench_msg(kick, inj.clock_ns()))
+            time.sleep(0.002)
+        t_after = time.monotonic()
+        assert wait_for(lambda: len(inj.statuses(since=t_after)) >= 150, 20.0), "the controller stopped"
+        codes = g.stop()
+    assert all(rc == 0 for rc in codes.values()), codes
+    after = [s.fields for s in inj.statuses(since=t_kick)]
+    ratio = [max(abs(a) / b for a, b in zip(s["s"], s["rho"], strict=True)) for s in after]
+    guarded = sum(s["guard"][0] > 0.5 for s in after)
+    print(f"kick: max |s|/rho = {max(ratio):.2f}, {guarded} guarded steps of {len(after)} after the kick")
+    assert max(ratio) >= 1.0, "the kick did not leave the envelope (test too weak)"
+    assert guarded > 0
+    tau = np.array([s["tau"] for s in after])
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) < np.array(sc.osm_adp.gamma))
+    assert_commands_sane(inj.wrenches(), sc.wrench_limit)
+    env = inj.diags(since=t_kick, match="monitor: envelope")
+    assert any(d.level == ERROR for d in env), [(d.level, d.message) for d in env]
 
 
 @pytest.mark.graph

@@ -191,6 +191,18 @@ def test_ctrl_c_at_any_moment_leaves_nothing_and_closes_the_bag(tmp_path: Path, 
             assert chk.counts_rosbags.get("/auv_s/wrench_cmd", 0) >= 100
 
 
+def test_launchers_picking_domains_at_once_get_different_ones() -> None:
+    """Without ``--domain-id`` each launcher takes the first domain no other holds (a lock file);
+    the graph test below pins its domains to the fault-test range instead, so as not to land on
+    another engineer's hand-picked domain."""
+    from auv_sync_ros.ros.dds import DomainLease
+
+    with DomainLease() as a, DomainLease() as b:
+        assert a.domain_id != b.domain_id
+        with DomainLease(a.domain_id) as c:  # an explicit ID is honoured even if taken
+            assert c.domain_id == a.domain_id
+
+
 @pytest.mark.graph
 def test_two_graphs_at_once_do_not_cross_talk(tmp_path: Path) -> None:
     """Two launches side by side in two domains, different controllers and lengths; each bag holds
