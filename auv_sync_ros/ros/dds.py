@@ -1,11 +1,11 @@
 """DDS isolation: the loopback-only environment every graph runs in, and free domain IDs.
 
 A graph gets ``FASTDDS_DEFAULT_PROFILES_FILE`` (and ``FASTRTPS_DEFAULT_PROFILES_FILE``) pointing at
-the shipped ``fastdds_loopback.xml`` (UDPv4 restricted to 127.0.0.1 plus shared memory),
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` no other graph on this machine
-holds (an ``flock`` on a file under the temp directory; the lock dies with the process that holds
-it, so a crash never leaks a domain). Standard library only: the launcher imports this before any
-rclpy process exists.
+the shipped ``fastdds_loopback.xml`` (UDPv4 restricted to 127.0.0.1 plus shared memory, unicast
+discovery to 127.0.0.1, no multicast), ``ROS_AUTOMATIC_DISCOVERY_RANGE`` = :data:`LOOPBACK_RANGE`
+and a ``ROS_DOMAIN_ID`` no other graph on this machine holds (an ``flock`` on a file under the
+temp directory; the lock dies with the process that holds it, so a crash never leaks a domain).
+Standard library only: the launcher imports this before any rclpy process exists.
 """
 
 from __future__ import annotations
@@ -24,6 +24,17 @@ PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE
 ``FASTRTPS_DEFAULT_PROFILES_FILE`` (measured with ``ss -uanp``: with only ``FASTDDS_...`` set, the
 participant binds 0.0.0.0 and the LAN address; with ``FASTRTPS_...`` its discovery and data sockets
 bind 127.0.0.1). Fast DDS 3 reads ``FASTDDS_...``; setting both is right for either."""
+LOOPBACK_RANGE = "SYSTEM_DEFAULT"
+"""Discovery range of loopback graphs: leave the transports to the profile.
+
+``LOCALHOST`` would be the obvious value, but rmw_fastrtps 8.4 (Jazzy) answers it by disabling the
+profile's transport list and adding SHM plus a UDPv4 transport with *no* interface whitelist
+(rmw_fastrtps_shared_cpp, participant.cpp, case RMW_AUTOMATIC_DISCOVERY_RANGE_LOCALHOST), so every
+process binds 0.0.0.0 and the LAN address next to 127.0.0.1 (measured with ``ss -uanp``, even with
+the profile's explicit 127.0.0.1 locators). ``SYSTEM_DEFAULT`` makes the rmw keep its hands off and
+the profile then does what LOCALHOST means: unicast discovery to 127.0.0.1 over 32 participant
+ports, no multicast, sockets on 127.0.0.1 only (``test/test_dds_loopback.py`` checks every graph
+process)."""
 DOMAIN_RANGE = range(10, 101)
 """Domain IDs the launcher hands out when none is given (all valid with the default port mapping)."""
 
@@ -70,7 +81,7 @@ def graph_env(domain_id: int, *, network: bool = False, base: dict[str, str] | N
     else:
         for var in PROFILE_VARS:
             env[var] = str(profile_path())
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = LOOPBACK_RANGE
         env.pop("ROS_STATIC_PEERS", None)
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     return env
