@@ -52,7 +52,7 @@ from auv_sync_ros.ros.conversions import (
     odometry_problem,
     pose_twist_to_state,
 )
-from auv_sync_ros.ros.qos import qos_for
+from auv_sync_ros.ros.qos import HISTORY_DEPTH, qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
 NODE_NAME = "monitor"
@@ -71,6 +71,12 @@ def percentiles_ms(values_ns: Sequence[int]) -> dict[str, float]:
         "p99": float(np.percentile(a, 99)),
         "max": float(a.max()),
     }
+
+
+PAIRING_WINDOW = HISTORY_DEPTH
+"""Unpaired states kept per stream. As deep as the topics' history: a lagging monitor gets one
+stream's backlog in a burst before the other's (one executor wait set per callback), and a
+shallower window dropped steps under load."""
 
 
 class MonitorNode:
@@ -159,7 +165,8 @@ class MonitorNode:
             else:
                 self.state_rx[ns] = rx
             self._pair(ns, xm, xs)
-        elif len(mine) > 64:
+        elif len(mine) > PAIRING_WINDOW:
+            # One stream ran this far ahead of the other: its oldest unpaired state can no longer pair.
             del mine[min(mine)]
 
     def _pair(self, ns: int, xm: tuple[float, ...], xs: tuple[float, ...]) -> None:
