@@ -28,6 +28,9 @@ from test.faults.injector import FaultInjector, dds_env, prepare_process_env, wa
 from test.faults.procs import TAG_VAR, Launch, auv_sync, find_node_pid, new_tag, tagged_pids
 
 NODES = ("recorder", "clock", "auv_m_plant", "auv_s_plant", "controller", "monitor")
+# One node of each kind: the bag writer, the time source, a state publisher that also consumes the
+# command, the command publisher. The master plant and the monitor die through the same launcher path.
+VICTIMS = ("recorder", "clock", "auv_s_plant", "controller")
 DT_NS = 10_000_000
 
 
@@ -69,7 +72,7 @@ def _check_bag_after_crash(bag: Path, victim: str, min_commands: int) -> int:
 
 
 @pytest.mark.graph
-@pytest.mark.parametrize("victim", NODES)
+@pytest.mark.parametrize("victim", VICTIMS)
 def test_sigkill_of_any_node_is_noticed_named_and_the_bag_survives(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, victim: str
 ) -> None:
@@ -150,25 +153,30 @@ def test_sigkill_through_the_cli_exits_non_zero_naming_the_node(tmp_path: Path) 
     _check_bag_after_crash(tmp_path / "bag", "controller", 150)
 
 
-SIGINT_AT = {
-    "startup_immediately": ("start", 0.3),
-    "startup_nodes_spawning": ("start", 1.5),
-    "mid_run": ("clock", 1.0),
-}
+SIGINT_MOMENTS = (
+    "cli_starting",  # 0.15 s after exec: the CLI is still importing and building its parser
+    "recorder_starting",  # the recorder process exists, no other node yet
+    "nodes_up",  # every node process exists, the clock not yet unpaused (or only just)
+    "mid_run",  # 1 s of wall time after the clock passed 1 s of sim time
+)
 
 
 @pytest.mark.graph
-@pytest.mark.parametrize("when", list(SIGINT_AT))
+@pytest.mark.parametrize("when", SIGINT_MOMENTS)
 def test_ctrl_c_at_any_moment_leaves_nothing_and_closes_the_bag(tmp_path: Path, when: str) -> None:
-    ref, delay = SIGINT_AT[when]
     with fault_domains(1) as (d,), FaultInjector(d) as inj:
         run = _launch(tmp_path, d)
         try:
-            if ref == "clock":
-                assert wait_for(lambda: inj.clock_ns() >= 100 * DT_NS, 90.0), "the graph never ran"
-                time.sleep(delay)
+            if when == "cli_starting":
+                time.sleep(max(0.0, run.started + 0.15 - time.monotonic()))
+            elif when == "recorder_starting":
+                assert wait_for(lambda: find_node_pid(run.tag, "recorder") is not None, 60.0, period=0.005)
+            elif when == "nodes_up":
+                up = lambda: all(find_node_pid(run.tag, n) is not None for n in NODES)  # noqa: E731
+                assert wait_for(up, 60.0, period=0.005)
             else:
-                time.sleep(max(0.0, run.started + delay - time.monotonic()))
+                assert wait_for(lambda: inj.clock_ns() >= 100 * DT_NS, 90.0), "the graph never ran"
+                time.sleep(1.0)
             seen = tagged_pids(run.tag)
             t_int = time.monotonic()
             # Ctrl-C in a terminal signals the foreground process group: the launcher's.
@@ -187,7 +195,7 @@ def test_ctrl_c_at_any_moment_leaves_nothing_and_closes_the_bag(tmp_path: Path, 
         assert (bag / "metadata.yaml").is_file(), "bag not closed"
         chk = check_bag(bag)
         assert chk.counts_rosbags == chk.counts_mcap
-        if ref == "clock":
+        if when == "mid_run":
             assert chk.counts_rosbags.get("/auv_s/wrench_cmd", 0) >= 100
 
 
