@@ -60,8 +60,7 @@ def _record(tmp_path: Path, domain: int, count: int, rate: float,
     assert rc == 0, err[-2000:]
     stats = h.parse_stats(out)
     assert stats and stats[0]["node"] == "recorder"
-    # The recorder opens no socket beyond loopback that a bare rclpy node would not open too.
-    assert len(bad) <= h.baseline_sockets(h.ros_env(domain + 10)), f"recorder sockets beyond loopback: {bad}"
+    assert bad == [], f"recorder sockets beyond loopback: {bad}"
     return pub, stats[0], bag, err
 
 

@@ -88,20 +88,6 @@ def wait_for(pred: Any, timeout: float, period: float = 0.05) -> bool:
     return bool(pred())
 
 
-def baseline_sockets(env: dict[str, str]) -> int:
-    """How many non-loopback UDP sockets a bare rclpy node opens in ``env`` (the DDS baseline).
-
-    With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps (Jazzy wheels) opens one socket on
-    0.0.0.0 and one on the host's interface even with the loopback profile; tests check that our
-    nodes add nothing to that.
-    """
-    code = ("import os, time, rclpy; from auv_sync_ros.bag.harness import loopback_only; rclpy.init(); "
-            "n = rclpy.create_node('baseline'); time.sleep(1.0); print(len(loopback_only(os.getpid())))")
-    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60,
-                       check=False)
-    return int(p.stdout.strip().splitlines()[-1]) if p.returncode == 0 and p.stdout.strip() else 0
-
-
 def loopback_only(pid: int) -> list[str]:
     """UDP sockets of ``pid`` bound to anything but 127.0.0.1 (``ss -uanp``); [] if clean."""
     try:

@@ -1,6 +1,6 @@
 """`auv-sync replay BAG`: republish a recorded run with its original timing, and /clock.
 
-Runs loopback-only (the shipped Fast DDS profile, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on
+Runs loopback-only (the shipped Fast DDS profile, ros.dds.graph_env) on
 ``--domain-id`` (default: the environment's ROS_DOMAIN_ID) unless ``--network`` is given.
 Ctrl-C stops the replay cleanly. Prints the ``auv_sync_ros.stats`` line at the end.
 """
