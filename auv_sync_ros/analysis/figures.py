@@ -9,6 +9,7 @@ thousand points per line; metrics are always computed from the full-rate arrays 
 from __future__ import annotations
 
 import functools
+import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -516,13 +517,17 @@ FIGURE_CAPTIONS = {
 """One-line caption of each figure, used by the report."""
 
 
-def iter_figures(runs: Mapping[str, Trajectory]) -> Iterator[tuple[str, Figure]]:
+def iter_figures(
+    runs: Mapping[str, Trajectory], only: Sequence[str] | None = None
+) -> Iterator[tuple[str, Figure]]:
     """Build the figure set one figure at a time, without writing anything.
 
     Parameters
     ----------
     runs : Mapping[str, Trajectory]
         As for :func:`write_figure_set`.
+    only : sequence of str, optional
+        Build just these stems (default: all of :data:`FIGURE_NAMES`).
 
     Yields
     ------
@@ -546,7 +551,7 @@ def iter_figures(runs: Mapping[str, Trajectory]) -> Iterator[tuple[str, Figure]]
     }
     for stem, spec in _timeseries_specs():
         builders[stem] = functools.partial(_fig_timeseries, runs, colors, **spec)
-    for stem in FIGURE_NAMES:
+    for stem in FIGURE_NAMES if only is None else [n for n in FIGURE_NAMES if n in only]:
         # NaN samples (gaps in a recorded run) are drawn as gaps; their comparison warnings are noise.
         with np.errstate(invalid="ignore"):
             fig = builders[stem]()
@@ -578,9 +583,24 @@ def write_figure_set(runs: Mapping[str, Trajectory], out_dir: str | os.PathLike[
     check_runs(runs)
     out = check_out_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    for stem, fig in iter_figures(runs):
+    stems = list(FIGURE_NAMES)
+    jobs = min(len(os.sched_getaffinity(0)), MAX_JOBS, len(stems))
+    if jobs <= 1:
+        _render(runs, out, stems)
+    else:
+        # matplotlib draws in one thread, and drawing (ticks, text) is most of the cost: render the
+        # set in `jobs` processes. "spawn", not fork: the caller may hold rclpy or other threads.
+        ctx = multiprocessing.get_context("spawn")
+        with ctx.Pool(jobs) as pool:
+            pool.starmap(_render, [(runs, out, stems[i::jobs]) for i in range(jobs)])
+    return [out / f"{stem}.png" for stem in stems]
+
+
+MAX_JOBS = 4
+"""Most processes :func:`write_figure_set` renders with (one per available CPU up to this)."""
+
+
+def _render(runs: Mapping[str, Trajectory], out: Path, stems: Sequence[str]) -> None:
+    for stem, fig in iter_figures(runs, stems):
         # zlib level 3 instead of PIL's 6: ~20 % faster for the set, files ~8 % larger.
         fig.savefig(out / f"{stem}.png", dpi=DPI, pil_kwargs={"compress_level": 3})
-        written.append(out / f"{stem}.png")
-    return written
