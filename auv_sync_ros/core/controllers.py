@@ -420,7 +420,17 @@ class Adp:
     def __post_init__(self) -> None:
         p, sp = self.params, self.surface
         dof = tuple(
-            (p.gamma[i], p.R[i], sp.K[i], sp.rho0[i] - sp.rho_inf[i], sp.rho_inf[i], sp.mu[i])
+            (
+                p.gamma[i],
+                p.R[i],
+                0.5 / p.R[i],
+                p.Q[i],
+                p.Q[5 + i],
+                sp.K[i],
+                sp.rho0[i] - sp.rho_inf[i],
+                sp.rho_inf[i],
+                sp.mu[i],
+            )
             for i in range(5)
         )
         object.__setattr__(self, "_dof", dof)
@@ -441,13 +451,14 @@ class Adp:
         cost = critic = 0.0
         guard = False
         exp, atanh = math.exp, math.atanh
-        for i, (a, b, d) in enumerate(zip(e1, e2, da, strict=True)):
-            wa, wb = w[i], w[5 + i]
-            g, r, k, drho, rinf, mu = self._dof[i]
-            taui = -(wa * b + wb * a) / (2.0 * r)
+        w_a, w_b = w[:5], w[5:]
+        for a, b, d, wa, wb, (g, r, half_inv_r, qa, qb, k, drho, rinf, mu) in zip(
+            e1, e2, da, w_a, w_b, self._dof, strict=True
+        ):
+            taui = -(wa * b + wb * a) * half_inv_r
             taui = g if taui > g else (-g if taui < -g else taui)
             bd = taui + d
-            cost += p.Q[i] * a * a + p.Q[5 + i] * b * b + r * taui * taui
+            cost += qa * a * a + qb * b * b + r * taui * taui
             critic += wa * 0.5 * (a * a + b * b) + wb * a * b
             # Diagnostics only: the OSM-ADP surface and bound, for drawing both methods alike.
             si = k * a + b
