@@ -27,29 +27,16 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
-
-REPO = Path(__file__).resolve().parents[2]
-PROFILE = REPO / "config" / "fastdds_loopback.xml"
 
 
 def dds_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
-    """Loopback-only environment for a process of a graph on ``domain_id``.
+    """Loopback-only environment for a process of a graph on ``domain_id``: the launcher's own
+    (:func:`auv_sync_ros.ros.dds.graph_env`: the shipped profile under both variable names, the
+    discovery range that leaves that profile in charge), so the fault tests and the graph agree."""
+    from auv_sync_ros.ros.dds import graph_env
 
-    Both profile variables are set: the Fast DDS 2.14 of the Jazzy wheels reads
-    ``FASTRTPS_DEFAULT_PROFILES_FILE`` and ignores the ``FASTDDS_`` spelling (measured with
-    ``ss -uanp``: with only ``FASTDDS_...`` the participant binds 0.0.0.0).
-    """
-    env = dict(os.environ if base is None else base)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("ROS_STATIC_PEERS", None)
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+    return graph_env(domain_id, base=base)
 
 
 def prepare_process_env() -> None:
