@@ -40,6 +40,14 @@ def _launch(tmp_path: Path, domain: int, *extra: str, duration: float = 120.0) -
     return auv_sync(args, dds_env(domain))
 
 
+def _mapped(pid: int, name: str) -> bool:
+    """``name`` appears among the files mapped by ``pid`` (a shared library it has just loaded)."""
+    try:
+        return name in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
 def _auv_sync_cli(*args: str) -> subprocess.CompletedProcess[str]:
     exe = str(Path(sys.executable).with_name("auv-sync"))
     return subprocess.run([exe, *args], capture_output=True, text=True, timeout=120, check=False)
@@ -155,7 +163,7 @@ def test_sigkill_through_the_cli_exits_non_zero_naming_the_node(tmp_path: Path) 
 
 
 SIGINT_MOMENTS = (
-    "cli_starting",  # 0.15 s after exec: the CLI is still importing and building its parser
+    "cli_starting",  # the CLI is importing its subcommands (numpy just mapped), before parsing args
     "recorder_starting",  # the recorder process exists, no other node yet
     "nodes_up",  # every node process exists, the clock not yet unpaused (or only just)
     "mid_run",  # 1 s of wall time after the clock passed 1 s of sim time
@@ -169,7 +177,7 @@ def test_ctrl_c_at_any_moment_leaves_nothing_and_closes_the_bag(tmp_path: Path, 
         run = _launch(tmp_path, d)
         try:
             if when == "cli_starting":
-                time.sleep(max(0.0, run.started + 0.15 - time.monotonic()))
+                assert wait_for(lambda: _mapped(run.proc.pid, "numpy"), 30.0, period=0.001)
             elif when == "recorder_starting":
                 assert wait_for(lambda: find_node_pid(run.tag, "recorder") is not None, 60.0, period=0.005)
             elif when == "nodes_up":
