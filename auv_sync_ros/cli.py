@@ -52,15 +52,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    # Ctrl-C is answered the same way at any moment, including while the subcommands import.
+    command = "auv-sync"
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = f"auv-sync {args.command}"
         return int(args._run(args))
     except AuvSyncError as exc:
-        print(f"auv-sync {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print(f"auv-sync {args.command}: interrupted", file=sys.stderr)
+        print(f"{command}: interrupted", file=sys.stderr)
         return 130
 
 

@@ -124,8 +124,8 @@ def test_weights_beyond_their_bound_are_refused_held_and_diagnosed(tmp_path: Pat
     weights = np.array([s["weights"] for s in st])
     limit = sc.osm_adp.weight_limit
     assert np.all(np.isfinite(weights)) and np.all(np.abs(weights) <= limit)
-    # Held, as the core documents: the graph's weights are the offline ones (W after each update).
-    assert np.max(np.abs(weights[:-1] - ref.weights[1:])) <= 1e-9
+    # Held, as the core documents: the graph's weights are the offline ones (W used at each sample).
+    assert np.max(np.abs(weights - ref.weights)) <= 1e-9
     assert_commands_sane(inj.wrenches(), sc.wrench_limit)
     # ERROR on /diagnostics: the controller must say its adaptation is refusing updates.
     ctrl_diags = inj.diags(match="controller")

@@ -68,7 +68,7 @@ def test_bad_states_are_refused_counted_diagnosed_and_never_reach_the_weights(tm
     statuses = sorted(inj.statuses(), key=lambda s: s.fields["t"][0])
     assert len(statuses) == n
     weights = np.array([s.fields["weights"] for s in statuses])
-    assert np.max(np.abs(weights[:-1] - ref.weights[1:])) <= 1e-9  # status carries W after the update
+    assert np.max(np.abs(weights - ref.weights)) <= 1e-9  # status carries W used at each sample
     # Diagnosed: the controller's inputs status turned WARN and carries the count.
     diags = inj.diags(match="controller: inputs")
     warned = [d for d in diags if d.level == WARN and int(d.values.get("rejected_states", "0")) > 0]

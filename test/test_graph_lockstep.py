@@ -104,10 +104,10 @@ def test_status_matches_offline_weights(lockstep_run) -> None:
     off, size = index["s"]
     s = np.array([r[off : off + size] for r in rows])
     assert np.abs(s - traj.s).max() <= 1e-9
-    # The status carries the weights after each update: compare with the next row offline.
+    # The status carries the weights each sample used, as Trajectory.weights[k].
     off, size = index["weights"]
     w = np.array([r[off : off + size] for r in rows])
-    assert np.abs(w[:-1] - traj.weights[1:]).max() <= 1e-9
+    assert np.abs(w - traj.weights).max() <= 1e-9
 
 
 def test_post_shutdown_exit_codes_zero(lockstep_run) -> None:

@@ -151,7 +151,7 @@ def test_lockstep_bag_metrics_equal_the_offline_simulator(live: tuple[Path, dict
     assert contents.warnings == []
     offline = simulate(dataclasses.replace(Scenario(), duration=4.0))
     assert len(got.t) == len(offline.t)
-    for f in ("eta_m", "eta_s", "e1", "e2", "tau", "s", "rho", "S", "cost"):
+    for f in ("eta_m", "eta_s", "e1", "e2", "tau", "wrench_s", "s", "rho", "S", "weights", "cost"):
         np.testing.assert_allclose(getattr(got, f), getattr(offline, f), rtol=1e-9, atol=1e-9, err_msg=f)
     m_bag, m_off = compute_metrics(got), compute_metrics(offline)
     for k, v in m_off.items():

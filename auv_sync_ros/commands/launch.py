@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from auv_sync_ros.commands.common import add_scenario_arguments, scenario_from_args
+from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import ConfigError, GraphError
 
 NAME = "launch"
@@ -89,13 +90,19 @@ class ProgressLine:
             sys.stderr.write("\n")
 
 
+def validated_scenario(args: argparse.Namespace) -> Scenario:
+    """The scenario of ``args``, with the graph options checked: call before creating anything."""
+    sc = scenario_from_args(args)
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise ConfigError("--domain-id", f"must be in [0, 232], got {args.domain_id}")
+    return sc
+
+
 def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path | None) -> tuple[dict, float]:
     """Build, run and stop the graph of ``args``; return (per-node stats, mission wall time)."""
     from auv_sync_ros.launch import Graph
 
-    sc = scenario_from_args(args)
-    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-        raise ConfigError("--domain-id", f"must be in [0, 232], got {args.domain_id}")
+    sc = validated_scenario(args)
     bar = ProgressLine(sc.duration)
     graph = Graph(
         sc,
@@ -146,6 +153,7 @@ def default_record_dir() -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    validated_scenario(args)  # bad input fails before any directory is created
     record = None if args.no_record else (args.record if args.record is not None else default_record_dir())
     work = args.work_dir
     if work is None and record is not None:

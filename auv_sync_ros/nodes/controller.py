@@ -85,6 +85,9 @@ class ControllerNode:
         self.stale_reason = ""
         self.stale_events = 0
         self.frozen_steps = 0
+        # Weight updates the core refused (non-finite or beyond ±weight_limit): W held, ERROR.
+        self.weights_refused = 0
+        self.weights_refused_reported = 0
         self.adapt_ok = True
         self.watchdog_ref_ns: int | None = None
         self._next_diag_ns = 0
@@ -180,9 +183,12 @@ class ControllerNode:
             self.stale = False
             self._diagnose(ns, force=True)
         adapt = self.adapt_ok
+        used = self.state.weights  # published: the weights of this sample, as Trajectory.weights[k]
         res = self.ctrl.step(t, xm, xs, self.state, adapt=adapt)
         if not adapt:
             self.frozen_steps += 1
+        if res.weights_rejected:
+            self.weights_refused += 1
         self.adapt_ok = True
         self.state = res.state
         self.last_step_ns = ns
@@ -203,13 +209,15 @@ class ControllerNode:
                     res.hjb,
                     float(res.guard),
                     float(res.saturated),
-                    float(adapt),
-                    *self.state.weights,
+                    float(adapt and not res.weights_rejected),
+                    *used,
                 ]
             )
         )
         self.stats.published[T.CONTROLLER_STATUS] += 1
-        if ns >= self._next_diag_ns:
+        if res.weights_rejected and self.weights_refused == 1:
+            self._diagnose(ns, force=True)  # the first refusal is reported at once
+        elif ns >= self._next_diag_ns:
             self._diagnose(ns)
 
     # -- watchdog ------------------------------------------------------------------------------
@@ -257,12 +265,20 @@ class ControllerNode:
         if rejected and not self.stale:
             st.level = DiagnosticStatus.WARN
             st.message = f"{rejected} state(s) refused"
+        refused = self.weights_refused - self.weights_refused_reported
+        self.weights_refused_reported = self.weights_refused
+        if refused and not self.stale:
+            st.level = DiagnosticStatus.ERROR
+            st.message = (
+                f"{refused} weight update(s) refused (non-finite or beyond ±weight_limit): weights held"
+            )
         res = self.last_result
         values: dict[str, str] = {
             "t": f"{ns * 1e-9:.6f}",
             "rejected_states": str(rejected),
             "stale_events": str(self.stale_events),
             "frozen_steps": str(self.frozen_steps),
+            "weight_updates_refused": str(self.weights_refused),
         }
         if res is not None:
             values["saturated"] = str(bool(res.saturated))
@@ -279,6 +295,7 @@ class ControllerNode:
         """Add the fail-safe counters to the stats line."""
         self.stats.extra["stale_events"] = self.stale_events
         self.stats.extra["frozen_steps"] = self.frozen_steps
+        self.stats.extra["weight_updates_refused"] = self.weights_refused
         self.stats.extra["weights"] = list(self.state.weights)
 
 

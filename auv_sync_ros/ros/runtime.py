@@ -21,6 +21,7 @@ from types import FrameType
 from typing import Any
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -80,7 +81,13 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
     def on_signal(signum: int, frame: FrameType | None) -> None:
         stop.append(signum)
 
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:
+        # rcl refuses bad --ros-args (e.g. a params file that is not valid YAML) inside init.
+        reason = str(exc).splitlines()[0].split(", at /")[0]
+        print(f"{name}: error: {reason}", file=sys.stderr, flush=True)
+        return EXIT_USAGE
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     obj = None
