@@ -289,6 +289,35 @@ def _update(
     return tuple(new), False
 
 
+def _finish(
+    plants: Plants,
+    k1: float,
+    limit: float,
+    dt: float,
+    adapt: bool,
+    x_slave: Sequence[float],
+    w: Sequence[float],
+    f_m: Vec5,
+    vectors: tuple[Vec5, Vec5, Vec5, Vec5, Vec5, Vec5],
+    cost: float,
+    critic: float,
+    hjb: float,
+    guard: bool,
+    omega: Sequence[float],
+) -> StepResult:
+    """The part both controllers share: weight update, body wrench, result."""
+    tau, e1, e2, s, r, S = vectors
+    if adapt:
+        w_next, rejected = _update(w, k1, hjb, omega, dt, limit)
+    else:
+        w_next, rejected = tuple(w), False
+    wrench, sat = _body_wrench(plants, x_slave, tau, f_m)
+    state = ControllerState(w_next)
+    return StepResult(
+        wrench, tau, e1, e2, s, r, S, cost, critic, hjb, state, guard, sat, rejected, tuple(omega),
+    )  # fmt: skip
+
+
 @dataclass(frozen=True)
 class OsmAdp:
     """Optimal-sliding-mode ADP controller (paper Section 3.2, Eqs. (17)-(31); note §4).
@@ -367,29 +396,10 @@ class OsmAdp:
             hjb += qs + wi * mbar * hi + g2r * ls
             rows.append((si, rh, Si, taui, mbar * (hi + taui)))
         s_out, r_out, S_out, tau, omega = zip(*rows, strict=True)
-        rejected = False
-        if adapt:
-            w_next, rejected = _update(w, self.params.k1, hjb, omega, self.dt, self.params.weight_limit)
-        else:
-            w_next = tuple(w)
-        wrench, sat = _body_wrench(self.plants, x_slave, tau, f_m)
-        return StepResult(
-            wrench,
-            tau,
-            e1,
-            e2,
-            s_out,
-            r_out,
-            S_out,
-            cost,
-            critic,
-            hjb,
-            ControllerState(w_next),
-            guard,
-            sat,
-            rejected,
-            omega,
-        )
+        return _finish(
+            self.plants, self.params.k1, self.params.weight_limit, self.dt, adapt, x_slave, w, f_m,
+            (tau, e1, e2, s_out, r_out, S_out), cost, critic, hjb, guard, omega,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -473,26 +483,7 @@ class Adp:
         hjb = cost
         for wi, oi in zip(w, omega, strict=True):
             hjb += wi * oi
-        rejected = False
-        if adapt:
-            w_next, rejected = _update(w, p.k1, hjb, omega, self.dt, p.weight_limit)
-        else:
-            w_next = tuple(w)
-        wrench, sat = _body_wrench(self.plants, x_slave, tau, f_m)
-        return StepResult(
-            wrench,
-            tau,
-            e1,
-            e2,
-            s_out,
-            r_out,
-            S_out,
-            cost,
-            critic,
-            hjb,
-            ControllerState(w_next),
-            guard,
-            sat,
-            rejected,
-            omega,
-        )
+        return _finish(
+            self.plants, p.k1, p.weight_limit, self.dt, adapt, x_slave, w, f_m,
+            (tau, e1, e2, s_out, r_out, S_out), cost, critic, hjb, guard, omega,
+        )  # fmt: skip
