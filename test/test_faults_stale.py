@@ -75,15 +75,16 @@ def test_stopped_state_stream_gives_zero_wrench_error_frozen_weights_then_resume
     errors = [d for d in inj.diags(match="controller: inputs") if t_stop <= d.wall <= t_cont + 0.1]
     assert any(d.level == ERROR and T.ODOM_MASTER in d.message for d in errors), \
         [(d.level, d.message) for d in errors]
-    # Frozen adaptation: the first step after the outage does not adapt (its weights are those of the
-    # step before it), and adaptation then resumes. In step order, so the injector's own receive
-    # latency does not matter.
+    # Frozen adaptation: the first step after the outage does not adapt, so the step after it uses the
+    # same weights (the status carries the weights each step used), and adaptation then resumes. In
+    # step order, so the injector's own receive latency does not matter.
     steps = sorted(inj.statuses(), key=lambda s: s.fields["t"][0])
     frozen = [i for i, s in enumerate(steps) if s.fields["adapting"] == [0.0] and i > 0
               and s.fields["t"][0] * 1e9 > last_master_ns - 1e6]  # fmt: skip
     assert frozen, "no frozen step after the outage"
     i = frozen[0]
-    assert steps[i].fields["weights"] == steps[i - 1].fields["weights"], "weights moved while frozen"
+    assert i + 1 < len(steps), "no step after the frozen one"
+    assert steps[i + 1].fields["weights"] == steps[i].fields["weights"], "weights moved while frozen"
     assert any(s.fields["adapting"] == [1.0] for s in steps[i + 1 :]), "adaptation never resumed"
     ctrl = stats["controller"]
     assert ctrl is not None and ctrl["stale_events"] >= 1 and ctrl["frozen_steps"] >= 1, ctrl
