@@ -11,6 +11,8 @@ from __future__ import annotations
 import functools
 import multiprocessing
 import os
+import sys
+import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -589,8 +591,10 @@ def write_figure_set(runs: Mapping[str, Trajectory], out_dir: str | os.PathLike[
         _render(runs, out, stems)
     else:
         # matplotlib draws in one thread, and drawing (ticks, text) is most of the cost: render the
-        # set in `jobs` processes. "spawn", not fork: the caller may hold rclpy or other threads.
-        ctx = multiprocessing.get_context("spawn")
+        # set in `jobs` processes. Fork (no re-import: ~0.5 s less) unless this process runs threads,
+        # including the middleware threads of rclpy that `threading` cannot see; then spawn.
+        threaded = threading.active_count() > 1 or "rclpy" in sys.modules
+        ctx = multiprocessing.get_context("spawn" if threaded else "fork")
         with ctx.Pool(jobs) as pool:
             pool.starmap(_render, [(runs, out, stems[i::jobs]) for i in range(jobs)])
     return [out / f"{stem}.png" for stem in stems]
