@@ -78,8 +78,8 @@ def run_synthetic(env: dict[str, str], count: int, rate: float, topics: Sequence
     return stats[0]
 
 
-def wait_for(pred: Any, timeout: float, period: float = 0.05) -> bool:
-    """Poll ``pred()`` until true or ``timeout`` seconds pass."""
+def wait_for(pred: Any, timeout: float, period: float = 0.02) -> bool:
+    """Poll ``pred()`` until it is truthy or ``timeout`` wall seconds pass; the last value's truth."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if pred():

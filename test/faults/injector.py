@@ -25,9 +25,11 @@ import math
 import os
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+from auv_sync_ros.bag.harness import wait_for
 
 
 def dds_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
@@ -458,13 +460,3 @@ class FaultInjector:
 
         response = self._wait_future(self._client(node_name).get_parameters(list(names)), timeout)
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values, strict=True)}
-
-
-def wait_for(pred: Callable[[], Any], timeout: float, period: float = 0.02) -> bool:
-    """Poll ``pred()`` until it is truthy or ``timeout`` wall seconds pass; the last value's truth."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(period)
-    return bool(pred())
