@@ -29,6 +29,7 @@ from auv_sync_ros.core.vehicle import (
     Vec5,
     VehicleParams,
     _scalar,
+    _vec,
     _vec5,
     body_input_for,
     earth_terms,
@@ -41,21 +42,6 @@ _THETA_CAP = 18.0  # tanh(18) = 1 - 4.4e-16 < 1
 
 ControllerName = Literal["osm_adp", "adp"]
 CONTROLLERS: tuple[ControllerName, ...] = ("osm_adp", "adp")
-
-
-def _vec(key: str, value: Sequence[float], n: int, *, positive: bool = False) -> tuple[float, ...]:
-    try:
-        items = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ConfigError(key, f"must be a list of {n} numbers") from None
-    if len(items) != n:
-        raise ConfigError(key, f"must have {n} elements, got {len(items)}")
-    for i, v in enumerate(items):
-        if not math.isfinite(v):
-            raise ConfigError(f"{key}[{i}]", f"must be finite, got {v}")
-        if positive and v <= 0.0:
-            raise ConfigError(f"{key}[{i}]", f"must be > 0, got {v}")
-    return items
 
 
 @dataclass(frozen=True)

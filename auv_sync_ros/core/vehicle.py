@@ -38,13 +38,17 @@ THETA_LIMIT = math.radians(85.0)
 """|theta| beyond which the model refuses a state: 1/cos(theta) in R is singular at 90 deg."""
 
 
-def _vec5(key: str, value: Sequence[float], *, positive: bool = False, nonneg: bool = False) -> Vec5:
+def _vec(
+    key: str, value: Sequence[float], n: int, *, positive: bool = False, nonneg: bool = False
+) -> tuple[float, ...]:
+    """``value`` as ``n`` finite floats (optionally > 0 or >= 0), else ConfigError naming the element."""
     try:
-        items = [float(v) for v in value]
+        items = tuple(float(v) for v in value)
     except (TypeError, ValueError):
-        raise ConfigError(key, "must be a list of 5 numbers") from None
-    if len(items) != 5:
-        raise ConfigError(key, f"must have 5 elements (x, y, z, theta, psi), got {len(items)}")
+        raise ConfigError(key, f"must be a list of {n} numbers") from None
+    if len(items) != n:
+        dofs = " (x, y, z, theta, psi)" if n == 5 else ""
+        raise ConfigError(key, f"must have {n} elements{dofs}, got {len(items)}")
     for i, v in enumerate(items):
         if not math.isfinite(v):
             raise ConfigError(f"{key}[{i}]", f"must be finite, got {v}")
@@ -52,7 +56,12 @@ def _vec5(key: str, value: Sequence[float], *, positive: bool = False, nonneg: b
             raise ConfigError(f"{key}[{i}]", f"must be > 0, got {v}")
         if nonneg and v < 0.0:
             raise ConfigError(f"{key}[{i}]", f"must be >= 0, got {v}")
-    return (items[0], items[1], items[2], items[3], items[4])
+    return items
+
+
+def _vec5(key: str, value: Sequence[float], *, positive: bool = False, nonneg: bool = False) -> Vec5:
+    v = _vec(key, value, 5, positive=positive, nonneg=nonneg)
+    return (v[0], v[1], v[2], v[3], v[4])
 
 
 def _scalar(key: str, value: float, *, positive: bool = False, nonneg: bool = False) -> float:
