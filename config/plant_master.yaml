@@ -19,4 +19,6 @@
     body_input: [1.0, 1.0, 1.0, 1.0, 1.0]
     wrench_limit: [5000.0, 5000.0, 5000.0, 1000.0, 1000.0]
     time_mode: realtime
+    duration: 200.0
+    lockstep_window: 20
     use_sim_time: true

@@ -93,7 +93,8 @@ def test_bad_wrenches_are_refused_held_and_diagnosed_by_the_slave_plant(tmp_path
     # Long enough for either mode (lockstep runs several times faster than real time); stopped early.
     with live_graph(tmp_path, mode=mode, duration=60.0, publish=[T.WRENCH_CMD]) as (g, inj):
         assert wait_for(lambda: inj.clock_ns() > seconds_to_ns(1.0), 20.0), "clock did not run"
-        assert inj.wait_matched(T.WRENCH_CMD, 2)  # slave plant and monitor (and the clock in lockstep)
+        # The slave plant, and in lockstep the master too (it steps on the command).
+        assert inj.wait_matched(T.WRENCH_CMD, 2 if mode == "lockstep" else 1)
         t_inject = time.monotonic()
         for _ in range(repeats):
             for values in WRENCH_FAULTS.values():

@@ -14,6 +14,7 @@ import pytest
 
 from auv_sync_ros.core import simulate
 from auv_sync_ros.ros import cdr
+from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import YawUnwrapper, force_torque_to_wrench, pose_twist_to_state
 
@@ -130,8 +131,11 @@ def test_stats_zero_loss(lockstep_run) -> None:
     for s in stats.values():
         for topic, count in s["published"].items():
             published[topic] = published.get(topic, 0) + count
+    # The lockstep clock publishes every lockstep_publish_every-th sample and the last.
+    every = P.LOCKSTEP_PUBLISH_EVERY
+    n_clock = len([k for k in range(n) if k % every == 0 or k == n - 1])
+    assert published[T.CLOCK] == n_clock, (published[T.CLOCK], n_clock)
     for topic in (
-        T.CLOCK,
         T.ODOM_MASTER,
         T.ODOM_SLAVE,
         T.WRENCH_CMD,
@@ -144,8 +148,10 @@ def test_stats_zero_loss(lockstep_run) -> None:
         assert published[topic] == n, (topic, published[topic])
     # Every reader of the loop received everything its publishers sent.
     assert stats["controller"]["received"] == {T.ODOM_MASTER: n, T.ODOM_SLAVE: n}
-    assert stats["monitor"]["received"][T.WRENCH_CMD] == n
-    assert stats["auv_s_plant"]["received"] == {T.CLOCK: n, T.WRENCH_CMD: n}
+    assert stats["monitor"]["received"][T.CONTROLLER_STATUS] == n
+    assert stats["clock"]["received"] == {T.CONTROLLER_STATUS: n, T.SYNC_E1: n}
+    for plant in ("auv_m_plant", "auv_s_plant"):  # both step on the command in lockstep
+        assert stats[plant]["received"] == {T.CLOCK: n_clock, T.WRENCH_CMD: n}
     recorded = stats["recorder"]["received"]
     for topic, count in published.items():
         if topic in T.TOPIC_TYPES:

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros.conversions import (
@@ -75,6 +75,30 @@ def test_float64_array_round_trip(dims: list[tuple[str, int, int]], data: list[f
     ref.layout.dim = [MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in dims]
     ref.data = data
     assert cdr.decode_float64_array(serialize_message(ref)) == (dims, tuple(data))
+    first = cdr.float64_array_first(serialize_message(ref))
+    assert first == data[0] if data else math.isnan(first)
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    st.lists(st.tuples(frames, st.integers(0, 50), st.integers(0, 50)), max_size=4),
+    st.lists(st.lists(floats, min_size=3, max_size=3), min_size=1, max_size=4),
+    st.lists(floats, max_size=5),
+)
+def test_float64_array_reader_follows_a_changed_layout(
+    dims: list[tuple[str, int, int]], same: list[list[float]], other: list[float]
+) -> None:
+    reader = cdr.Float64ArrayReader()
+    for data in same:  # fixed layout: the cached path
+        raw = serialize_message(Float64MultiArray(
+            layout=MultiArrayLayout(dim=[MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in dims]),
+            data=data))  # fmt: skip
+        assert reader.read(raw) == (dims, tuple(data))
+    changed = [("changed", 1, 0)]
+    raw = serialize_message(Float64MultiArray(
+        layout=MultiArrayLayout(dim=[MultiArrayDimension(label="changed", size=1, stride=0)]),
+        data=other))  # fmt: skip
+    assert reader.read(raw) == (changed, tuple(other))
 
 
 def test_clock_and_stamp() -> None:

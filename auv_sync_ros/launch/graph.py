@@ -59,9 +59,21 @@ RECORDER_STOP_TIMEOUT_S = 30.0
 POLL_S = 0.1
 STALL_TIMEOUT_S = 30.0
 REALTIME_PRIORITY = 20
-"""SCHED_RR priority of the nodes in realtime mode (see :class:`Graph`'s ``rt_priority``)."""
+"""SCHED_RR priority of the realtime nodes and of the lockstep loop (see :class:`Graph`'s ``rt_priority``)."""
+
+LOOP_NODES = ("auv_m_plant", "auv_s_plant", "controller")
+"""The lockstep loop: states -> controller -> command -> plants (the clock and the monitor follow)."""
 
 _PR_SET_PDEATHSIG = 1
+
+
+def _scheduling(pid: int) -> str:
+    try:
+        if os.sched_getscheduler(pid) == os.SCHED_RR:
+            return f"SCHED_RR {os.sched_getparam(pid).sched_priority}"
+    except OSError:  # already gone
+        return "unknown"
+    return "normal"
 
 
 def _child_setup(rt_priority: int = 0) -> None:  # runs in the child between fork and exec
@@ -84,7 +96,10 @@ class NodeProcess:
     log_file: Path
     stop_last: bool = False
     ends_run: bool = False
+    rt_priority: int = 0
     proc: subprocess.Popen[bytes] | None = None
+    scheduling: str = ""
+    """What the process got: ``SCHED_RR <priority>`` or ``normal`` (read back after the start)."""
     returncode: int | None = None
     started_at: float = 0.0
 
@@ -151,12 +166,18 @@ class Graph:
     progress : callable, optional
         Called with a :class:`Progress` about once per wall second while :meth:`wait` runs.
     rt_priority : int, optional
-        If > 0, every node runs under ``SCHED_RR`` at this priority (1-99; needs CAP_SYS_NICE, else
-        ignored). Default: :data:`REALTIME_PRIORITY` in realtime mode, 0 (normal scheduling) in
-        lockstep. In realtime the nodes block between samples and take little CPU, but on a loaded
-        machine they must be served first when a sample is due: measured under a load average of
-        4.5 on 2 cores, command jitter p99 went from 9.9 ms to 0.74 ms and state-to-command latency
-        p99 from 6.3 ms to 0.69 ms. Lockstep is CPU-bound and never runs at real-time priority.
+        If > 0, nodes run under ``SCHED_RR`` at this priority (1-99; needs CAP_SYS_NICE, else they
+        run at normal priority: :attr:`NodeProcess.scheduling` tells which). Default
+        :data:`REALTIME_PRIORITY`; 0 turns it off. In realtime every node gets it: the nodes block
+        between samples and take little CPU, but on a loaded machine they must be served first when
+        a sample is due (measured under a load average of 4.5 on 2 cores: command jitter p99 went
+        from 9.9 ms to 0.74 ms, state-to-command latency p99 from 6.3 ms to 0.69 ms). In lockstep
+        only the loop's nodes get it (both plants and the controller, :data:`LOOP_NODES`); the
+        followers (clock, monitor, recorder) stay at normal priority and use the CPU the loop
+        leaves. A lockstep step is a chain of wake-ups, and every follower that wakes at the same
+        moment delays it; measured on 2 cores, a 30-s mission went from about 10x to about 17x real
+        time (first to last command). Giving every node the priority (12x) or putting the followers
+        at SCHED_IDLE instead (10x) did not do it.
     capture : iterable of str, optional
         Topics the launcher's own node records in memory (serialized bytes with the wall receive
         time), for tests: :attr:`captured`. Adds one subscriber per topic to the loop.
@@ -209,7 +230,7 @@ class Graph:
         self.node_params = node_params or {}
         self.progress_cb = progress
         if rt_priority is None:
-            rt_priority = REALTIME_PRIORITY if mode == "realtime" else 0
+            rt_priority = REALTIME_PRIORITY
         if not 0 <= int(rt_priority) <= 99:
             raise ConfigError("--rt-priority", f"must be in [0, 99], got {rt_priority}")
         self.rt_priority = int(rt_priority)
@@ -268,9 +289,11 @@ class Graph:
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
+            prio = self.rt_priority if self.mode == "realtime" or name in LOOP_NODES else 0
             self.nodes[name] = NodeProcess(
-                name, module, self._write_params(name, values, sim_time=sim_time), logs / f"{name}.log", **kw
-            )
+                name, module, self._write_params(name, values, sim_time=sim_time), logs / f"{name}.log",
+                rt_priority=prio, **kw,
+            )  # fmt: skip
 
         if self.record_dir is not None:
             add(
@@ -343,12 +366,13 @@ class Graph:
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 env=self.env,
-                preexec_fn=functools.partial(_child_setup, self.rt_priority),  # noqa: PLW1509 - only setsid and prctl, async-signal-safe
+                preexec_fn=functools.partial(_child_setup, n.rt_priority),  # noqa: PLW1509 - only setsid and prctl, async-signal-safe
                 close_fds=True,
             )
         finally:
             log.close()
         n.started_at = time.monotonic()
+        n.scheduling = _scheduling(n.proc.pid)
 
     def _check_alive(self, allow_end: bool = False) -> None:
         for n in self.nodes.values():
@@ -639,14 +663,15 @@ class _Probe:
             T.SYNC_RHO: {"monitor"},
             T.DIAGNOSTICS: {"monitor", "controller"},
         }
-        # In lockstep the clock also listens to the states and the command it waits for.
-        gate = {"clock"} if lockstep else set()
+        # In lockstep the master steps on the command too, and the clock follows the controller's
+        # status and counts the monitor's output.
         subs = {
             T.CLOCK: {"auv_m_plant", "auv_s_plant", "controller", "monitor"},
-            T.ODOM_MASTER: {"controller", "monitor"} | gate,
-            T.ODOM_SLAVE: {"controller", "monitor"} | gate,
-            T.WRENCH_CMD: {"auv_s_plant", "monitor"} | gate,
-            T.CONTROLLER_STATUS: {"monitor"},
+            T.ODOM_MASTER: {"controller", "monitor"},
+            T.ODOM_SLAVE: {"controller", "monitor"},
+            T.WRENCH_CMD: {"auv_s_plant"} | ({"auv_m_plant"} if lockstep else set()),
+            T.CONTROLLER_STATUS: {"monitor"} | ({"clock"} if lockstep else set()),
+            T.SYNC_E1: {"clock"} if lockstep else set(),
         }
         for topic, names in pubs.items():
             if not names <= {i.node_name for i in self.node.get_publishers_info_by_topic(topic)}:

@@ -3,11 +3,19 @@
 Modes (parameter ``mode``):
 
 ``lockstep``
-    Deterministic and as fast as the graph goes. The clock publishes t_k = k dt; it publishes
-    t_{k+1} only after it has received ``/auv_m/odom`` and ``/auv_s/odom`` stamped t_k and the
-    ``/auv_s/wrench_cmd`` stamped t_k (ARCHITECTURE.md, lockstep protocol). Nothing can be dropped
-    or reordered, so the run equals the offline simulation. At the end (t_N = duration) it waits
-    (at most 5 s) until the monitor has published its outputs for every step, then exits 0.
+    Deterministic and as fast as the graph goes. The loop itself is states -> controller ->
+    command -> plants: the plants step on the command, not on the clock. The clock follows the
+    loop: it publishes t_0 when unpaused, then t_k once the controller's status stamped t_k is
+    out, which the controller publishes after its command for the states stamped t_k
+    (ARCHITECTURE.md, lockstep protocol). Following the status rather than the states and the
+    command keeps the clock off the loop's topics, where every extra reader delays each step. It
+    publishes every ``lockstep_publish_every``-th sample (and the last): every node reads
+    ``/clock``, so each message costs a wake-up in every process, and the time does not drive the
+    loop. The plants hold a state back while it would be more than ``lockstep_window`` samples
+    ahead of ``/clock`` (which must exceed ``lockstep_publish_every``), so the clock bounds the
+    loop without being on its critical path. Nothing can be dropped or reordered, so the run
+    equals the offline simulation. At the end (t_N = duration) it waits (at most 5 s) until the
+    monitor has published its outputs for every step, then exits 0.
 ``realtime``
     t = k dt is published when the wall clock reaches ``start + t / rtf`` (a sleeping thread, not a
     ROS timer: the clock is the time source, so it runs on the monotonic wall clock).
@@ -18,13 +26,12 @@ connected); in realtime a pause shifts the wall-clock origin, so no time is skip
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
 from collections.abc import Sequence
 
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -35,12 +42,20 @@ from auv_sync_ros.core import Scenario
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
-from auv_sync_ros.ros.conversions import seconds_to_ns
+from auv_sync_ros.ros.conversions import NS_PER_S, seconds_to_ns
 from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = "clock"
-MONITOR_DRAIN_S = 5.0
+MONITOR_DRAIN_S = 30.0
+"""Longest the lockstep clock waits at the end for the monitor's last outputs (wall s)."""
+MONITOR_LAG_MAX = 200
+"""Samples the monitor may lag the loop in lockstep before the clock waits for it.
+
+The loop's nodes run at real-time priority and the monitor takes the CPU they leave, so it falls
+behind while the loop runs flat out; the bound keeps its backlog (and the wait at the end) small
+and far from the topics' history depth, without putting the monitor on the loop's critical path.
+"""
 
 
 class ClockNode:
@@ -59,6 +74,7 @@ class ClockNode:
         self.last_k = round(v["duration"] / v["dt"]) if v["duration"] > 0 else None
         self.stall_timeout: float = v["stall_timeout"]
         self.exit_at_end: bool = v["exit_at_end"]
+        self.every: int = v["lockstep_publish_every"]
         self.paused: bool = v["paused"]
         self.node.add_on_set_parameters_callback(self._on_set)
         self.pub = self.node.create_publisher(Clock, T.CLOCK, qos_for(T.CLOCK))
@@ -68,14 +84,16 @@ class ClockNode:
         self._lock = threading.Lock()
         self._last_progress = time.monotonic()
         if self.mode == "lockstep":
-            self.seen = {T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1, T.WRENCH_CMD: -1}
-            # Raw: the clock needs only the header stamps (ros.cdr reads them without deserializing).
+            self.status_ns = -1  # stamp of the latest controller status
+            # Raw: the clock needs only the status's t (ros.cdr reads it without deserializing).
             sub = self.node.create_subscription
-            sub(Odometry, T.ODOM_MASTER, self._on_odom_m, qos_for(T.ODOM_MASTER), raw=True)
-            sub(Odometry, T.ODOM_SLAVE, self._on_odom_s, qos_for(T.ODOM_SLAVE), raw=True)
-            sub(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD), raw=True)
+            sub(Float64MultiArray, T.CONTROLLER_STATUS, self._on_status,
+                qos_for(T.CONTROLLER_STATUS), raw=True)  # fmt: skip
             # Counting the monitor's output lets the clock end only once the monitor has caught up.
             self.sync_count = 0
+            # Whether a monitor is on the graph (polled by the 20 Hz timer: a graph query per step
+            # would cost more than the step); without one the clock does not wait for it.
+            self.monitor_up = False
             sub(Float64MultiArray, T.SYNC_E1, self._on_sync, qos_for(T.SYNC_E1), raw=True)
             self.drain_deadline: float | None = None
             # A wall timer only for the end/stall checks (cheap, 20 Hz).
@@ -117,50 +135,52 @@ class ClockNode:
     # -- publishing ----------------------------------------------------------------------------
 
     def _publish(self, k: int) -> None:
+        if k == 0:
+            self.stats.extra["started_monotonic_s"] = time.monotonic()
         self.k = k
+        self._last_progress = time.monotonic()
+        if self.mode == "lockstep" and k % self.every and k != self.last_k:
+            return
         self.pub.publish(cdr.encode_clock(k * self.dt_ns))
         self.stats.published[T.CLOCK] += 1
-        self._last_progress = time.monotonic()
 
     # -- lockstep ------------------------------------------------------------------------------
 
-    def _mark(self, topic: str, data: bytes) -> None:
-        self.stats.received[topic] += 1
-        self.seen[topic] = max(self.seen[topic], cdr.stamp_ns(data))
+    def _on_status(self, data: bytes) -> None:
+        self.stats.received[T.CONTROLLER_STATUS] += 1
+        t = cdr.float64_array_first(data)
+        if math.isfinite(t):
+            self.status_ns = max(self.status_ns, round(t * NS_PER_S / self.dt_ns) * self.dt_ns)
         self._try_advance()
-
-    def _on_odom_m(self, data: bytes) -> None:
-        self._mark(T.ODOM_MASTER, data)
-
-    def _on_odom_s(self, data: bytes) -> None:
-        self._mark(T.ODOM_SLAVE, data)
-
-    def _on_wrench(self, data: bytes) -> None:
-        self._mark(T.WRENCH_CMD, data)
 
     def _on_sync(self, data: bytes) -> None:
         self.stats.received[T.SYNC_E1] += 1
         self.sync_count += 1
+        if self.k + 1 - self.sync_count == MONITOR_LAG_MAX - 1:
+            self._try_advance()  # the monitor was what the clock waited for
 
     def _try_advance(self) -> None:
         if self.paused or self.done or self.k < 0:
             return
-        t_ns = self.k * self.dt_ns
-        s = self.seen
-        if s[T.ODOM_MASTER] < t_ns or s[T.ODOM_SLAVE] < t_ns or s[T.WRENCH_CMD] < t_ns:
-            return
-        if self.last_k is not None and self.k >= self.last_k:
+        while (
+            (self.last_k is None or self.k < self.last_k)
+            and self.status_ns >= (self.k + 1) * self.dt_ns
+            and (not self.monitor_up or self.k + 1 - self.sync_count < MONITOR_LAG_MAX)
+        ):
+            self._publish(self.k + 1)
+        if self.last_k is not None and self.k >= self.last_k and self.status_ns >= self.last_k * self.dt_ns:
             self.done = True
+            self.stats.extra["loop_done_monotonic_s"] = time.monotonic()
             self.drain_deadline = time.monotonic() + MONITOR_DRAIN_S
             self._check_end()
-            return
-        self._publish(self.k + 1)
 
     def _check_end(self) -> None:
         assert self.drain_deadline is not None
-        monitor_up = self.node.count_publishers(T.SYNC_E1) > 0
-        if not monitor_up or self.sync_count >= self.k + 1 or time.monotonic() > self.drain_deadline:
+        self.monitor_up = self.node.count_publishers(T.SYNC_E1) > 0
+        if not self.monitor_up or self.sync_count >= self.k + 1 or time.monotonic() > self.drain_deadline:
             self.stats.extra["steps"] = self.k
+            self.stats.extra["ended_monotonic_s"] = time.monotonic()
+            self.stats.extra["monitor_outputs"] = self.sync_count
             if self.exit_at_end:
                 self.finished = 0
 
@@ -168,15 +188,27 @@ class ClockNode:
         if self.done:
             self._check_end()
             return
+        up = self.node.count_publishers(T.SYNC_E1) > 0
+        if up != self.monitor_up:
+            self.monitor_up = up
+            self._try_advance()
         if (
             self.stall_timeout > 0
             and not self.paused
             and time.monotonic() - self._last_progress > self.stall_timeout
         ):
-            waiting = [t for t, ns in self.seen.items() if ns < self.k * self.dt_ns]
+            at_end = self.last_k is not None and self.k >= self.last_k
+            t = (self.k if at_end else self.k + 1) * self.dt_ns * 1e-9
+            if self.status_ns >= round(t * NS_PER_S):
+                what = f"the monitor, {self.k + 1 - self.sync_count} samples behind on {T.SYNC_E1}"
+            else:
+                what = (
+                    f"{T.CONTROLLER_STATUS} for t = {t:.2f} s, i.e. {T.WRENCH_CMD} from the "
+                    f"controller, or {T.ODOM_MASTER} / {T.ODOM_SLAVE} for it from the plants"
+                )
             print(
                 f"{NODE_NAME}: error: lockstep stalled at t = {self.k * self.dt_ns * 1e-9:.2f} s "
-                f"waiting for {', '.join(waiting)}",
+                f"waiting for {what}",
                 file=sys.stderr,
                 flush=True,
             )

@@ -13,13 +13,19 @@ It compares its ``s`` with the one in the controller's status (same stamp) and p
 
 * ``envelope``: max |s_i| / rho_i; OK below ``envelope_warn``, WARN up to 1, ERROR at or beyond 1;
 * ``saturation``: WARN if a command hit ``wrench_limit`` in the last period;
-* ``inputs``: ERROR if an input (either odometry, the command, the status) is older than
-  ``state_timeout`` or never arrived; WARN if the controller's s disagrees with ours (> 1e-6);
+* ``inputs``: ERROR if an input (either odometry, the status) is older than ``state_timeout`` or
+  never arrived; WARN if the controller's s disagrees with ours (> 1e-6);
 * ``sync``: OK, with t, |E1| and the agreement as values (the launcher's progress line reads them).
 
+The command is read from the controller's status, which carries every command the control law
+produced (field ``wrench``) and is published right after it: the monitor thus stays off
+``/auv_s/wrench_cmd``, one of the lockstep loop's topics, where each extra reader delays every
+step. (The controller's fail-safe zero wrenches carry no status; the controller reports those
+itself, as ERROR on ``/diagnostics``.)
+
 Its shutdown stats line includes receive-time statistics (wall clock, monotonic): the command
-period and the state-to-command latency (the command stamped t_k minus the later of the two states
-stamped t_k), which the realtime benchmark reports.
+period and the state-to-command latency (the status stamped t_k minus the later of the two states
+stamped t_k).
 """
 
 from __future__ import annotations
@@ -32,7 +38,6 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
@@ -47,7 +52,6 @@ from auv_sync_ros.ros.conversions import (
     DOF_LAYOUT,
     NS_PER_S,
     YawUnwrapper,
-    force_torque_to_wrench,
     ns_to_stamp,
     odometry_problem,
     pose_twist_to_state,
@@ -57,7 +61,7 @@ from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
 NODE_NAME = "monitor"
 AGREEMENT_TOL = 1e-6
-INPUTS = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS)
+INPUTS = (T.ODOM_MASTER, T.ODOM_SLAVE, T.CONTROLLER_STATUS)
 
 
 def percentiles_ms(values_ns: Sequence[int]) -> dict[str, float]:
@@ -119,6 +123,9 @@ class MonitorNode:
 
         # Hot path in raw CDR (ros.cdr), as in the controller.
         self.sync_enc = cdr.Float64ArrayEncoder(DOF_LAYOUT)
+        self.status_reader = cdr.Float64ArrayReader()
+        self._status_dims: list[tuple[str, int, int]] | None = None
+        self._status_index: dict[str, tuple[int, int]] = {}
         self.pubs = {
             topic: self.node.create_publisher(Float64MultiArray, topic, qos_for(topic))
             for topic in (T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO)
@@ -127,7 +134,6 @@ class MonitorNode:
         sub = self.node.create_subscription
         sub(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER), raw=True)
         sub(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE), raw=True)
-        sub(WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD), raw=True)
         sub(Float64MultiArray, T.CONTROLLER_STATUS, self._on_status, qos_for(T.CONTROLLER_STATUS), raw=True)
         self.node.create_timer(v["diagnostics_period"], self._diagnose, clock=self.node.get_clock())
 
@@ -192,11 +198,30 @@ class MonitorNode:
 
     # -- controller outputs --------------------------------------------------------------------
 
-    def _on_wrench(self, data: bytes) -> None:
+    def _on_status(self, raw: bytes) -> None:
         rx = time.monotonic_ns()
-        self.stats.received[T.WRENCH_CMD] += 1
-        ns, ft = cdr.decode_wrench(data)
-        self.last_ns[T.WRENCH_CMD] = max(self.last_ns[T.WRENCH_CMD], ns)
+        self.stats.received[T.CONTROLLER_STATUS] += 1
+        dims, data = self.status_reader.read(raw)
+        if dims is not self._status_dims:
+            self._status_dims = dims
+            self._status_index = {label: (offset, size) for label, size, offset in dims}
+        i_t, n_t = self._status_index.get("t", (0, 0))
+        i_s, n_s = self._status_index.get("s", (0, 0))
+        i_w, n_w = self._status_index.get("wrench", (0, 0))
+        if n_t != 1 or n_s != 5 or n_w != 5 or len(data) < max(i_t + 1, i_s + 5, i_w + 5):
+            return
+        ns = round(float(data[i_t]) * NS_PER_S)
+        self.last_ns[T.CONTROLLER_STATUS] = max(self.last_ns[T.CONTROLLER_STATUS], ns)
+        self._command_timing(ns, rx)
+        if any(abs(data[i_w + i]) >= self.limit[i] * (1.0 - 1e-9) for i in range(5)):
+            self.saturated_in_period += 1
+        mine = self.s_by_ns.get(ns)
+        if mine is not None:
+            theirs = data[i_s : i_s + 5]
+            d = max(abs(float(a) - b) for a, b in zip(theirs, mine, strict=True))
+            self.disagreement = max(self.disagreement, d)
+
+    def _command_timing(self, ns: int, rx: int) -> None:
         if self.cmd_rx_last is not None:
             self.periods.append(rx - self.cmd_rx_last)
         self.cmd_rx_last = rx
@@ -208,25 +233,6 @@ class MonitorNode:
         for d in (self.state_rx, self.cmd_rx):
             if len(d) > 256:
                 del d[min(d)]
-        w = force_torque_to_wrench(ft)
-        if any(abs(w[i]) >= self.limit[i] * (1.0 - 1e-9) for i in range(5)):
-            self.saturated_in_period += 1
-
-    def _on_status(self, raw: bytes) -> None:
-        self.stats.received[T.CONTROLLER_STATUS] += 1
-        dims, data = cdr.decode_float64_array(raw)
-        index = {label: offset for label, _, offset in dims}
-        i_t = index.get("t")
-        i_s = index.get("s")
-        if i_t is None or i_s is None or len(data) < i_s + 5:
-            return
-        ns = round(float(data[i_t]) * NS_PER_S)
-        self.last_ns[T.CONTROLLER_STATUS] = max(self.last_ns[T.CONTROLLER_STATUS], ns)
-        mine = self.s_by_ns.get(ns)
-        if mine is not None:
-            theirs = data[i_s : i_s + 5]
-            d = max(abs(float(a) - b) for a, b in zip(theirs, mine, strict=True))
-            self.disagreement = max(self.disagreement, d)
 
     # -- diagnostics ---------------------------------------------------------------------------
 

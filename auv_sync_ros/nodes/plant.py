@@ -1,20 +1,30 @@
 """``plant`` node: one AUV (role ``master`` or ``slave``) integrated with the core's RK4.
 
 Publishes ``nav_msgs/Odometry`` on ``/auv_m/odom`` or ``/auv_s/odom`` (pose in ``world_ned``, twist
-in the body FRD frame) stamped t_k = k dt whenever ``/clock`` reaches t_k, holding the vehicle
-state at t_k. Between samples it integrates ``[t_k, t_k+1)`` with ``plant_substeps`` calls of
-``core.rk4_step(body_rhs, ...)``, exactly as ``core.simulate()`` does:
+in the body FRD frame) stamped t_k = k dt, holding the vehicle state at t_k. From t_k to t_k+1 it
+integrates with ``plant_substeps`` calls of ``core.rk4_step(body_rhs, ...)``, exactly as
+``core.simulate()`` does:
 
 * master: under its fixed body input ``body_input``;
-* slave: under the body wrench from ``/auv_s/wrench_cmd`` (zero-order hold). In ``lockstep`` mode
-  the step from t_k uses the command stamped t_k and waits for it; in ``realtime`` mode it uses
-  the last valid command received by the time the clock reaches t_k+1.
+* slave: under the body wrench from ``/auv_s/wrench_cmd`` (zero-order hold).
+
+When it publishes (``time_mode``):
+
+``lockstep``
+    The state at t_0 once ``/clock`` has started; then, on the command stamped t_k (both roles:
+    the master takes it as its step trigger), the state at t_k+1 at once. The loop is thus
+    states -> controller -> command -> plants, two hops per sample, with the clock following the
+    states off the critical path (ARCHITECTURE.md, lockstep protocol). A state is held back while
+    it would be more than ``lockstep_window`` samples ahead of ``/clock`` (so a paused clock
+    stops the loop), and none is published after ``duration``.
+``realtime``
+    The state at t_k when ``/clock`` reaches t_k; the slave integrates with the last valid command
+    received by the time the clock reaches t_k+1.
 
 Commands with NaN/Inf or beyond ``wrench_limit`` are refused: the last valid one is held, the
-refusal counted and reported on ``/diagnostics``. The next state is computed as soon as its input is
-known (before the clock asks for it), which takes the integration off the lockstep critical path.
-If the vehicle pitches to the model's limit (|theta| >= 85 deg) the plant cannot continue: it
-prints one error line and exits 1.
+refusal counted and reported on ``/diagnostics`` (in lockstep a refused command still advances the
+step, under the held command). If the vehicle pitches to the model's limit (|theta| >= 85 deg) the
+plant cannot continue: it prints one error line and exits 1.
 """
 
 from __future__ import annotations
@@ -75,6 +85,8 @@ class PlantNode:
         self.sub = int(v["plant_substeps"])
         self.h = self.dt / self.sub
         self.lockstep = v["time_mode"] == "lockstep"
+        self.last_k = round(v["duration"] / self.dt) if v["duration"] > 0 else None
+        self.window_ns = int(v["lockstep_window"]) * self.dt_ns
         self.limit = tuple(v["wrench_limit"])
         self.master = role == "master"
         self.u: tuple[float, ...] = tuple(v["body_input"]) if self.master else (0.0,) * 5
@@ -98,7 +110,7 @@ class PlantNode:
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
         # Raw subscriptions and publications (ros.cdr): message objects cost more than the physics.
         self.node.create_subscription(Clock, T.CLOCK, self._on_clock, qos_for(T.CLOCK), raw=True)
-        if not self.master:
+        if not self.master or self.lockstep:
             self.node.create_subscription(
                 WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD), raw=True
             )
@@ -113,6 +125,10 @@ class PlantNode:
 
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
+        if self.master:  # lockstep only: the command is the master's step trigger, not its input
+            self.cmd_ns = max(self.cmd_ns, cdr.stamp_ns(data))
+            self._progress()
+            return
         ns, ft = cdr.decode_wrench(data)
         w = force_torque_to_wrench(ft)
         problem = wrench_problem(w, self.limit)
@@ -129,31 +145,23 @@ class PlantNode:
         else:
             self.u = w
             self.cmd_ns = max(self.cmd_ns, ns)
-            if self.lockstep and ns == self.k * self.dt_ns:
-                self.next_x = None  # recompute with this command
         self._progress()
 
     # -- stepping ------------------------------------------------------------------------------
 
     def _can_integrate(self) -> bool:
-        if self.master:
-            return True
-        t_k = self.k * self.dt_ns
-        if self.lockstep:
-            return self.cmd_ns >= t_k
-        return self.clock_ns >= t_k + self.dt_ns
+        return self.master or self.clock_ns >= (self.k + 1) * self.dt_ns
 
     def _progress(self) -> None:
+        if self.lockstep:
+            self._progress_lockstep()
+            return
         while self.finished is None:
             t_k = self.k * self.dt_ns
             if self.published_k < self.k:
                 if self.clock_ns < t_k:
                     return
-                self.pub.publish(self.encoder.encode(t_k, *state_to_pose_twist(self.x)))
-                self.stats.published[self.topic] += 1
-                self.published_k = self.k
-                if t_k >= self._next_diag_ns:
-                    self._diagnose()
+                self._publish(t_k)
             if self.next_x is None:
                 if not self._can_integrate():
                     return
@@ -164,6 +172,36 @@ class PlantNode:
                 return
             self.x, self.next_x = self.next_x, None
             self.k += 1
+
+    def _progress_lockstep(self) -> None:
+        while self.finished is None:
+            t_k = self.k * self.dt_ns
+            if self.published_k < self.k:
+                if self.last_k is not None and self.k > self.last_k:
+                    return
+                # max(0, ...): nothing before the clock has started (the launcher's paused start).
+                if self.clock_ns < max(0, t_k - self.window_ns):
+                    return
+                self._publish(t_k)
+            if self.next_x is None and self.master:
+                # Its input is fixed: integrate now, while the controller works, so that the
+                # command only has to release the next state.
+                self.next_x = self._integrate(self.k * self.dt)
+                continue  # the integration may have ended the run
+            if self.cmd_ns < t_k:
+                return
+            if self.next_x is None:
+                self.next_x = self._integrate(self.k * self.dt)
+                continue
+            self.x, self.next_x = self.next_x, None
+            self.k += 1
+
+    def _publish(self, t_k: int) -> None:
+        self.pub.publish(self.encoder.encode(t_k, *state_to_pose_twist(self.x)))
+        self.stats.published[self.topic] += 1
+        self.published_k = self.k
+        if t_k >= self._next_diag_ns:
+            self._diagnose()
 
     def _integrate(self, t: float) -> tuple[float, ...] | None:
         x = self.x

@@ -13,12 +13,14 @@ bytes + NUL. ``test/test_nodes_cdr.py`` checks every function against rclpy's ow
 
 from __future__ import annotations
 
+import math
 import struct
 from collections.abc import Sequence
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 _STAMP = struct.Struct("<iI")
 _U32 = struct.Struct("<I")
+_F64 = struct.Struct("<d")
 _ODOM_VALUES = struct.Struct("<7d")
 _TWIST_VALUES = struct.Struct("<6d")
 _ZERO36 = bytes(36 * 8)
@@ -152,8 +154,41 @@ class Float64ArrayEncoder:
         return b"".join((ENCAPSULATION, head, bytes(_pad(len(head), 8)), struct.pack(f"<{n}d", *data)))
 
 
-def decode_float64_array(data: bytes) -> tuple[list[tuple[str, int, int]], tuple[float, ...]]:
-    """``(dims as (label, size, stride), data)`` of a serialized std_msgs/Float64MultiArray."""
+def float64_array_first(data: bytes) -> float:
+    """``data[0]`` of a serialized std_msgs/Float64MultiArray (NaN if its data is empty)."""
+    _, count_at, values_at = _float64_array_layout(data)
+    (count,) = _U32.unpack_from(data, count_at)
+    return _F64.unpack_from(data, values_at)[0] if count else math.nan
+
+
+class Float64ArrayReader:
+    """Decode std_msgs/Float64MultiArray messages from one publisher with a fixed layout, fast.
+
+    The layout (labels, sizes, strides and the data length) is parsed once and kept with the bytes
+    it came from; a message whose leading bytes differ is parsed anew, so a changed layout is never
+    misread.
+    """
+
+    def __init__(self) -> None:
+        self._prefix = b""
+        self._dims: list[tuple[str, int, int]] = []
+        self._values = struct.Struct("<0d")
+        self._values_at = 0
+
+    def read(self, data: bytes) -> tuple[list[tuple[str, int, int]], tuple[float, ...]]:
+        """``(dims, data)`` as :func:`decode_float64_array`."""
+        if not (self._prefix and data.startswith(self._prefix)):
+            dims, count_at, values_at = _float64_array_layout(data)
+            (count,) = _U32.unpack_from(data, count_at)
+            self._prefix = bytes(data[: count_at + 4])
+            self._dims = dims
+            self._values = struct.Struct(f"<{count}d")
+            self._values_at = values_at
+        return self._dims, self._values.unpack_from(data, self._values_at)
+
+
+def _float64_array_layout(data: bytes) -> tuple[list[tuple[str, int, int]], int, int]:
+    """Dims, and the offsets in ``data`` of the data length and of the first double."""
     body = memoryview(data)[4:]
     (ndim,) = _U32.unpack_from(body, 0)
     off = 4
@@ -169,7 +204,14 @@ def decode_float64_array(data: bytes) -> tuple[list[tuple[str, int, int]], tuple
         dims.append((label, size, stride))
     off += _pad(off, 4)
     off += 4  # data_offset
-    (count,) = _U32.unpack_from(body, off)
+    count_at = off
     off += 4
     off += _pad(off, 8)
-    return dims, struct.unpack_from(f"<{count}d", body, off)
+    return dims, count_at + 4, off + 4
+
+
+def decode_float64_array(data: bytes) -> tuple[list[tuple[str, int, int]], tuple[float, ...]]:
+    """``(dims as (label, size, stride), data)`` of a serialized std_msgs/Float64MultiArray."""
+    dims, count_at, values_at = _float64_array_layout(data)
+    (count,) = _U32.unpack_from(data, count_at)
+    return dims, struct.unpack_from(f"<{count}d", data, values_at)

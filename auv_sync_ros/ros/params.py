@@ -239,6 +239,27 @@ def timing_specs(sc: Scenario) -> list[Spec]:
     ]
 
 
+LOCKSTEP_WINDOW = 20
+"""How many samples a lockstep plant may run ahead of ``/clock``.
+
+The plants step on the command, not on the clock, so the clock is off the loop's critical path;
+the window keeps it from falling arbitrarily behind (and lets a paused clock stop the loop).
+It must exceed the clock's ``lockstep_publish_every`` (the clock lags by up to that many samples
+between two messages); twice that leaves room for scheduling hiccups.
+"""
+
+
+LOCKSTEP_PUBLISH_EVERY = 10
+"""The lockstep clock publishes every 10th sample (0.1 s of sim time at dt = 0.01 s).
+
+Every node reads ``/clock``, so in lockstep each clock message costs a wake-up of every process at
+the moment the loop needs the CPU. Measured on the 2-core machine (60-s mission, the loop from the
+first to the last step): every sample 9.3-9.5x real time, every 4th 14x, every 10th 16-18x; the
+CPU of the whole graph per step went from 2.1 ms to 1.35-1.5 ms. Simulators do the same: the
+``publish_rate`` of gazebo_ros's /clock is 10 Hz by default.
+"""
+
+
 def plant_specs(sc: Scenario, role: str) -> list[Spec]:
     """Parameters of the plant node for ``role`` (``master`` or ``slave``); defaults from ``sc``."""
     master = role == "master"
@@ -289,9 +310,25 @@ def plant_specs(sc: Scenario, role: str) -> list[Spec]:
         Spec(
             "time_mode",
             "realtime",
-            "lockstep: integrate [t_k, t_k+1) only with the command stamped t_k; "
-            "realtime: hold the last command when the clock moves on",
+            "lockstep: step from t_k to t_k+1 on the command stamped t_k and publish at once; "
+            "realtime: publish t_k when the clock reaches it, holding the last command",
             choices=("lockstep", "realtime"),
+            read_only=True,
+        ),
+        Spec(
+            "duration",
+            float(sc.duration),
+            "lockstep: time of the last state published (s); 0 runs until stopped",
+            lo=0.0,
+            hi=1e7,
+            read_only=True,
+        ),
+        Spec(
+            "lockstep_window",
+            LOCKSTEP_WINDOW,
+            "lockstep: samples a published state may be ahead of /clock (1)",
+            lo=1,
+            hi=10000,
             read_only=True,
         ),
     ]
@@ -463,6 +500,15 @@ def clock_specs(sc: Scenario) -> list[Spec]:
             read_only=True,
         ),
         Spec("exit_at_end", True, "exit 0 after publishing the last time", read_only=True),
+        Spec(
+            "lockstep_publish_every",
+            LOCKSTEP_PUBLISH_EVERY,
+            "lockstep: publish every n-th sample's time, and the last (1 = every sample); "
+            "must be below the plants' lockstep_window",
+            lo=1,
+            hi=1000,
+            read_only=True,
+        ),
     ]
 
 
