@@ -24,7 +24,6 @@ from auv_sync_ros.bench.machine import machine_info
 from auv_sync_ros.bench.results import figure, not_available, spread
 from auv_sync_ros.bench.timing import (
     command_period_jitter_ms,
-    mission_span,
     responses,
     state_to_command_latency_ms,
 )
@@ -197,11 +196,13 @@ def test_watchdog_commands_are_counted_not_timed():
     assert float(command_period_jitter_ms(rec, dt).max()) == pytest.approx(0.0, abs=1e-9)
 
 
-def test_mission_span_from_commands():
-    n, dt = 101, 0.01
-    rec = _recording(n, dt, np.full(n, 500_000), np.full(n, 0))  # 20x faster than real time
-    sim, wall, count = mission_span(rec)
-    assert count == n and sim == pytest.approx(1.0) and sim / wall == pytest.approx(20.0)
+def test_lockstep_times_come_from_the_clock_stats():
+    from auv_sync_ros.bench.graph import _clock_times
+
+    stats = {"started_monotonic_s": 100.0, "loop_done_monotonic_s": 109.0, "ended_monotonic_s": 110.0}
+    assert _clock_times(stats) == (10.0, 9.0)
+    assert _clock_times({"started_monotonic_s": 1.0}) is None  # a clock that never finished
+    assert _clock_times(None) is None
 
 
 @pytest.mark.parametrize("kind", ["clock", "odom", "wrench"])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import xml.etree.ElementTree as ET
 from dataclasses import replace
 
 import pytest
@@ -40,6 +41,17 @@ def test_loopback_environment_leaves_transports_to_the_profile(domain):
     env = dds.graph_env(domain)
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
     assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == env["FASTDDS_DEFAULT_PROFILES_FILE"]
-    assert dds.profile_path().read_text().count("<address>127.0.0.1</address>") == 4
+    ns = {"f": "http://www.eprosima.com"}
+    root = ET.parse(dds.profile_path()).getroot()
+    kinds = {t.findtext("f:transport_id", namespaces=ns): t.findtext("f:type", namespaces=ns)
+             for t in root.iterfind(".//f:transport_descriptor", ns)}  # fmt: skip
+    assert sorted(kinds.values()) == ["SHM", "UDPv4"]
+    assert [a.text for a in root.iterfind(".//f:interfaceWhiteList/f:address", ns)] == ["127.0.0.1"]
+    rtps = root.find(".//f:participant/f:rtps", ns)
+    assert rtps is not None and rtps.findtext("f:useBuiltinTransports", namespaces=ns) == "false"
+    for where in ("f:builtin/f:metatrafficUnicastLocatorList", "f:builtin/f:initialPeersList"):
+        assert [a.text for a in rtps.iterfind(f"{where}//f:address", ns)] == ["127.0.0.1"], where
+    # No explicit data locator: a UDP one would send every sample through a socket, not shared memory.
+    assert rtps.find("f:defaultUnicastLocatorList", ns) is None
     net = dds.graph_env(domain, network=True)
     assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in net and net["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"

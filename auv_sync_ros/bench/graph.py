@@ -6,6 +6,7 @@ timestamp probe (:mod:`auv_sync_ros.bench.probe`) subscribed to the states and t
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 from collections.abc import Callable
@@ -19,13 +20,12 @@ from auv_sync_ros.bench.procs import Probe, cpu_seconds, peak_rss_mib
 from auv_sync_ros.bench.results import Figure, figure, not_available, spread
 from auv_sync_ros.bench.timing import (
     command_period_jitter_ms,
-    lockstep_stages_ms,
-    mission_span,
     responses,
     state_to_command_latency_ms,
 )
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import AuvSyncError
+from auv_sync_ros.ros import topics
 
 if TYPE_CHECKING:
     from auv_sync_ros.bench.suite import Budget
@@ -68,16 +68,18 @@ def _rss_na(reason: str) -> list[Figure]:
 
 
 def lockstep_figures(runs: list[tuple[float, float, float, int]], mission_s: float) -> list[Figure]:
-    """Figures of lockstep runs, each ``(simulated s, wall s, start-to-first-command s, commands)``.
+    """Figures of lockstep runs, each ``(simulated s, wall s, start-up s, commands)``.
 
-    Wall time runs from the first to the last command (the mission itself); the start-up of the
-    processes is its own figure, as it does not grow with the mission.
+    Wall time runs from the clock's t_0 to the end of the mission (the last command out and every
+    monitor output in); the start-up of the processes is its own figure, as it does not grow with
+    the mission.
     """
     walls = [w for _, w, _, _ in runs]
     rtf = [sim / w for sim, w, _, _ in runs]
     starts = [s for _, _, s, _ in runs]
     cond = {"mission_s": mission_s, "runs": len(runs), "commands_per_run": [n for *_, n in runs],
-            "statistic": "median over runs; wall time from the first to the last command"}
+            "statistic": "median over runs; wall time from t_0 on /clock to the last command and "
+                         "monitor output"}
     return [
         figure("lockstep.wall_s", _LOCK, "mission wall time", "s", spread(walls)["median"],
                spread_=spread(walls), conditions=cond),
@@ -160,18 +162,21 @@ class _Run:
                 out[name] = round((c1 - c0) / (t1 - t0), 3)
         return out
 
-    def run(self, timeout: float, ready_timeout: float) -> tuple[dict[str, Any], float]:
-        """Start, probe, unpause, wait for the end; returns (probe recording, start-up s)."""
+    def run(self, timeout: float, ready_timeout: float, probe: bool = True) -> tuple[dict[str, Any], float]:
+        """Start, probe, unpause, wait for the end; returns (probe recording, start-up s).
+
+        Without ``probe`` the recording is empty: the lockstep figures come from the clock's own
+        timestamps, as a probe is one more reader on the loop's topics and slows every step.
+        """
         g = self.graph
         try:
             g.start()
-            with Probe(g.env) as probe:
+            with Probe(g.env) if probe else contextlib.nullcontext() as p:
                 startup = g.wait_ready(ready_timeout)
                 self.sample()
                 g.wait(timeout)
-                # After the end the nodes idle (the clock waits for the monitor): memory only.
                 self.sample(cpu=False)
-                rec = probe.stop()
+                rec = p.stop() if p is not None else {}
         finally:
             g.stop()
         return rec, startup
@@ -183,35 +188,53 @@ def _delivery_ms(rec: dict[str, Any]) -> float | None:
     return round(float(np.median(d)), 3) if d else None
 
 
+def _clock_times(stats: dict[str, Any] | None) -> tuple[float, float] | None:
+    """(mission wall s, loop wall s) from the lockstep clock's stats line.
+
+    Mission: t_0 published to the end (the last step's command out and every monitor output in).
+    Loop: t_0 to the controller's status for the last step.
+    """
+    try:
+        t0 = float(stats["started_monotonic_s"])  # type: ignore[index]
+        return float(stats["ended_monotonic_s"]) - t0, float(stats["loop_done_monotonic_s"]) - t0  # type: ignore[index]
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
 def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
                      peaks: dict[str, list[float]]) -> list[Figure]:
     mission = budget.lockstep_mission_s
     runs: list[tuple[float, float, float, int]] = []
-    stages: list[dict[str, float]] = []
-    delivery: list[float] = []
+    loops: list[float] = []
     cores: list[dict[str, float]] = []
+    sched: dict[str, str] = {}
     for i in range(budget.lockstep_runs):
         log(f"lockstep graph: {mission:.0f}-s mission, run {i + 1}/{budget.lockstep_runs}")
         r = _Run(sc, "lockstep", mission, domain_id, None)
-        rec, startup = r.run(timeout=3.0 * mission + 60.0, ready_timeout=budget.ready_timeout_s)
+        _, startup = r.run(timeout=3.0 * mission + 60.0, ready_timeout=budget.ready_timeout_s, probe=False)
         for k, v in r.peaks.items():
             peaks.setdefault(k, []).append(v)
-        sim, wall, n = mission_span(rec)
-        if wall <= 0.0:
-            return _lockstep_na(f"the probe saw {n} commands: the mission did not run")
-        runs.append((sim, wall, startup, n))
+        stats = r.graph.stats
+        times = _clock_times(stats.get("clock"))
+        ctrl = stats.get("controller") or {}
+        n = int(ctrl.get("published", {}).get(topics.WRENCH_CMD, 0))
+        if times is None or n == 0:
+            return _lockstep_na(f"the controller published {n} commands: the mission did not run")
+        runs.append((mission, times[0], startup, n))
+        loops.append(mission / times[1])
         cores.append(r.cpu_cores())
-        stages.append(lockstep_stages_ms(rec, sc.dt))
-        if (dd := _delivery_ms(rec)) is not None:
-            delivery.append(dd)
+        sched = {name: node.scheduling for name, node in r.graph.nodes.items()}
     figs = lockstep_figures(runs, mission)
-    hop = {k: round(float(np.median([s[k] for s in stages if k in s])), 3) for k in stages[0]}
+    steps = round(mission / sc.dt)
     for f in figs:
-        f["conditions"]["median_hop_ms"] = hop
-        f["conditions"]["dds_delivery_ms"] = round(float(np.median(delivery)), 3) if delivery else None
+        f["conditions"]["loop_rtf"] = spread(loops)
+        f["conditions"]["probe"] = "none (timed by the clock node; a probe slows the loop)"
         f["conditions"]["recorder"] = "off"
+        f["conditions"]["scheduling"] = sched
         f["conditions"]["cpu_cores_by_node"] = cores[-1]
         f["conditions"]["cpu_cores_total"] = round(sum(cores[-1].values()), 2)
+        f["conditions"]["cpu_ms_per_step"] = round(
+            sum(cores[-1].values()) * runs[-1][1] / steps * 1e3, 3)  # fmt: skip
     return figs
 
 

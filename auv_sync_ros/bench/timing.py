@@ -85,35 +85,3 @@ def state_to_command_latency_ms(recording: Recording) -> NDArray[np.float64]:
     os_ = by_stamp(recording[topics.ODOM_SLAVE])
     cmd, _ = responses(recording)
     return np.array([(c - max(om[s], os_[s])) / 1e6 for s, c in cmd.items()], dtype=float)
-
-
-def mission_span(recording: Recording) -> tuple[float, float, int]:
-    """(simulated s, wall s, commands) from the first to the last command seen."""
-    cmd = by_stamp(recording[topics.WRENCH_CMD])
-    if len(cmd) < 2:
-        return 0.0, 0.0, len(cmd)
-    stamps = sorted(cmd)
-    return (stamps[-1] - stamps[0]) / 1e9, (cmd[stamps[-1]] - cmd[stamps[0]]) / 1e9, len(cmd)
-
-
-def lockstep_stages_ms(recording: Recording, dt: float) -> dict[str, float]:
-    """Median time (ms) of each hop of one lockstep step, from the writers' source timestamps.
-
-    ``clock->states``: /clock t_k written to the later state stamped t_k written (both plants);
-    ``states->command``: that state to the command stamped t_k (the controller);
-    ``command->clock``: the command to /clock t_{k+1} (the clock's turn-around). Their sum is the
-    wall time of one step, so the largest hop is what bounds the lockstep rate.
-    """
-    clk = by_stamp(recording[topics.CLOCK])
-    cmd = by_stamp(recording[topics.WRENCH_CMD])
-    om = by_stamp(recording[topics.ODOM_MASTER])
-    os_ = by_stamp(recording[topics.ODOM_SLAVE])
-    step = round(dt * 1e9)
-    hops: dict[str, list[float]] = {"clock->states": [], "states->command": [], "command->clock": []}
-    for s, c in cmd.items():
-        if s in clk and s in om and s in os_ and s + step in clk:
-            st = max(om[s], os_[s])
-            hops["clock->states"].append((st - clk[s]) / 1e6)
-            hops["states->command"].append((c - st) / 1e6)
-            hops["command->clock"].append((clk[s + step] - c) / 1e6)
-    return {k: float(np.median(v)) for k, v in hops.items() if v}

@@ -471,8 +471,8 @@ def clock_specs(sc: Scenario) -> list[Spec]:
         Spec(
             "mode",
             "realtime",
-            "lockstep: t advances by dt once both states and the command of t are seen; "
-            "realtime: t follows wall time x rtf",
+            "lockstep: t follows the loop (t_k once the controller's status of t_k is out, "
+            "the monitor at most 200 samples behind); realtime: t follows wall time x rtf",
             choices=("lockstep", "realtime"),
             read_only=True,
         ),
