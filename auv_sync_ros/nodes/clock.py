@@ -49,12 +49,13 @@ from auv_sync_ros.ros.runtime import Stats, run_node
 NODE_NAME = "clock"
 MONITOR_DRAIN_S = 30.0
 """Longest the lockstep clock waits at the end for the monitor's last outputs (wall s)."""
-MONITOR_LAG_MAX = 200
+MONITOR_LAG_MAX = 2000
 """Samples the monitor may lag the loop in lockstep before the clock waits for it.
 
 The loop's nodes run at real-time priority and the monitor takes the CPU they leave, so it falls
-behind while the loop runs flat out; the bound keeps its backlog (and the wait at the end) small
-and far from the topics' history depth, without putting the monitor on the loop's critical path.
+behind while the loop runs flat out and catches up at the end. The bound keeps its backlog far
+from the topics' history depth (10000) on a loaded machine. It is not tight on purpose: with 200
+the monitor and the loop took turns and a third of the 60-s missions ran at 6x instead of 9.5x.
 """
 
 
