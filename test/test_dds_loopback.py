@@ -49,9 +49,8 @@ def test_loopback_environment_leaves_transports_to_the_profile(domain):
     assert [a.text for a in root.iterfind(".//f:interfaceWhiteList/f:address", ns)] == ["127.0.0.1"]
     rtps = root.find(".//f:participant/f:rtps", ns)
     assert rtps is not None and rtps.findtext("f:useBuiltinTransports", namespaces=ns) == "false"
-    for where in ("f:builtin/f:metatrafficUnicastLocatorList", "f:builtin/f:initialPeersList"):
+    for where in ("f:defaultUnicastLocatorList", "f:builtin/f:metatrafficUnicastLocatorList",
+                  "f:builtin/f:initialPeersList"):  # fmt: skip
         assert [a.text for a in rtps.iterfind(f"{where}//f:address", ns)] == ["127.0.0.1"], where
-    # No explicit data locator: a UDP one would send every sample through a socket, not shared memory.
-    assert rtps.find("f:defaultUnicastLocatorList", ns) is None
     net = dds.graph_env(domain, network=True)
     assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in net and net["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
