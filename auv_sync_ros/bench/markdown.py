@@ -17,9 +17,12 @@ METHODS = """\
 - **offline mission**: `simulate()` of the scenario (200 s at dt = 0.01 s) after a 1-s warm-up
   mission; real-time ratio = simulated s / wall s.
 - **lockstep graph**: the launcher's graph (clock, two plants, controller, monitor; no recorder) on
-  a private loopback-only domain; a probe process records the DDS source timestamp of every
-  `/clock`, state and command sample. Wall time runs from the first to the last command;
-  `median_hop_ms` splits one step into clock -> states -> command -> next clock.
+  a private loopback-only domain, with the launcher's scheduling (`scheduling`: the plants and the
+  controller at SCHED_RR when permitted). No probe: a probe is one more reader on the loop's topics
+  and slows every step, so the clock node times the mission itself. Wall time runs from t_0 on
+  `/clock` to the end of the mission (the last command out and every monitor output in);
+  `loop_rtf` is the loop alone (t_0 to the controller's last status); `cpu_ms_per_step` is the CPU
+  of every node process summed, per 10-ms step.
 - **realtime graph**: the same graph at real-time factor 1 with the recorder on. Jitter is
   |period - dt| between the commands answering consecutive samples; latency is the command's
   source timestamp minus the later of the two states it answers. Stale-input zero wrenches of the

@@ -45,9 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--rt-priority",
         type=int,
         metavar="P",
-        help="SCHED_RR priority of the nodes: every node in realtime mode, the plants and the "
-        "controller in lockstep (default: 20; 0 = normal scheduling; needs CAP_SYS_NICE, "
-        "ignored without it)",
+        help="SCHED_RR priority of the nodes: every node in realtime mode, the plants, the "
+        "controller and the recorder in lockstep (default: 20; 0 = normal scheduling; needs "
+        "CAP_SYS_NICE, ignored without it)",
     )
     parser.add_argument(
         "--network",

@@ -63,6 +63,9 @@ REALTIME_PRIORITY = 20
 
 LOOP_NODES = ("auv_m_plant", "auv_s_plant", "controller")
 """The lockstep loop: states -> controller -> command -> plants (the clock and the monitor follow)."""
+LOCKSTEP_RT_NODES = (*LOOP_NODES, "recorder")
+"""Nodes at real-time priority in lockstep: the loop, and the recorder, the one follower nothing
+paces (the clock waits for the monitor), which must keep up so a crash loses little."""
 
 _PR_SET_PDEATHSIG = 1
 
@@ -172,12 +175,13 @@ class Graph:
         between samples and take little CPU, but on a loaded machine they must be served first when
         a sample is due (measured under a load average of 4.5 on 2 cores: command jitter p99 went
         from 9.9 ms to 0.74 ms, state-to-command latency p99 from 6.3 ms to 0.69 ms). In lockstep
-        only the loop's nodes get it (both plants and the controller, :data:`LOOP_NODES`); the
-        followers (clock, monitor, recorder) stay at normal priority and use the CPU the loop
-        leaves. A lockstep step is a chain of wake-ups, and every follower that wakes at the same
-        moment delays it; measured on 2 cores, a 30-s mission went from about 10x to about 17x real
-        time (first to last command). Giving every node the priority (12x) or putting the followers
-        at SCHED_IDLE instead (10x) did not do it.
+        the loop's nodes (both plants and the controller) and the recorder get it
+        (:data:`LOCKSTEP_RT_NODES`); the clock and the monitor stay at normal priority and use the
+        CPU the loop leaves (the clock waits for the monitor, so it cannot fall behind). A lockstep
+        step is a chain of wake-ups, and every other process that wakes at the same moment delays
+        it: measured on 2 cores (60-s missions, t_0 to the last controller status), 9.7-10.7x at
+        normal priority, 12.4-12.8x with the loop at SCHED_RR. Giving every node the priority, or
+        the followers SCHED_IDLE instead, did not help.
     capture : iterable of str, optional
         Topics the launcher's own node records in memory (serialized bytes with the wall receive
         time), for tests: :attr:`captured`. Adds one subscriber per topic to the loop.
@@ -289,7 +293,7 @@ class Graph:
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
-            prio = self.rt_priority if self.mode == "realtime" or name in LOOP_NODES else 0
+            prio = self.rt_priority if self.mode == "realtime" or name in LOCKSTEP_RT_NODES else 0
             self.nodes[name] = NodeProcess(
                 name, module, self._write_params(name, values, sim_time=sim_time), logs / f"{name}.log",
                 rt_priority=prio, **kw,

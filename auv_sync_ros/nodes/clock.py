@@ -49,13 +49,14 @@ from auv_sync_ros.ros.runtime import Stats, run_node
 NODE_NAME = "clock"
 MONITOR_DRAIN_S = 30.0
 """Longest the lockstep clock waits at the end for the monitor's last outputs (wall s)."""
-MONITOR_LAG_MAX = 2000
-"""Samples the monitor may lag the loop in lockstep before the clock waits for it.
+MONITOR_LAG_MAX = 4
+"""Samples the lockstep clock may run ahead of the monitor's output.
 
-The loop's nodes run at real-time priority and the monitor takes the CPU they leave, so it falls
-behind while the loop runs flat out and catches up at the end. The bound keeps its backlog far
-from the topics' history depth (10000) on a loaded machine. It is not tight on purpose: with 200
-the monitor and the loop took turns and a third of the 60-s missions ran at 6x instead of 9.5x.
+The monitor judges its inputs stale when their stamps are older than ``state_timeout`` (5 samples)
+of ROS time: a clock running ahead of the monitor would make its own backlog look like stale
+input (and its 1-s diagnostics summarise samples it has not seen yet). Bounding the lag below the
+timeout keeps ROS time consistent with every node's data; the loop still runs up to the plants'
+``lockstep_window`` ahead of the clock, so the monitor paces the mission without being a hop of it.
 """
 
 

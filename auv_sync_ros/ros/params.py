@@ -472,7 +472,7 @@ def clock_specs(sc: Scenario) -> list[Spec]:
             "mode",
             "realtime",
             "lockstep: t follows the loop (t_k once the controller's status of t_k is out, "
-            "the monitor at most 2000 samples behind); realtime: t follows wall time x rtf",
+            "the monitor at most 4 samples behind); realtime: t follows wall time x rtf",
             choices=("lockstep", "realtime"),
             read_only=True,
         ),
