@@ -79,7 +79,15 @@ def _scheduling(pid: int) -> str:
     return "normal"
 
 
+_SPAWN_BLOCKED = {signal.SIGINT, signal.SIGTERM}
+"""Held back while a node is spawned. A Ctrl-C that lands in the interpreter's fork handlers (for
+example logging's lock release) raises KeyboardInterrupt where Python only prints "Exception
+ignored" and drops it; the launcher then ran the whole mission and exited 0 (seen once in CI).
+Blocked, the signal waits and is delivered once the spawn is over."""
+
+
 def _child_setup(rt_priority: int = 0) -> None:  # runs in the child between fork and exec
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SPAWN_BLOCKED)  # the mask survives exec
     os.setsid()
     with contextlib.suppress(Exception):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
@@ -363,6 +371,7 @@ class Graph:
             str(n.params_file),
         ]
         log = open(n.log_file, "wb")
+        old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _SPAWN_BLOCKED)
         try:
             n.proc = subprocess.Popen(
                 cmd,
@@ -374,6 +383,7 @@ class Graph:
                 close_fds=True,
             )
         finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
             log.close()
         n.started_at = time.monotonic()
         n.scheduling = _scheduling(n.proc.pid)
