@@ -68,6 +68,12 @@ def earth_accel(x: np.ndarray, tau: np.ndarray, p: VehicleParams) -> np.ndarray:
     return R(eta) @ body_rhs(x, tau, p)[5:] + r_dot @ nu
 
 
+def _log_sech2(x):
+    """log(sech(x)^2) = log 4 - 2|x| - 2 log(1 + exp(-2|x|)): finite where cosh(x) overflows."""
+    a = np.abs(x)
+    return np.log(4.0) - 2.0 * a - 2.0 * np.log1p(np.exp(-2.0 * a))
+
+
 def osm_adp_step(t, xm, xs, W, sc):
     """One OSM-ADP sample in matrix form; returns tau, wrench, U, H and finite-difference dH/dW."""
     o = sc.osm_adp
@@ -94,12 +100,12 @@ def osm_adp_step(t, xm, xs, W, sc):
     def hjb(w):
         th = theta(w)
         mbar = np.diag(2 * S) @ Mm
-        return S @ Q1 @ S + w @ (mbar @ h) + np.diag(R1) @ (np.diag(gam) ** 2 * np.log(1 / np.cosh(th) ** 2))
+        return S @ Q1 @ S + w @ (mbar @ h) + np.diag(R1) @ (np.diag(gam) ** 2 * _log_sech2(th))
 
     W = np.asarray(W, dtype=float)
     th = theta(W)
     tau = -np.diag(gam) * np.tanh(th)
-    phi = np.diag(gam) ** 2 * np.diag(R1) * (2 * th * np.tanh(th) + np.log(1 / np.cosh(th) ** 2))
+    phi = np.diag(gam) ** 2 * np.diag(R1) * (2 * th * np.tanh(th) + _log_sech2(th))
     U = S @ Q1 @ S + phi.sum()
     eps = 1e-6
     grad = np.array([(hjb(W + eps * e) - hjb(W - eps * e)) / (2 * eps) for e in np.eye(5)])

@@ -30,7 +30,7 @@ DT_NS = seconds_to_ns(SC.dt)
 
 @pytest.mark.graph
 def test_bad_states_are_refused_counted_diagnosed_and_never_reach_the_weights(tmp_path: Path) -> None:
-    duration = 4.0
+    duration = 12.0  # long enough for 20+ injections at the lockstep graph's full speed
     sent = {T.ODOM_MASTER: 0, T.ODOM_SLAVE: 0}
     frames = {T.ODOM_MASTER: T.FRAME_MASTER, T.ODOM_SLAVE: T.FRAME_SLAVE}
     kinds = itertools.cycle(BAD_ODOMETRY_KINDS)
@@ -93,8 +93,8 @@ def test_bad_wrenches_are_refused_held_and_diagnosed_by_the_slave_plant(tmp_path
     # Long enough for either mode (lockstep runs several times faster than real time); stopped early.
     with live_graph(tmp_path, mode=mode, duration=60.0, publish=[T.WRENCH_CMD]) as (g, inj):
         assert wait_for(lambda: inj.clock_ns() > seconds_to_ns(1.0), 20.0), "clock did not run"
-        # The slave plant, and in lockstep the master too (it steps on the command).
-        assert inj.wait_matched(T.WRENCH_CMD, 2 if mode == "lockstep" else 1)
+        # The slave plant is the command's one reader (the master's input is fixed).
+        assert inj.wait_matched(T.WRENCH_CMD, 1)
         t_inject = time.monotonic()
         for _ in range(repeats):
             for values in WRENCH_FAULTS.values():

@@ -150,8 +150,9 @@ def test_stats_zero_loss(lockstep_run) -> None:
     assert stats["controller"]["received"] == {T.ODOM_MASTER: n, T.ODOM_SLAVE: n}
     assert stats["monitor"]["received"][T.CONTROLLER_STATUS] == n
     assert stats["clock"]["received"] == {T.CONTROLLER_STATUS: n, T.SYNC_E1: n}
-    for plant in ("auv_m_plant", "auv_s_plant"):  # both step on the command in lockstep
-        assert stats[plant]["received"] == {T.CLOCK: n_clock, T.WRENCH_CMD: n}
+    # The slave steps on the command; the master (fixed input) only on the clock's window.
+    assert stats["auv_s_plant"]["received"] == {T.CLOCK: n_clock, T.WRENCH_CMD: n}
+    assert stats["auv_m_plant"]["received"] == {T.CLOCK: n_clock}
     recorded = stats["recorder"]["received"]
     for topic, count in published.items():
         if topic in T.TOPIC_TYPES:

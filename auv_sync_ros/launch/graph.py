@@ -61,11 +61,26 @@ STALL_TIMEOUT_S = 30.0
 REALTIME_PRIORITY = 20
 """SCHED_RR priority of the realtime nodes and of the lockstep loop (see :class:`Graph`'s ``rt_priority``)."""
 
-LOOP_NODES = ("auv_m_plant", "auv_s_plant", "controller")
-"""The lockstep loop: states -> controller -> command -> plants (the clock and the monitor follow)."""
-LOCKSTEP_RT_NODES = (*LOOP_NODES, "recorder")
-"""Nodes at real-time priority in lockstep: the loop, and the recorder, the one follower nothing
-paces (the clock waits for the monitor), which must keep up so a crash loses little."""
+LOCKSTEP_RT_NODES = ("auv_m_plant", "auv_s_plant", "controller", "recorder")
+"""Nodes at real-time priority in lockstep: the loop (slave state -> controller -> command), the
+master it pairs with, and the recorder, the one follower nothing paces (the clock waits for the
+monitor), which must keep up so a crash loses little."""
+REALTIME_CHAIN = {"clock": 3, "auv_m_plant": 2, "auv_s_plant": 2, "controller": 1}
+"""Realtime: priority above ``rt_priority`` of each node a sample goes through, in its order."""
+FOLLOWER_PRIORITY_DROP = 10
+"""Realtime: how far below ``rt_priority`` the followers (monitor, recorder) run."""
+
+
+def node_priority(name: str, mode: str, rt_priority: int) -> int:
+    """SCHED_RR priority of node ``name`` (0: normal scheduling); see :class:`Graph`'s ``rt_priority``."""
+    if rt_priority <= 0:
+        return 0
+    if mode == "realtime":
+        if name in REALTIME_CHAIN:
+            return min(99, rt_priority + REALTIME_CHAIN[name])
+        return max(1, rt_priority - FOLLOWER_PRIORITY_DROP)
+    return rt_priority if name in LOCKSTEP_RT_NODES else 0
+
 
 _PR_SET_PDEATHSIG = 1
 
@@ -179,10 +194,15 @@ class Graph:
     rt_priority : int, optional
         If > 0, nodes run under ``SCHED_RR`` at this priority (1-99; needs CAP_SYS_NICE, else they
         run at normal priority: :attr:`NodeProcess.scheduling` tells which). Default
-        :data:`REALTIME_PRIORITY`; 0 turns it off. In realtime every node gets it: the nodes block
-        between samples and take little CPU, but on a loaded machine they must be served first when
-        a sample is due (measured under a load average of 4.5 on 2 cores: command jitter p99 went
-        from 9.9 ms to 0.74 ms, state-to-command latency p99 from 6.3 ms to 0.69 ms). In lockstep
+        :data:`REALTIME_PRIORITY`; 0 turns it off. In realtime every node runs under SCHED_RR: the
+        nodes block between samples and take little CPU, but on a loaded machine they must be
+        served first when a sample is due (measured under a load average of 4.5 on 2 cores:
+        command jitter p99 went from 9.9 ms to 0.74 ms, state-to-command latency p99 from 6.3 ms
+        to 0.69 ms). The priorities are graded along a sample's path (:func:`node_priority`:
+        clock, then plants, then controller, then the followers 10 below): every node reads
+        ``/clock``, and at equal priorities the monitor and the recorder woke with the plants and
+        delayed them (60-s runs, recorder on, quiet machine, command jitter p99: 1.33, 1.46,
+        1.74 ms at equal priorities; 0.87, 0.97, 1.11, 1.12, 1.39, 1.94 ms graded). In lockstep
         the loop's nodes (both plants and the controller) and the recorder get it
         (:data:`LOCKSTEP_RT_NODES`); the clock and the monitor stay at normal priority and use the
         CPU the loop leaves (the clock waits for the monitor, so it cannot fall behind). A lockstep
@@ -301,7 +321,7 @@ class Graph:
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
-            prio = self.rt_priority if self.mode == "realtime" or name in LOCKSTEP_RT_NODES else 0
+            prio = node_priority(name, self.mode, self.rt_priority)
             self.nodes[name] = NodeProcess(
                 name, module, self._write_params(name, values, sim_time=sim_time), logs / f"{name}.log",
                 rt_priority=prio, **kw,
@@ -677,13 +697,12 @@ class _Probe:
             T.SYNC_RHO: {"monitor"},
             T.DIAGNOSTICS: {"monitor", "controller"},
         }
-        # In lockstep the master steps on the command too, and the clock follows the controller's
-        # status and counts the monitor's output.
+        # In lockstep the clock follows the controller's status and counts the monitor's output.
         subs = {
             T.CLOCK: {"auv_m_plant", "auv_s_plant", "controller", "monitor"},
             T.ODOM_MASTER: {"controller", "monitor"},
             T.ODOM_SLAVE: {"controller", "monitor"},
-            T.WRENCH_CMD: {"auv_s_plant"} | ({"auv_m_plant"} if lockstep else set()),
+            T.WRENCH_CMD: {"auv_s_plant"},
             T.CONTROLLER_STATUS: {"monitor"} | ({"clock"} if lockstep else set()),
             T.SYNC_E1: {"clock"} if lockstep else set(),
         }

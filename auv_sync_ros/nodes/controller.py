@@ -49,12 +49,14 @@ from auv_sync_ros.ros.conversions import (
     status_dims,
     wrench_to_force_torque,
 )
+from auv_sync_ros.ros.pairing import StampPairer
 from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
 NODE_NAME = "controller"
-PENDING_MAX = 64
-"""States kept while waiting for their partner (samples); older ones are dropped."""
+PENDING_MAX = P.LOCKSTEP_WINDOW_MAX + 64
+"""States kept while waiting for their partner (samples); older ones are dropped. In lockstep the
+master runs up to ``lockstep_window`` samples ahead of the slave, and all of those must be kept."""
 ZERO5 = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -78,7 +80,7 @@ class ControllerNode:
         self.node.add_on_set_parameters_callback(self._on_set)
 
         self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
-        self.pending: dict[str, dict[int, tuple[float, ...]]] = {T.ODOM_MASTER: {}, T.ODOM_SLAVE: {}}
+        self.pairer = StampPairer(PENDING_MAX)
         self.latest_ns = {T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1}
         self.last_step_ns = -1
         self.stale = False
@@ -158,18 +160,9 @@ class ControllerNode:
             return  # a repeat or an old sample: already used
         x = pose_twist_to_state(pose, twist, self.unwrap[topic])
         self.latest_ns[topic] = max(self.latest_ns[topic], ns)
-        mine = self.pending[topic]
-        mine[ns] = x
-        other = self.pending[T.ODOM_SLAVE if topic == T.ODOM_MASTER else T.ODOM_MASTER]
-        if ns in other:
-            xm = mine[ns] if topic == T.ODOM_MASTER else other[ns]
-            xs = other[ns] if topic == T.ODOM_MASTER else mine[ns]
-            for d in self.pending.values():
-                for old in [s for s in d if s <= ns]:
-                    del d[old]
-            self._step(ns, xm, xs)
-        elif len(mine) > PENDING_MAX:
-            del mine[min(mine)]
+        pair = self.pairer.add(topic, ns, x)
+        if pair is not None:
+            self._step(ns, *pair)
 
     def _step(self, ns: int, xm: tuple[float, ...], xs: tuple[float, ...]) -> None:
         if self.pending_gains is not None:

@@ -56,6 +56,7 @@ from auv_sync_ros.ros.conversions import (
     odometry_problem,
     pose_twist_to_state,
 )
+from auv_sync_ros.ros.pairing import StampPairer
 from auv_sync_ros.ros.qos import HISTORY_DEPTH, qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
@@ -103,7 +104,7 @@ class MonitorNode:
         self.timeout_ns = round(v["state_timeout"] * NS_PER_S)
 
         self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
-        self.pending: dict[str, dict[int, tuple[float, ...]]] = {T.ODOM_MASTER: {}, T.ODOM_SLAVE: {}}
+        self.pairer = StampPairer(PAIRING_WINDOW)
         self.last_ns = dict.fromkeys(INPUTS, -1)
         self.last_pair_ns = -1
         self.s_by_ns: dict[int, tuple[float, ...]] = {}
@@ -155,25 +156,16 @@ class MonitorNode:
         self.last_ns[topic] = max(self.last_ns[topic], ns)
         if ns <= self.last_pair_ns:
             return
-        mine = self.pending[topic]
-        mine[ns] = pose_twist_to_state(pose, twist, self.unwrap[topic])
-        other = self.pending[T.ODOM_SLAVE if topic == T.ODOM_MASTER else T.ODOM_MASTER]
-        if ns in other:
-            xm = self.pending[T.ODOM_MASTER][ns]
-            xs = self.pending[T.ODOM_SLAVE][ns]
-            for d in self.pending.values():
-                for old in [s for s in d if s <= ns]:
-                    del d[old]
-            cmd = self.cmd_rx.pop(ns, None)
-            if cmd is not None:
-                # The command overtook our copy of the state: the reorder is ours, count it as 0.
-                self.latencies.append(max(0, cmd - rx))
-            else:
-                self.state_rx[ns] = rx
-            self._pair(ns, xm, xs)
-        elif len(mine) > PAIRING_WINDOW:
-            # One stream ran this far ahead of the other: its oldest unpaired state can no longer pair.
-            del mine[min(mine)]
+        pair = self.pairer.add(topic, ns, pose_twist_to_state(pose, twist, self.unwrap[topic]))
+        if pair is None:
+            return
+        cmd = self.cmd_rx.pop(ns, None)
+        if cmd is not None:
+            # The command overtook our copy of the state: the reorder is ours, count it as 0.
+            self.latencies.append(max(0, cmd - rx))
+        else:
+            self.state_rx[ns] = rx
+        self._pair(ns, *pair)
 
     def _pair(self, ns: int, xm: tuple[float, ...], xs: tuple[float, ...]) -> None:
         self.last_pair_ns = ns

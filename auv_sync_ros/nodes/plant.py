@@ -11,12 +11,13 @@ integrates with ``plant_substeps`` calls of ``core.rk4_step(body_rhs, ...)``, ex
 When it publishes (``time_mode``):
 
 ``lockstep``
-    The state at t_0 once ``/clock`` has started; then, on the command stamped t_k (both roles:
-    the master takes it as its step trigger), the state at t_k+1 at once. The loop is thus
-    states -> controller -> command -> plants, two hops per sample, with the clock following the
-    states off the critical path (ARCHITECTURE.md, lockstep protocol). A state is held back while
-    it would be more than ``lockstep_window`` samples ahead of ``/clock`` (so a paused clock
-    stops the loop), and none is published after ``duration``.
+    The state at t_0 once ``/clock`` has started. The slave then publishes the state at t_k+1 as
+    soon as the command stamped t_k is in; the master, whose input is fixed, needs no command and
+    publishes its states ahead. The loop is thus slave state -> controller -> command -> slave,
+    two hops per sample, with the clock following it off the critical path (ARCHITECTURE.md,
+    lockstep protocol). A state is held back while it would be more than ``lockstep_window``
+    samples ahead of ``/clock`` (so a paused clock stops both plants, and the master runs at most
+    that far ahead of the slave), and none is published after ``duration``.
 ``realtime``
     The state at t_k when ``/clock`` reaches t_k; the slave integrates with the last valid command
     received by the time the clock reaches t_k+1.
@@ -110,7 +111,7 @@ class PlantNode:
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
         # Raw subscriptions and publications (ros.cdr): message objects cost more than the physics.
         self.node.create_subscription(Clock, T.CLOCK, self._on_clock, qos_for(T.CLOCK), raw=True)
-        if not self.master or self.lockstep:
+        if not self.master:
             self.node.create_subscription(
                 WrenchStamped, T.WRENCH_CMD, self._on_wrench, qos_for(T.WRENCH_CMD), raw=True
             )
@@ -125,10 +126,6 @@ class PlantNode:
 
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
-        if self.master:  # lockstep only: the command is the master's step trigger, not its input
-            self.cmd_ns = max(self.cmd_ns, cdr.stamp_ns(data))
-            self._progress()
-            return
         ns, ft = cdr.decode_wrench(data)
         w = force_torque_to_wrench(ft)
         problem = wrench_problem(w, self.limit)
@@ -183,12 +180,9 @@ class PlantNode:
                 if self.clock_ns < max(0, t_k - self.window_ns):
                     return
                 self._publish(t_k)
-            if self.next_x is None and self.master:
-                # Its input is fixed: integrate now, while the controller works, so that the
-                # command only has to release the next state.
-                self.next_x = self._integrate(self.k * self.dt)
-                continue  # the integration may have ended the run
-            if self.cmd_ns < t_k:
+            # The master's input is fixed, so only the window holds it back: it wakes once per
+            # /clock message and publishes a burst, instead of once per step on the command.
+            if not self.master and self.cmd_ns < t_k:
                 return
             if self.next_x is None:
                 self.next_x = self._integrate(self.k * self.dt)

@@ -242,11 +242,17 @@ def timing_specs(sc: Scenario) -> list[Spec]:
 LOCKSTEP_WINDOW = 20
 """How many samples a lockstep plant may run ahead of ``/clock``.
 
+The master, whose input is fixed, runs that far ahead of the slave; the controller and the
+monitor keep its states until the slave's partner arrives (hence :data:`LOCKSTEP_WINDOW_MAX`).
+
 The plants step on the command, not on the clock, so the clock is off the loop's critical path;
 the window keeps it from falling arbitrarily behind (and lets a paused clock stop the loop).
 It must exceed the clock's ``lockstep_publish_every`` (the clock lags by up to that many samples
 between two messages); twice that leaves room for scheduling hiccups.
 """
+
+LOCKSTEP_WINDOW_MAX = 1000
+"""Largest ``lockstep_window``: the controller keeps that many unpaired states of one stream."""
 
 
 LOCKSTEP_PUBLISH_EVERY = 10
@@ -328,7 +334,7 @@ def plant_specs(sc: Scenario, role: str) -> list[Spec]:
             LOCKSTEP_WINDOW,
             "lockstep: samples a published state may be ahead of /clock (1)",
             lo=1,
-            hi=10000,
+            hi=LOCKSTEP_WINDOW_MAX,
             read_only=True,
         ),
     ]
