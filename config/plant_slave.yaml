@@ -20,5 +20,5 @@
     wrench_limit: [5000.0, 5000.0, 5000.0, 1000.0, 1000.0]
     time_mode: realtime
     duration: 200.0
-    lockstep_window: 20
+    lockstep_window: 40
     use_sim_time: true

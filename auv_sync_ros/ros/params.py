@@ -239,7 +239,7 @@ def timing_specs(sc: Scenario) -> list[Spec]:
     ]
 
 
-LOCKSTEP_WINDOW = 20
+LOCKSTEP_WINDOW = 40
 """How many samples a lockstep plant may run ahead of ``/clock``.
 
 The master, whose input is fixed, runs that far ahead of the slave; the controller and the
@@ -255,14 +255,16 @@ LOCKSTEP_WINDOW_MAX = 1000
 """Largest ``lockstep_window``: the controller keeps that many unpaired states of one stream."""
 
 
-LOCKSTEP_PUBLISH_EVERY = 10
-"""The lockstep clock publishes every 10th sample (0.1 s of sim time at dt = 0.01 s).
+LOCKSTEP_PUBLISH_EVERY = 20
+"""The lockstep clock publishes every 20th sample (0.2 s of sim time at dt = 0.01 s).
 
 Every node reads ``/clock``, so in lockstep each clock message costs a wake-up of every process at
 the moment the loop needs the CPU. Measured on the 2-core machine (60-s mission, the loop from the
 first to the last step): every sample 9.3-9.5x real time, every 4th 14x, every 10th 16-18x; the
-CPU of the whole graph per step went from 2.1 ms to 1.35-1.5 ms. Simulators do the same: the
-``publish_rate`` of gazebo_ros's /clock is 10 Hz by default.
+CPU of the whole graph per step went from 2.1 ms to 1.35-1.5 ms. With the master publishing
+ahead (2026-12-15, 200-s missions, three each): every 10th sample (window 20) 18.8-19.3x, every
+20th (window 40) 18.5-21.1x. Simulators do the same: the ``publish_rate`` of gazebo_ros's /clock
+is 10 Hz by default.
 """
 
 
