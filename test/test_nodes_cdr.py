@@ -75,7 +75,7 @@ def test_float64_array_round_trip(dims: list[tuple[str, int, int]], data: list[f
     ref.layout.dim = [MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in dims]
     ref.data = data
     assert cdr.decode_float64_array(serialize_message(ref)) == (dims, tuple(data))
-    first = cdr.float64_array_first(serialize_message(ref))
+    first = cdr.Float64ArrayReader().first(serialize_message(ref))
     assert first == data[0] if data else math.isnan(first)
 
 
@@ -94,11 +94,14 @@ def test_float64_array_reader_follows_a_changed_layout(
             layout=MultiArrayLayout(dim=[MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in dims]),
             data=data))  # fmt: skip
         assert reader.read(raw) == (dims, tuple(data))
+        assert reader.first(raw) == data[0]
     changed = [("changed", 1, 0)]
     raw = serialize_message(Float64MultiArray(
         layout=MultiArrayLayout(dim=[MultiArrayDimension(label="changed", size=1, stride=0)]),
         data=other))  # fmt: skip
     assert reader.read(raw) == (changed, tuple(other))
+    first = reader.first(raw)
+    assert first == other[0] if other else math.isnan(first)
 
 
 def test_clock_and_stamp() -> None:

@@ -87,7 +87,9 @@ class ClockNode:
         self._last_progress = time.monotonic()
         if self.mode == "lockstep":
             self.status_ns = -1  # stamp of the latest controller status
-            # Raw: the clock needs only the status's t (ros.cdr reads it without deserializing).
+            self.status_reader = cdr.Float64ArrayReader()
+            # Raw: the clock needs only the status's t (ros.cdr reads it without deserializing; the
+            # layout, the same in every status, is parsed once).
             sub = self.node.create_subscription
             sub(Float64MultiArray, T.CONTROLLER_STATUS, self._on_status,
                 qos_for(T.CONTROLLER_STATUS), raw=True)  # fmt: skip
@@ -150,7 +152,7 @@ class ClockNode:
 
     def _on_status(self, data: bytes) -> None:
         self.stats.received[T.CONTROLLER_STATUS] += 1
-        t = cdr.float64_array_first(data)
+        t = self.status_reader.first(data)
         if math.isfinite(t):
             self.status_ns = max(self.status_ns, round(t * NS_PER_S / self.dt_ns) * self.dt_ns)
         self._try_advance()

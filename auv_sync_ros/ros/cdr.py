@@ -154,13 +154,6 @@ class Float64ArrayEncoder:
         return b"".join((ENCAPSULATION, head, bytes(_pad(len(head), 8)), struct.pack(f"<{n}d", *data)))
 
 
-def float64_array_first(data: bytes) -> float:
-    """``data[0]`` of a serialized std_msgs/Float64MultiArray (NaN if its data is empty)."""
-    _, count_at, values_at = _float64_array_layout(data)
-    (count,) = _U32.unpack_from(data, count_at)
-    return _F64.unpack_from(data, values_at)[0] if count else math.nan
-
-
 class Float64ArrayReader:
     """Decode std_msgs/Float64MultiArray messages from one publisher with a fixed layout, fast.
 
@@ -177,6 +170,15 @@ class Float64ArrayReader:
 
     def read(self, data: bytes) -> tuple[list[tuple[str, int, int]], tuple[float, ...]]:
         """``(dims, data)`` as :func:`decode_float64_array`."""
+        self._follow(data)
+        return self._dims, self._values.unpack_from(data, self._values_at)
+
+    def first(self, data: bytes) -> float:
+        """``data[0]``, NaN if the data is empty (:meth:`read` without unpacking the rest)."""
+        self._follow(data)
+        return _F64.unpack_from(data, self._values_at)[0] if self._values.size else math.nan
+
+    def _follow(self, data: bytes) -> None:
         if not (self._prefix and data.startswith(self._prefix)):
             dims, count_at, values_at = _float64_array_layout(data)
             (count,) = _U32.unpack_from(data, count_at)
@@ -184,7 +186,6 @@ class Float64ArrayReader:
             self._dims = dims
             self._values = struct.Struct(f"<{count}d")
             self._values_at = values_at
-        return self._dims, self._values.unpack_from(data, self._values_at)
 
 
 def _float64_array_layout(data: bytes) -> tuple[list[tuple[str, int, int]], int, int]:
