@@ -3,8 +3,9 @@
 Modes (parameter ``mode``):
 
 ``lockstep``
-    Deterministic and as fast as the graph goes. The loop itself is states -> controller ->
-    command -> plants: the plants step on the command, not on the clock. The clock follows the
+    Deterministic and as fast as the graph goes. The loop itself is slave state -> controller ->
+    command -> slave: the slave steps on the command, not on the clock, and the master (fixed
+    input) publishes ahead within the plants' window. The clock follows the
     loop: it publishes t_0 when unpaused, then t_k once the controller's status stamped t_k is
     out, which the controller publishes after its command for the states stamped t_k
     (ARCHITECTURE.md, lockstep protocol). Following the status rather than the states and the
@@ -14,8 +15,9 @@ Modes (parameter ``mode``):
     loop. The plants hold a state back while it would be more than ``lockstep_window`` samples
     ahead of ``/clock`` (which must exceed ``lockstep_publish_every``), so the clock bounds the
     loop without being on its critical path. Nothing can be dropped or reordered, so the run
-    equals the offline simulation. At the end (t_N = duration) it waits (at most 5 s) until the
-    monitor has published its outputs for every step, then exits 0.
+    equals the offline simulation. At the end (t_N = duration) it waits (at most 30 s) until the
+    monitor has published its outputs for every step (and at most ``MONITOR_LAG_MAX`` samples
+    behind it during the run), then exits 0.
 ``realtime``
     t = k dt is published when the wall clock reaches ``start + t / rtf`` (a sleeping thread, not a
     ROS timer: the clock is the time source, so it runs on the monotonic wall clock).
