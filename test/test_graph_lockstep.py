@@ -149,7 +149,9 @@ def test_stats_zero_loss(lockstep_run) -> None:
     # Every reader of the loop received everything its publishers sent.
     assert stats["controller"]["received"] == {T.ODOM_MASTER: n, T.ODOM_SLAVE: n}
     assert stats["monitor"]["received"][T.CONTROLLER_STATUS] == n
-    assert stats["clock"]["received"] == {T.CONTROLLER_STATUS: n, T.SYNC_E1: n}
+    # The clock follows the monitor's progress (a message every few ms, not every sample).
+    assert stats["clock"]["received"] == {T.SYNC_PROGRESS: published[T.SYNC_PROGRESS]}
+    assert 0 < published[T.SYNC_PROGRESS] < n
     # The slave steps on the command; the master (fixed input) only on the clock's window.
     assert stats["auv_s_plant"]["received"] == {T.CLOCK: n_clock, T.WRENCH_CMD: n}
     assert stats["auv_m_plant"]["received"] == {T.CLOCK: n_clock}

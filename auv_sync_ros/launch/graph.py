@@ -695,16 +695,17 @@ class _Probe:
             T.SYNC_E2: {"monitor"},
             T.SYNC_S: {"monitor"},
             T.SYNC_RHO: {"monitor"},
+            T.SYNC_PROGRESS: {"monitor"},
             T.DIAGNOSTICS: {"monitor", "controller"},
         }
-        # In lockstep the clock follows the controller's status and counts the monitor's output.
+        # In lockstep the clock follows the monitor's progress.
         subs = {
             T.CLOCK: {"auv_m_plant", "auv_s_plant", "controller", "monitor"},
             T.ODOM_MASTER: {"controller", "monitor"},
             T.ODOM_SLAVE: {"controller", "monitor"},
             T.WRENCH_CMD: {"auv_s_plant"},
-            T.CONTROLLER_STATUS: {"monitor"} | ({"clock"} if lockstep else set()),
-            T.SYNC_E1: {"clock"} if lockstep else set(),
+            T.CONTROLLER_STATUS: {"monitor"},
+            T.SYNC_PROGRESS: {"clock"} if lockstep else set(),
         }
         for topic, names in pubs.items():
             if not names <= {i.node_name for i in self.node.get_publishers_info_by_topic(topic)}:

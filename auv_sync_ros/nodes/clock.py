@@ -5,19 +5,20 @@ Modes (parameter ``mode``):
 ``lockstep``
     Deterministic and as fast as the graph goes. The loop itself is slave state -> controller ->
     command -> slave: the slave steps on the command, not on the clock, and the master (fixed
-    input) publishes ahead within the plants' window. The clock follows the
-    loop: it publishes t_0 when unpaused, then t_k once the controller's status stamped t_k is
-    out, which the controller publishes after its command for the states stamped t_k
-    (ARCHITECTURE.md, lockstep protocol). Following the status rather than the states and the
-    command keeps the clock off the loop's topics, where every extra reader delays each step. It
-    publishes every ``lockstep_publish_every``-th sample (and the last): every node reads
-    ``/clock``, so each message costs a wake-up in every process, and the time does not drive the
-    loop. The plants hold a state back while it would be more than ``lockstep_window`` samples
-    ahead of ``/clock`` (which must exceed ``lockstep_publish_every``), so the clock bounds the
-    loop without being on its critical path. Nothing can be dropped or reordered, so the run
-    equals the offline simulation. At the end (t_N = duration) it waits (at most 30 s) until the
-    monitor has published its outputs for every step (and at most ``MONITOR_LAG_MAX`` samples
-    behind it during the run), then exits 0.
+    input) publishes ahead within the plants' window. The clock follows the loop: it publishes
+    t_0 when unpaused, then t_k once the monitor's ``/sync/progress`` has reached t_k, i.e. the
+    monitor's outputs for t_k are out and the controller's status stamped t_k (published right
+    after its command) is in (ARCHITECTURE.md, lockstep protocol). ROS time thus never runs ahead
+    of what the monitor has checked, and the mission ends (exit 0 at t_N = duration) only once
+    the monitor has everything. The monitor sends its progress at most every 2 ms of wall time:
+    following the status and ``/sync/e1`` sample by sample cost the loop two message hops per
+    step. The clock publishes every ``lockstep_publish_every``-th sample (and the last): every
+    node reads ``/clock``, so each message costs a wake-up in every process, and the time does
+    not drive the loop. The plants hold a state back while it would be more than
+    ``lockstep_window`` samples ahead of ``/clock`` (which must exceed
+    ``lockstep_publish_every``), so the clock bounds the loop without being on its critical
+    path. Nothing can be dropped or reordered, so the run equals the offline simulation. A
+    lockstep graph needs its monitor.
 ``realtime``
     t = k dt is published when the wall clock reaches ``start + t / rtf`` (a sleeping thread, not a
     ROS timer: the clock is the time source, so it runs on the monotonic wall clock).
@@ -28,7 +29,6 @@ connected); in realtime a pause shifts the wall-clock origin, so no time is skip
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
@@ -38,30 +38,16 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
-from auv_sync_ros.ros.conversions import NS_PER_S, seconds_to_ns
+from auv_sync_ros.ros.conversions import seconds_to_ns
 from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = "clock"
-MONITOR_DRAIN_S = 30.0
-"""Longest the lockstep clock waits at the end for the monitor's last outputs (wall s)."""
-MONITOR_LAG_MAX = 4
-"""Samples the lockstep clock may run ahead of the monitor's output.
-
-The monitor judges its inputs stale when their stamps are older than ``state_timeout`` (5 samples)
-of ROS time: a clock running ahead of the monitor would make its own backlog look like stale
-input (and its 1-s diagnostics summarise samples it has not seen yet). Bounding the lag below the
-timeout keeps ROS time consistent with every node's data; the loop still runs up to the plants'
-``lockstep_window`` ahead of the clock, so the monitor paces the mission without being a hop of it.
-"""
-
-
 class ClockNode:
     """The clock's logic bound to an rclpy node (see the module docstring)."""
 
@@ -88,21 +74,12 @@ class ClockNode:
         self._lock = threading.Lock()
         self._last_progress = time.monotonic()
         if self.mode == "lockstep":
-            self.status_ns = -1  # stamp of the latest controller status
-            self.status_reader = cdr.Float64ArrayReader()
-            # Raw: the clock needs only the status's t (ros.cdr reads it without deserializing; the
-            # layout, the same in every status, is parsed once).
-            sub = self.node.create_subscription
-            sub(Float64MultiArray, T.CONTROLLER_STATUS, self._on_status,
-                qos_for(T.CONTROLLER_STATUS), raw=True)  # fmt: skip
-            # Counting the monitor's output lets the clock end only once the monitor has caught up.
-            self.sync_count = 0
-            # Whether a monitor is on the graph (polled by the 20 Hz timer: a graph query per step
-            # would cost more than the step); without one the clock does not wait for it.
-            self.monitor_up = False
-            sub(Float64MultiArray, T.SYNC_E1, self._on_sync, qos_for(T.SYNC_E1), raw=True)
-            self.drain_deadline: float | None = None
-            # A wall timer only for the end/stall checks (cheap, 20 Hz).
+            # The latest t_k the monitor reports done: its outputs for t_k out and the
+            # controller's status stamped t_k in (raw: ros.cdr reads the stamp).
+            self.progress_ns = -1
+            self.node.create_subscription(Clock, T.SYNC_PROGRESS, self._on_progress,
+                                          qos_for(T.SYNC_PROGRESS), raw=True)  # fmt: skip
+            # A wall timer only for the stall check (cheap, 20 Hz).
             self.node.create_timer(0.05, self._on_lockstep_timer)
             if not self.paused:
                 self._publish(0)
@@ -152,69 +129,36 @@ class ClockNode:
 
     # -- lockstep ------------------------------------------------------------------------------
 
-    def _on_status(self, data: bytes) -> None:
-        self.stats.received[T.CONTROLLER_STATUS] += 1
-        t = self.status_reader.first(data)
-        if math.isfinite(t):
-            self.status_ns = max(self.status_ns, round(t * NS_PER_S / self.dt_ns) * self.dt_ns)
+    def _on_progress(self, data: bytes) -> None:
+        self.stats.received[T.SYNC_PROGRESS] += 1
+        self.progress_ns = max(self.progress_ns, cdr.stamp_ns(data))
         self._try_advance()
-
-    def _on_sync(self, data: bytes) -> None:
-        self.stats.received[T.SYNC_E1] += 1
-        self.sync_count += 1
-        if self.k + 1 - self.sync_count == MONITOR_LAG_MAX - 1:
-            self._try_advance()  # the monitor was what the clock waited for
 
     def _try_advance(self) -> None:
         if self.paused or self.done or self.k < 0:
             return
-        while (
-            (self.last_k is None or self.k < self.last_k)
-            and self.status_ns >= (self.k + 1) * self.dt_ns
-            and (not self.monitor_up or self.k + 1 - self.sync_count < MONITOR_LAG_MAX)
-        ):
+        while (self.last_k is None or self.k < self.last_k) and self.progress_ns >= (self.k + 1) * self.dt_ns:
             self._publish(self.k + 1)
-        if self.last_k is not None and self.k >= self.last_k and self.status_ns >= self.last_k * self.dt_ns:
+        if self.last_k is not None and self.k >= self.last_k and self.progress_ns >= self.last_k * self.dt_ns:
             self.done = True
-            self.stats.extra["loop_done_monotonic_s"] = time.monotonic()
-            self.drain_deadline = time.monotonic() + MONITOR_DRAIN_S
-            self._check_end()
-
-    def _check_end(self) -> None:
-        assert self.drain_deadline is not None
-        self.monitor_up = self.node.count_publishers(T.SYNC_E1) > 0
-        if not self.monitor_up or self.sync_count >= self.k + 1 or time.monotonic() > self.drain_deadline:
-            self.stats.extra["steps"] = self.k
-            self.stats.extra["ended_monotonic_s"] = time.monotonic()
-            self.stats.extra["monitor_outputs"] = self.sync_count
+            now = time.monotonic()
+            self.stats.extra.update(steps=self.k, loop_done_monotonic_s=now, ended_monotonic_s=now)
             if self.exit_at_end:
                 self.finished = 0
 
     def _on_lockstep_timer(self) -> None:
-        if self.done:
-            self._check_end()
-            return
-        up = self.node.count_publishers(T.SYNC_E1) > 0
-        if up != self.monitor_up:
-            self.monitor_up = up
-            self._try_advance()
         if (
             self.stall_timeout > 0
+            and not self.done
             and not self.paused
             and time.monotonic() - self._last_progress > self.stall_timeout
         ):
-            at_end = self.last_k is not None and self.k >= self.last_k
-            t = (self.k if at_end else self.k + 1) * self.dt_ns * 1e-9
-            if self.status_ns >= round(t * NS_PER_S):
-                what = f"the monitor, {self.k + 1 - self.sync_count} samples behind on {T.SYNC_E1}"
-            else:
-                what = (
-                    f"{T.CONTROLLER_STATUS} for t = {t:.2f} s, i.e. {T.WRENCH_CMD} from the "
-                    f"controller, or {T.ODOM_MASTER} / {T.ODOM_SLAVE} for it from the plants"
-                )
+            t = (self.k + 1) * self.dt_ns * 1e-9
             print(
                 f"{NODE_NAME}: error: lockstep stalled at t = {self.k * self.dt_ns * 1e-9:.2f} s "
-                f"waiting for {what}",
+                f"waiting for {T.SYNC_PROGRESS} to reach t = {t:.2f} s: the monitor's outputs for it, "
+                f"which need {T.ODOM_MASTER} and {T.ODOM_SLAVE} from the plants and "
+                f"{T.CONTROLLER_STATUS} (right after {T.WRENCH_CMD}) from the controller",
                 file=sys.stderr,
                 flush=True,
             )

@@ -8,6 +8,9 @@ equal stamps t_k,
 * ``s = K E1 + E2`` on ``/sync/s`` and the bound ``rho(t_k)`` on ``/sync/rho``,
 
 each a ``std_msgs/Float64MultiArray`` of the 5 DOF (x, y, z, theta, psi), published in step order.
+On ``/sync/progress`` (``rosgraph_msgs/Clock``) it reports the latest t_k whose outputs are out and
+whose controller status is in, at most every 2 ms of wall time and within 5 ms of the last: the
+lockstep clock follows it.
 It compares its ``s`` with the one in the controller's status (same stamp) and publishes a
 ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` every ``diagnostics_period`` of ROS time:
 
@@ -39,7 +42,10 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, body_to_earth
@@ -82,6 +88,12 @@ PAIRING_WINDOW = HISTORY_DEPTH
 """Unpaired states kept per stream. As deep as the topics' history: a lagging monitor gets one
 stream's backlog in a burst before the other's (one executor wait set per callback), and a
 shallower window dropped steps under load."""
+PROGRESS_SPACING_NS = 2_000_000
+"""Least wall time between two ``/sync/progress`` messages (ns): the lockstep clock follows them,
+and one per sample would cost the graph two message hops per step."""
+PROGRESS_FLUSH_S = 0.005
+"""Period of the wall timer that publishes progress the spacing held back (s): the last samples
+of a run, or of a burst, reach the clock within this."""
 
 
 class MonitorNode:
@@ -107,6 +119,8 @@ class MonitorNode:
         self.pairer = StampPairer(PAIRING_WINDOW)
         self.last_ns = dict.fromkeys(INPUTS, -1)
         self.last_pair_ns = -1
+        self.progress_ns = -1  # latest t_k published on /sync/progress
+        self._progress_at = 0  # monotonic ns of that message
         self.s_by_ns: dict[int, tuple[float, ...]] = {}
         self.ratio_max = 0.0  # max |s|/rho over the current diagnostics period
         self.ratio_now = 0.0
@@ -132,6 +146,9 @@ class MonitorNode:
             for topic in (T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO)
         }
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
+        self.progress_pub = self.node.create_publisher(Clock, T.SYNC_PROGRESS, qos_for(T.SYNC_PROGRESS))
+        self.node.create_timer(PROGRESS_FLUSH_S, lambda: self._progress(force=True),
+                               clock=RosClock(clock_type=ClockType.STEADY_TIME))  # fmt: skip
         sub = self.node.create_subscription
         sub(Odometry, T.ODOM_MASTER, self._on_master, qos_for(T.ODOM_MASTER), raw=True)
         sub(Odometry, T.ODOM_SLAVE, self._on_slave, qos_for(T.ODOM_SLAVE), raw=True)
@@ -187,6 +204,7 @@ class MonitorNode:
         for topic, values in ((T.SYNC_E1, e1), (T.SYNC_E2, e2), (T.SYNC_S, s), (T.SYNC_RHO, r)):
             self.pubs[topic].publish(enc(values))
             self.stats.published[topic] += 1
+        self._progress()
 
     # -- controller outputs --------------------------------------------------------------------
 
@@ -207,6 +225,7 @@ class MonitorNode:
         self._command_timing(ns, rx)
         if any(abs(data[i_w + i]) >= self.limit[i] * (1.0 - 1e-9) for i in range(5)):
             self.saturated_in_period += 1
+        self._progress()
         mine = self.s_by_ns.get(ns)
         if mine is not None:
             theirs = data[i_s : i_s + 5]
@@ -225,6 +244,18 @@ class MonitorNode:
         for d in (self.state_rx, self.cmd_rx):
             if len(d) > 256:
                 del d[min(d)]
+
+    def _progress(self, force: bool = False) -> None:
+        done = min(self.last_pair_ns, self.last_ns[T.CONTROLLER_STATUS])
+        if done <= self.progress_ns:
+            return
+        now = time.monotonic_ns()
+        if not force and now - self._progress_at < PROGRESS_SPACING_NS:
+            return
+        self._progress_at = now
+        self.progress_ns = done
+        self.progress_pub.publish(cdr.encode_clock(done))
+        self.stats.published[T.SYNC_PROGRESS] += 1
 
     # -- diagnostics ---------------------------------------------------------------------------
 

@@ -479,8 +479,8 @@ def clock_specs(sc: Scenario) -> list[Spec]:
         Spec(
             "mode",
             "realtime",
-            "lockstep: t follows the loop (t_k once the controller's status of t_k is out, "
-            "the monitor at most 4 samples behind); realtime: t follows wall time x rtf",
+            "lockstep: t follows the loop (t_k once the monitor's /sync/progress reached t_k); "
+            "realtime: t follows wall time x rtf",
             choices=("lockstep", "realtime"),
             read_only=True,
         ),

@@ -62,6 +62,7 @@ QOS_BY_TOPIC: dict[str, QoSProfile] = {
     topics.SYNC_E2: STATUS_QOS,
     topics.SYNC_S: STATUS_QOS,
     topics.SYNC_RHO: STATUS_QOS,
+    topics.SYNC_PROGRESS: STATUS_QOS,
     topics.DIAGNOSTICS: DIAGNOSTICS_QOS,
 }
 """The profile every publisher of a topic offers; readers (recorder included) should request it."""
@@ -76,6 +77,7 @@ PROFILE_NAMES: dict[str, str] = {
     topics.SYNC_E2: "STATUS_QOS",
     topics.SYNC_S: "STATUS_QOS",
     topics.SYNC_RHO: "STATUS_QOS",
+    topics.SYNC_PROGRESS: "STATUS_QOS",
     topics.DIAGNOSTICS: "DIAGNOSTICS_QOS",
 }
 """Name of each topic's profile, for the documentation and the stats output."""

@@ -14,6 +14,9 @@ SYNC_E1 = "/sync/e1"
 SYNC_E2 = "/sync/e2"
 SYNC_S = "/sync/s"
 SYNC_RHO = "/sync/rho"
+# rosgraph_msgs/Clock: the latest t_k for which the monitor has published its outputs and received
+# the controller's status (at most every few ms of wall time); the lockstep clock follows it.
+SYNC_PROGRESS = "/sync/progress"
 
 FRAME_WORLD = "world_ned"
 FRAME_MASTER = "auv_m/base_link_frd"
@@ -31,5 +34,6 @@ TOPIC_TYPES: dict[str, str] = {
     SYNC_E2: "std_msgs/msg/Float64MultiArray",
     SYNC_S: "std_msgs/msg/Float64MultiArray",
     SYNC_RHO: "std_msgs/msg/Float64MultiArray",
+    SYNC_PROGRESS: "rosgraph_msgs/msg/Clock",
 }
 """Every topic the graph publishes; the recorder records all of them by default."""
