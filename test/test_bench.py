@@ -197,12 +197,12 @@ def test_watchdog_commands_are_counted_not_timed():
 
 
 def test_lockstep_times_come_from_the_clock_stats():
-    from auv_sync_ros.bench.graph import _clock_times
+    from auv_sync_ros.bench.graph import _clock_wall_s
 
-    stats = {"started_monotonic_s": 100.0, "loop_done_monotonic_s": 109.0, "ended_monotonic_s": 110.0}
-    assert _clock_times(stats) == (10.0, 9.0)
-    assert _clock_times({"started_monotonic_s": 1.0}) is None  # a clock that never finished
-    assert _clock_times(None) is None
+    stats = {"started_monotonic_s": 100.0, "ended_monotonic_s": 110.0}
+    assert _clock_wall_s(stats) == 10.0
+    assert _clock_wall_s({"started_monotonic_s": 1.0}) is None  # a clock that never finished
+    assert _clock_wall_s(None) is None
 
 
 @pytest.mark.parametrize("kind", ["clock", "odom", "wrench"])

@@ -188,15 +188,11 @@ def _delivery_ms(rec: dict[str, Any]) -> float | None:
     return round(float(np.median(d)), 3) if d else None
 
 
-def _clock_times(stats: dict[str, Any] | None) -> tuple[float, float] | None:
-    """(mission wall s, loop wall s) from the lockstep clock's stats line.
-
-    Mission: t_0 published to the end (the last step's command out and every monitor output in).
-    Loop: t_0 to the controller's status for the last step.
-    """
+def _clock_wall_s(stats: dict[str, Any] | None) -> float | None:
+    """Mission wall time (s) from the lockstep clock's stats line: t_0 published to the end (the
+    monitor's progress at the last step: its outputs out, the controller's last status in)."""
     try:
-        t0 = float(stats["started_monotonic_s"])  # type: ignore[index]
-        return float(stats["ended_monotonic_s"]) - t0, float(stats["loop_done_monotonic_s"]) - t0  # type: ignore[index]
+        return float(stats["ended_monotonic_s"]) - float(stats["started_monotonic_s"])  # type: ignore[index]
     except (KeyError, TypeError, ValueError):
         return None
 
@@ -205,7 +201,6 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
                      peaks: dict[str, list[float]]) -> list[Figure]:
     mission = budget.lockstep_mission_s
     runs: list[tuple[float, float, float, int]] = []
-    loops: list[float] = []
     cores: list[dict[str, float]] = []
     sched: dict[str, str] = {}
     for i in range(budget.lockstep_runs):
@@ -215,19 +210,17 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
         for k, v in r.peaks.items():
             peaks.setdefault(k, []).append(v)
         stats = r.graph.stats
-        times = _clock_times(stats.get("clock"))
+        wall = _clock_wall_s(stats.get("clock"))
         ctrl = stats.get("controller") or {}
         n = int(ctrl.get("published", {}).get(topics.WRENCH_CMD, 0))
-        if times is None or n == 0:
+        if wall is None or n == 0:
             return _lockstep_na(f"the controller published {n} commands: the mission did not run")
-        runs.append((mission, times[0], startup, n))
-        loops.append(mission / times[1])
+        runs.append((mission, wall, startup, n))
         cores.append(r.cpu_cores())
         sched = {name: node.scheduling for name, node in r.graph.nodes.items()}
     figs = lockstep_figures(runs, mission)
     steps = round(mission / sc.dt)
     for f in figs:
-        f["conditions"]["loop_rtf"] = spread(loops)
         f["conditions"]["probe"] = "none (timed by the clock node; a probe slows the loop)"
         f["conditions"]["recorder"] = "off"
         f["conditions"]["scheduling"] = sched

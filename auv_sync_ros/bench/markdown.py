@@ -20,8 +20,8 @@ METHODS = """\
   a private loopback-only domain, with the launcher's scheduling (`scheduling`: the plants and the
   controller at SCHED_RR when permitted). No probe: a probe is one more reader on the loop's topics
   and slows every step, so the clock node times the mission itself. Wall time runs from t_0 on
-  `/clock` to the end of the mission (the last command out and every monitor output in);
-  `loop_rtf` is the loop alone (t_0 to the controller's last status); `cpu_ms_per_step` is the CPU
+  `/clock` to the end of the mission (the monitor's `/sync/progress` at the last step: every
+  monitor output out and the controller's last status in); `cpu_ms_per_step` is the CPU
   of every node process summed, per 10-ms step.
 - **realtime graph**: the same graph at real-time factor 1 with the recorder on. Jitter is
   |period - dt| between the commands answering consecutive samples; latency is the command's

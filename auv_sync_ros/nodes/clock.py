@@ -142,7 +142,7 @@ class ClockNode:
         if self.last_k is not None and self.k >= self.last_k and self.progress_ns >= self.last_k * self.dt_ns:
             self.done = True
             now = time.monotonic()
-            self.stats.extra.update(steps=self.k, loop_done_monotonic_s=now, ended_monotonic_s=now)
+            self.stats.extra.update(steps=self.k, ended_monotonic_s=now)
             if self.exit_at_end:
                 self.finished = 0
 
