@@ -28,6 +28,7 @@ from auv_sync_ros.core.vehicle import (
     earth_rhs,
     earth_terms,
     earth_to_body,
+    plant_step,
     rk4_step,
 )
 
@@ -57,6 +58,7 @@ __all__ = [
     "earth_to_body",
     "make_controller",
     "map_surface",
+    "plant_step",
     "rho",
     "rk4_step",
     "simulate",

@@ -2,7 +2,8 @@
 
 At sample k (t_k = k dt) the controller reads both states, computes the slave's wrench, and both
 plants integrate ``[t_k, t_k + dt)`` with RK4 under zero-order hold (``plant_substeps`` steps each).
-The controller step and the plant step are the functions the ROS nodes call.
+The controller step and the plant step (:func:`~auv_sync_ros.core.vehicle.plant_step`) are the
+functions the ROS nodes call.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auv_sync_ros.core.scenario import Scenario, make_controller
-from auv_sync_ros.core.vehicle import body_rhs, body_to_earth, check_state, rk4_step
+from auv_sync_ros.core.vehicle import check_state, plant_step
 from auv_sync_ros.errors import AuvSyncError
 
 Array = NDArray[np.float64]
@@ -120,7 +121,6 @@ def simulate(
     check_state(xm, "master initial state")
     check_state(xs, "slave initial state")
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
-    h = dt / sub
     um = scenario.master_input
     pm, ps = scenario.master, scenario.slave
     state = ctrl.initial_state()
@@ -146,13 +146,8 @@ def simulate(
         ext((res.cost, res.critic, res.hjb, 1.0 if res.guard else 0.0))
         if k == n:
             break
-        for j in range(sub):
-            tj = t + j * h
-            xm = rk4_step(body_rhs, tj, xm, um, h, pm)
-            xs = rk4_step(body_rhs, tj, xs, res.wrench, h, ps)
-        if abs(xm[3]) >= 1.5 or abs(xs[3]) >= 1.5:
-            check_state(xm, f"master state at t = {t + dt:.2f} s")
-            check_state(xs, f"slave state at t = {t + dt:.2f} s")
+        xm = plant_step(t, xm, um, pm, dt, sub)
+        xs = plant_step(t, xs, res.wrench, ps, dt, sub)
         state = res.state
         if progress is not None and k % every == 0:
             progress(k, n)
@@ -185,11 +180,6 @@ def _to_trajectory(name: str, dt: float, m: Array, nw: int) -> Trajectory:
         guard=sc[:, 3] > 0.5,
         **cols,
     )
-
-
-def earth_rates(eta: Array, nu: Array) -> Array:
-    """``eta_dot = R(eta) nu`` row by row, for trajectories rebuilt from recorded states."""
-    return np.array([body_to_earth(tuple(a) + tuple(b))[5:] for a, b in zip(eta, nu, strict=True)])
 
 
 def timed_simulate(

@@ -409,3 +409,50 @@ def rk4_step(
 def kinetic_energy(x: Sequence[float], params: VehicleParams) -> float:
     """``nu^T M nu / 2`` (J)."""
     return 0.5 * sum(m * v * v for m, v in zip(params.inertia, x[5:10], strict=True))
+
+
+def plant_step(
+    t: float, x: Sequence[float], u: Sequence[float], params: VehicleParams, dt: float, substeps: int = 1
+) -> State:
+    """Advance one vehicle over one controller sample ``[t, t + dt)`` under zero-order hold.
+
+    The one plant step: :func:`~auv_sync_ros.core.sim.simulate` and the ROS plant node both call
+    it, so the offline run and the graph integrate, and refuse states, identically.
+
+    Parameters
+    ----------
+    t : float
+        Sample time t_k (s).
+    x : 10 floats
+        Body-form state ``(eta, nu)`` at ``t``, Eq. (1).
+    u : 5 floats
+        Body input ``tau_v = [X, Y, Z, M, N]`` (N, N·m), held over the sample.
+    params : VehicleParams
+    dt : float
+        Sample period (s).
+    substeps : int
+        RK4 steps of ``dt / substeps`` each.
+
+    Returns
+    -------
+    tuple of 10 floats
+        State at ``t + dt``.
+
+    Raises
+    ------
+    ModelError
+        If the state leaves the model's domain (non-finite, or ``|theta| >=``
+        :data:`THETA_LIMIT`): the vehicle cannot be simulated further.
+    """
+    h = dt / substeps
+    try:
+        for j in range(substeps):
+            x = rk4_step(body_rhs, t + j * h, x, u, h, params)
+    except (ValueError, OverflowError):  # an infinite angle inside RK4: cos(inf)
+        where = f"{params.name} state at t = {t + dt:.2f} s"
+        raise ModelError(f"{where}: non-finite value in the integration") from None
+    # One comparison and one sum instead of check_state's ten isfinite calls: a NaN or Inf
+    # anywhere makes the sum non-finite, and a NaN theta fails the comparison.
+    if not (abs(x[3]) < THETA_LIMIT and math.isfinite(sum(x))):
+        check_state(x, f"{params.name} state at t = {t + dt:.2f} s")
+    return tuple(x)

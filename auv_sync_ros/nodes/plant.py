@@ -2,8 +2,8 @@
 
 Publishes ``nav_msgs/Odometry`` on ``/auv_m/odom`` or ``/auv_s/odom`` (pose in ``world_ned``, twist
 in the body FRD frame) stamped t_k = k dt, holding the vehicle state at t_k. From t_k to t_k+1 it
-integrates with ``plant_substeps`` calls of ``core.rk4_step(body_rhs, ...)``, exactly as
-``core.simulate()`` does:
+integrates with ``core.plant_step`` (``plant_substeps`` RK4 steps), the function ``core.simulate()``
+calls:
 
 * master: under its fixed body input ``body_input``;
 * slave: under the body wrench from ``/auv_s/wrench_cmd`` (zero-order hold).
@@ -40,7 +40,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from auv_sync_ros.core import Scenario, body_rhs, check_state, rk4_step
+from auv_sync_ros.core import Scenario, check_state, plant_step
 from auv_sync_ros.errors import ModelError
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
@@ -84,7 +84,6 @@ class PlantNode:
         self.dt: float = v["dt"]
         self.dt_ns = seconds_to_ns(self.dt)
         self.sub = int(v["plant_substeps"])
-        self.h = self.dt / self.sub
         self.lockstep = v["time_mode"] == "lockstep"
         self.last_k = round(v["duration"] / self.dt) if v["duration"] > 0 else None
         self.window_ns = int(v["lockstep_window"]) * self.dt_ns
@@ -198,17 +197,12 @@ class PlantNode:
             self._diagnose()
 
     def _integrate(self, t: float) -> tuple[float, ...] | None:
-        x = self.x
-        for j in range(self.sub):
-            x = rk4_step(body_rhs, t + j * self.h, x, self.u, self.h, self.params)
-        if abs(x[3]) >= 1.4:  # cheap pre-check; the full check only near the limit
-            try:
-                check_state(x, f"{self.role} state at t = {t + self.dt:.2f} s")
-            except ModelError as exc:
-                print(f"{self.node.get_name()}: error: {exc}", file=sys.stderr, flush=True)
-                self.finished = 1
-                return None
-        return x
+        try:
+            return plant_step(t, self.x, self.u, self.params, self.dt, self.sub)
+        except ModelError as exc:
+            print(f"{self.node.get_name()}: error: {exc}", file=sys.stderr, flush=True)
+            self.finished = 1
+            return None
 
     # -- diagnostics ---------------------------------------------------------------------------
 
