@@ -91,10 +91,11 @@ def test_layers_only_point_down() -> None:
 
 
 def test_no_import_cycles_between_modules() -> None:
-    graph = {m: {d for d in deps if d in GRAPH and d != m} for m, deps in GRAPH.items()}
     # A package's __init__ re-exporting its modules is not a cycle of theirs.
-    for m in graph:
-        graph[m] = {d for d in graph[m] if not m.startswith(d + ".")}
+    graph = {
+        m: {d for d in deps if d in GRAPH and d != m and not m.startswith(d + ".")}
+        for m, deps in GRAPH.items()
+    }
     cycles = []
     state: dict[str, int] = {}
     stack: list[str] = []
