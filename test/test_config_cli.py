@@ -42,10 +42,11 @@ BAD = [
     (["--set", "slave.mass=-185"], "slave.mass: must be > 0"),
     (["--set", "osm_adp.rho_inf=3.5"], "osm_adp.rho_inf[0]: must be < osm_adp.rho0[0]"),
     (["--set", "osm_adp.gamma[3]=0"], r"osm_adp.gamma[3]: must be > 0"),
-    (["--set", "dt=0"], "dt: must be > 0"),
-    (["--set", "dt=-0.01"], "dt: must be > 0"),
+    (["--set", "dt=0"], "dt: must be in (0, 0.1], got 0.0"),
+    (["--set", "dt=-0.01"], "dt: must be in (0, 0.1], got -0.01"),
+    (["--set", "dt=0.5"], "dt: must be in (0, 0.1], got 0.5"),
     (["--set", "plant_substeps=1.5"], "plant_substeps: must be an integer"),
-    (["--set", "master.eta0[3]=1.55"], "eta0_master[3]: |theta| must be <"),
+    (["--set", "master.eta0[3]=1.55"], "master.eta0[3]: |theta| must be < 85 deg"),
     (["--duration", "0.015"], "duration: must be a whole number of dt"),
 ]
 

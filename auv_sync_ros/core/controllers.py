@@ -22,15 +22,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple, Protocol
+from typing import Any, Literal, NamedTuple, Protocol
 
 from auv_sync_ros.core.performance import Z_MAX
+from auv_sync_ros.core.schema import param, validate
 from auv_sync_ros.core.vehicle import (
     Vec5,
     VehicleParams,
-    _scalar,
-    _vec,
-    _vec5,
     body_input_for,
     earth_terms,
     input_gain,
@@ -44,99 +42,73 @@ ControllerName = Literal["osm_adp", "adp"]
 CONTROLLERS: tuple[ControllerName, ...] = ("osm_adp", "adp")
 
 
+_GAIN: dict[str, Any] = dict(lo=0.0, lo_open=True)
+_ACC = "m/s^2, m/s^2, m/s^2, rad/s^2, rad/s^2"
+_RATE = "m/s, m/s, m/s, rad/s, rad/s"
+
+
 @dataclass(frozen=True)
 class OsmAdpParams:
     """Gains of OSM-ADP (paper Section 4; diagonal matrices given by their diagonals).
 
-    Parameters
-    ----------
-    K : 5 floats
-        Sliding-surface gain, ``s = K E1 + E2`` (1/s), Eq. (17).
-    Q1, R1 : 5 floats
-        State and input weights of the cost ``U = S^T Q1 S + Phi(tau)``, Eq. (21).
-    gamma : 5 floats
-        Input bound, ``|tau_i| < gamma_i`` (m/s² for x, y, z; rad/s² for theta, psi).
-    rho0, rho_inf : 5 floats
-        Initial and final performance bound, Eq. (18), ``0 < rho_inf < rho0`` (units of s).
-    mu : 5 floats
-        Convergence rate of the bound (1/s).
-    k1 : float
-        Learning rate of the weight law, Eq. (31), ``>= 0``.
-    W0 : 5 floats
-        Initial critic weights.
-    sdot : {"paper", "exact"}
-        ``paper`` drops the ``-M s rho_dot / rho`` term of dS/dt as the paper does (default);
-        ``exact`` keeps it.
-    weight_limit : float
-        Weights beyond ``±weight_limit`` (or non-finite) are refused: the update is skipped and
-        flagged (adaptation frozen for that sample).
+    Each gain is declared on its field (unit, range, description: ``docs/parameters.md``).
+    Across fields: ``0 < rho_inf < rho0`` per DOF, Eq. (18). ``sdot = paper`` drops the
+    ``-M s rho_dot / rho`` term of dS/dt as the paper does; ``exact`` keeps it. Weights beyond
+    ``±weight_limit`` (or non-finite) are refused: the update is skipped and flagged
+    (adaptation frozen for that sample).
     """
 
-    K: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    Q1: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    R1: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    gamma: Vec5 = (10.0, 10.0, 10.0, 5.0, 5.0)
-    rho0: Vec5 = (3.0, 3.0, 3.0, 3.0, 3.0)
-    rho_inf: Vec5 = (0.2, 0.2, 0.2, 0.2, 0.2)
-    mu: Vec5 = (0.5, 0.5, 0.5, 0.5, 0.5)
-    k1: float = 0.5
-    W0: Vec5 = (5.0, 5.0, 5.0, 5.0, 5.0)
-    sdot: str = "paper"
-    weight_limit: float = 1.0e4
+    K: Vec5 = param((1.0,) * 5, "sliding-surface gain, s = K E1 + E2, Eq. (17)", unit="1/s", **_GAIN)
+    Q1: Vec5 = param((1.0,) * 5, "state weight of U = S'Q1 S + Phi(tau), Eq. (21)", unit="1", **_GAIN)
+    R1: Vec5 = param((1.0,) * 5, "input weight of Phi(tau), Eq. (21)", unit="1", **_GAIN)
+    gamma: Vec5 = param((10.0, 10.0, 10.0, 5.0, 5.0), "input bound |tau_i| < gamma_i", unit=_ACC, **_GAIN)
+    rho0: Vec5 = param((3.0,) * 5, "initial performance bound rho(0), Eq. (18)", unit=_RATE, **_GAIN)
+    rho_inf: Vec5 = param((0.2,) * 5, "final performance bound, < rho0, Eq. (18)", unit=_RATE, **_GAIN)
+    mu: Vec5 = param((0.5,) * 5, "convergence rate of rho(t), Eq. (18)", unit="1/s", **_GAIN)
+    k1: float = param(0.5, "learning rate of the weight law, Eq. (31)", unit="1", lo=0.0, hi=1e6)
+    W0: Vec5 = param(
+        (5.0,) * 5, "initial critic weights", unit="1", lo=-1e4, hi=1e4, read_only=True
+    )
+    sdot: str = param(
+        "paper", "dS/dt form: paper (drops -M s rho_dot/rho) or exact", choices=("paper", "exact")
+    )
+    weight_limit: float = param(
+        1.0e4, "critic weights beyond +-limit are refused (update skipped, flagged)", unit="1",
+        lo=0.0, lo_open=True, hi=1e12,
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         p = "osm_adp"
-        for name in ("K", "Q1", "R1", "gamma", "rho0", "rho_inf", "mu"):
-            object.__setattr__(self, name, _vec5(f"{p}.{name}", getattr(self, name), positive=True))
-        object.__setattr__(self, "W0", _vec5(f"{p}.W0", self.W0))
-        object.__setattr__(self, "k1", _scalar(f"{p}.k1", self.k1, nonneg=True))
-        object.__setattr__(
-            self, "weight_limit", _scalar(f"{p}.weight_limit", self.weight_limit, positive=True)
-        )
+        validate(self, f"{p}.")
         for i, (r0, ri) in enumerate(zip(self.rho0, self.rho_inf, strict=True)):
             if ri >= r0:
                 raise ConfigError(f"{p}.rho_inf[{i}]", f"must be < {p}.rho0[{i}] ({r0}), got {ri}")
-        if self.sdot not in ("paper", "exact"):
-            raise ConfigError(f"{p}.sdot", f"must be 'paper' or 'exact', got {self.sdot!r}")
 
 
 @dataclass(frozen=True)
 class AdpParams:
     """Gains of the conventional single-critic ADP baseline (paper Sections 3.1 and 4).
 
-    Parameters
-    ----------
-    Q : 10 floats
-        Diagonal of Q in ``U = E^T Q E + tau^T R tau``, ``E = [E1; E2]``.
-    R : 5 floats
-        Diagonal of R.
-    gamma : 5 floats
-        Hard saturation of tau, ``|tau_i| <= gamma_i`` (clipping, the scheme the paper contrasts with).
-    k1 : float
-        Learning rate (0.5 in the paper).
-    W0 : 10 floats
-        Initial weights of ``sigma(E) = [E1_i^2/2 + E2_i^2/2, E1_i E2_i]``.
-    weight_limit : float
-        As in :class:`OsmAdpParams`.
+    ``W0`` weighs ``sigma(E) = [E1_i^2/2 + E2_i^2/2, E1_i E2_i]``; ``gamma`` clips tau (the hard
+    saturation the paper contrasts with); ``weight_limit`` as in :class:`OsmAdpParams`.
     """
 
-    Q: tuple[float, ...] = (1.0,) * 10
-    R: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    gamma: Vec5 = (10.0, 10.0, 10.0, 5.0, 5.0)
-    k1: float = 0.5
-    W0: tuple[float, ...] = (5.0,) * 10
-    weight_limit: float = 1.0e4
+    Q: tuple[float, ...] = param(
+        (1.0,) * 10, "diagonal of Q in U = E'Q E + tau'R tau, E = [E1; E2]", unit="1", **_GAIN
+    )
+    R: Vec5 = param((1.0,) * 5, "diagonal of R", unit="1", **_GAIN)
+    gamma: Vec5 = param((10.0, 10.0, 10.0, 5.0, 5.0), "hard saturation |tau_i| <= gamma_i", unit=_ACC, **_GAIN)
+    k1: float = param(0.5, "learning rate of the weight law", unit="1", lo=0.0, hi=1e6)
+    W0: tuple[float, ...] = param(
+        (5.0,) * 10, "initial critic weights", unit="1", lo=-1e4, hi=1e4, read_only=True
+    )
+    weight_limit: float = param(
+        1.0e4, "critic weights beyond +-limit are refused (update skipped, flagged)", unit="1",
+        lo=0.0, lo_open=True, hi=1e12,
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
-        p = "adp"
-        object.__setattr__(self, "Q", _vec(f"{p}.Q", self.Q, 10, positive=True))
-        object.__setattr__(self, "R", _vec5(f"{p}.R", self.R, positive=True))
-        object.__setattr__(self, "gamma", _vec5(f"{p}.gamma", self.gamma, positive=True))
-        object.__setattr__(self, "W0", _vec(f"{p}.W0", self.W0, 10))
-        object.__setattr__(self, "k1", _scalar(f"{p}.k1", self.k1, nonneg=True))
-        object.__setattr__(
-            self, "weight_limit", _scalar(f"{p}.weight_limit", self.weight_limit, positive=True)
-        )
+        validate(self, "adp.")
 
 
 class ControllerState(NamedTuple):

@@ -18,7 +18,8 @@ from auv_sync_ros.core.controllers import (
     OsmAdpParams,
     Plants,
 )
-from auv_sync_ros.core.vehicle import THETA_LIMIT, State, Vec5, VehicleParams, _scalar, _vec5
+from auv_sync_ros.core.schema import param, validate
+from auv_sync_ros.core.vehicle import THETA_LIMIT, State, Vec5, VehicleParams
 from auv_sync_ros.errors import ConfigError
 
 PAPER_SLAVE = VehicleParams(
@@ -46,66 +47,78 @@ PAPER_MASTER = VehicleParams(
 """AUV-M, paper Table 2."""
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """A master-slave recovery scenario (paper Section 4 by default).
+_POSE = "m, m, m, rad, rad"
+_TWIST = "m/s, m/s, m/s, rad/s, rad/s"
+_WRENCH = "N, N, N, N m, N m"
 
-    Parameters
-    ----------
-    master, slave : VehicleParams
-        AUV-M (Table 2) and AUV-S (Table 1).
-    master_input : 5 floats
-        Fixed body input of AUV-M, ``tau_v,M = [1, 1, 1, 1, 1]`` (N, N·m).
-    eta0_master, nu0_master, eta0_slave, nu0_slave : 5 floats
-        Initial poses (m, rad) and body velocities (m/s, rad/s).
-    duration : float
-        Mission length (s), 200 in the paper.
-    dt : float
-        Controller sample period and zero-order-hold interval (s), 0.01 in the paper.
-    plant_substeps : int
-        RK4 steps of each plant per controller sample (plant step ``dt / plant_substeps``).
-    wrench_limit : 5 floats
-        Clip of the slave's body wrench ``[X, Y, Z, M, N]`` (N, N·m), the actuator limit the
-        command is published with; far above what the paper's scenario needs.
-    osm_adp, adp : OsmAdpParams, AdpParams
-        Controller gains.
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """What a controller is built from: both plant models, the master's input, the wrench limit,
+    the sample period and the gains. Defaults are the paper's (Tables 1-2, Section 4).
+
+    It is the part of a :class:`Scenario` that a controller sees, so the controller node builds
+    exactly this from its ROS parameters: no initial states or mission length it has no use for.
+    Parameters are declared on the fields (``docs/parameters.md``).
     """
 
     master: VehicleParams = PAPER_MASTER
     slave: VehicleParams = PAPER_SLAVE
-    master_input: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    eta0_master: Vec5 = (2.0, 2.0, 2.0, 0.0, 0.0)
-    nu0_master: Vec5 = (0.0, 0.0, 0.0, 0.0, 0.0)
-    eta0_slave: Vec5 = (0.0, 0.0, 0.0, 0.0, 0.0)
-    nu0_slave: Vec5 = (0.0, 0.0, 0.0, 0.0, 0.0)
-    duration: float = 200.0
-    dt: float = 0.01
-    plant_substeps: int = 1
-    wrench_limit: Vec5 = (5000.0, 5000.0, 5000.0, 1000.0, 1000.0)
+    master_input: Vec5 = param(
+        (1.0,) * 5, "fixed body input of AUV-M, tau_v,M (the model-based controller assumes it)",
+        unit=_WRENCH, key="master.input", read_only=True,
+    )  # fmt: skip
+    dt: float = param(
+        0.01, "controller sample period and zero-order-hold interval", unit="s",
+        lo=0.0, lo_open=True, hi=0.1, read_only=True,
+    )  # fmt: skip
+    wrench_limit: Vec5 = param(
+        (5000.0, 5000.0, 5000.0, 1000.0, 1000.0),
+        "clip of the slave's body wrench X Y Z M N (its actuator limit; never reached in the paper's scenario)",
+        unit=_WRENCH, lo=0.0, lo_open=True, read_only=True,
+    )  # fmt: skip
     osm_adp: OsmAdpParams = field(default_factory=OsmAdpParams)
     adp: AdpParams = field(default_factory=AdpParams)
 
     def __post_init__(self) -> None:
-        for name in ("master_input", "eta0_master", "nu0_master", "eta0_slave", "nu0_slave"):
-            object.__setattr__(self, name, _vec5(name, getattr(self, name)))
-        object.__setattr__(self, "wrench_limit", _vec5("wrench_limit", self.wrench_limit, positive=True))
-        object.__setattr__(self, "duration", _scalar("duration", self.duration, positive=True))
-        object.__setattr__(self, "dt", _scalar("dt", self.dt, positive=True))
-        if self.dt > 0.1:
-            raise ConfigError(
-                "dt", f"must be <= 0.1 s (the sampled loop is unstable far sooner), got {self.dt}"
-            )
-        if isinstance(self.plant_substeps, bool) or not isinstance(self.plant_substeps, int):
-            raise ConfigError("plant_substeps", "must be an integer")
-        if not 1 <= self.plant_substeps <= 1000:
-            raise ConfigError("plant_substeps", f"must be in [1, 1000], got {self.plant_substeps}")
+        validate(self)
+
+    @property
+    def plants(self) -> Plants:
+        return Plants(self.master, self.slave, self.master_input, self.wrench_limit)
+
+
+@dataclass(frozen=True)
+class Scenario(ControllerConfig):
+    """A master-slave recovery scenario (paper Section 4 by default): a :class:`ControllerConfig`
+    plus the initial states, the mission length and the plants' integration substeps.
+
+    Across fields: ``duration`` is a whole number of ``dt``; ``|theta0| < THETA_LIMIT``.
+    The vehicles' initial states are filed under their vehicle (``master.eta0``, ``slave.nu0``).
+    """
+
+    eta0_master: Vec5 = param((2.0, 2.0, 2.0, 0.0, 0.0), "initial pose of AUV-M (NED)", unit=_POSE,
+                              key="master.eta0", read_only=True)  # fmt: skip
+    nu0_master: Vec5 = param((0.0,) * 5, "initial body velocity of AUV-M (FRD)", unit=_TWIST,
+                             key="master.nu0", read_only=True)  # fmt: skip
+    eta0_slave: Vec5 = param((0.0,) * 5, "initial pose of AUV-S (NED)", unit=_POSE,
+                             key="slave.eta0", read_only=True)  # fmt: skip
+    nu0_slave: Vec5 = param((0.0,) * 5, "initial body velocity of AUV-S (FRD)", unit=_TWIST,
+                            key="slave.nu0", read_only=True)  # fmt: skip
+    duration: float = param(200.0, "mission length", unit="s", lo=0.0, lo_open=True)
+    plant_substeps: int = param(
+        1, "RK4 steps of each plant per controller sample (plant step dt / plant_substeps)", unit="1",
+        lo=1, hi=1000, read_only=True,
+    )  # fmt: skip
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
         n = self.duration / self.dt
         if abs(n - round(n)) > 1e-6 * max(1.0, n):
             raise ConfigError("duration", f"must be a whole number of dt ({self.dt} s), got {self.duration}")
-        for name in ("eta0_master", "eta0_slave"):
-            theta = getattr(self, name)[3]
-            if abs(theta) >= THETA_LIMIT:
-                raise ConfigError(f"{name}[3]", f"|theta| must be < {math.degrees(THETA_LIMIT):.0f} deg")
+        for key, eta in (("master.eta0", self.eta0_master), ("slave.eta0", self.eta0_slave)):
+            if abs(eta[3]) >= THETA_LIMIT:
+                raise ConfigError(f"{key}[3]", f"|theta| must be < {math.degrees(THETA_LIMIT):.0f} deg")
 
     @property
     def steps(self) -> int:
@@ -120,15 +133,11 @@ class Scenario:
     def x0_slave(self) -> State:
         return tuple(self.eta0_slave) + tuple(self.nu0_slave)
 
-    @property
-    def plants(self) -> Plants:
-        return Plants(self.master, self.slave, self.master_input, self.wrench_limit)
 
-
-def make_controller(name: str, scenario: Scenario) -> Controller:
-    """The controller called ``name`` (``osm_adp`` or ``adp``) for ``scenario``."""
+def make_controller(name: str, config: ControllerConfig) -> Controller:
+    """The controller called ``name`` (``osm_adp`` or ``adp``) for ``config`` (a Scenario is one)."""
     if name == "osm_adp":
-        return OsmAdp(scenario.osm_adp, scenario.plants, scenario.dt)
+        return OsmAdp(config.osm_adp, config.plants, config.dt)
     if name == "adp":
-        return Adp(scenario.adp, scenario.plants, scenario.dt, scenario.osm_adp)
+        return Adp(config.adp, config.plants, config.dt, config.osm_adp)
     raise ConfigError("controller", f"must be 'osm_adp' or 'adp', got {name!r}")

@@ -27,6 +27,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from auv_sync_ros.core.schema import param, validate
 from auv_sync_ros.errors import ConfigError, ModelError
 
 Vec5 = tuple[float, float, float, float, float]
@@ -38,93 +39,50 @@ THETA_LIMIT = math.radians(85.0)
 """|theta| beyond which the model refuses a state: 1/cos(theta) in R is singular at 90 deg."""
 
 
-def _vec(
-    key: str, value: Sequence[float], n: int, *, positive: bool = False, nonneg: bool = False
-) -> tuple[float, ...]:
-    """``value`` as ``n`` finite floats (optionally > 0 or >= 0), else ConfigError naming the element."""
-    try:
-        items = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ConfigError(key, f"must be a list of {n} numbers") from None
-    if len(items) != n:
-        dofs = " (x, y, z, theta, psi)" if n == 5 else ""
-        raise ConfigError(key, f"must have {n} elements{dofs}, got {len(items)}")
-    for i, v in enumerate(items):
-        if not math.isfinite(v):
-            raise ConfigError(f"{key}[{i}]", f"must be finite, got {v}")
-        if positive and v <= 0.0:
-            raise ConfigError(f"{key}[{i}]", f"must be > 0, got {v}")
-        if nonneg and v < 0.0:
-            raise ConfigError(f"{key}[{i}]", f"must be >= 0, got {v}")
-    return items
-
-
-def _vec5(key: str, value: Sequence[float], *, positive: bool = False, nonneg: bool = False) -> Vec5:
-    v = _vec(key, value, 5, positive=positive, nonneg=nonneg)
-    return (v[0], v[1], v[2], v[3], v[4])
-
-
-def _scalar(key: str, value: float, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(key, f"must be a number, got {type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(key, f"must be finite, got {v}")
-    if positive and v <= 0.0:
-        raise ConfigError(key, f"must be > 0, got {v}")
-    if nonneg and v < 0.0:
-        raise ConfigError(key, f"must be >= 0, got {v}")
-    return v
-
-
 @dataclass(frozen=True)
 class VehicleParams:
     """Hydrodynamic parameters of one vehicle (paper Tables 1 and 2).
 
+    Each parameter is declared on its field (:func:`~auv_sync_ros.core.schema.param`: unit,
+    range, description); :func:`~auv_sync_ros.core.schema.validate` checks them and error
+    messages are prefixed with ``name``.
+
     Parameters
     ----------
     name : str
-        Label used in error messages (``master`` or ``slave``).
-    mass : float
-        Rigid-body mass m (kg); informational, the dynamics use ``inertia``.
-    inertia : 5 floats
-        Diagonal of M including added mass, ``m11, m22, m33`` (kg) and ``m44, m55`` (kg·m²).
-    linear_damping : 5 floats
-        ``X_u, Y_v, Z_w`` (kg/s) and ``M_q, N_r`` (kg·m²/s), positive.
-    quadratic_damping : 5 floats
-        ``X_u|u|, Y_v|v|, Z_w|w|`` (kg/m) and ``M_q|q|, N_r|r|`` (kg·m²), positive.
-    weight : float
-        W = m g (N).
-    buoyancy : float
-        B (N); the model assumes W = B (neutral buoyancy), as the paper does.
-    bg : float
-        Metacentric height BG (m), giving the pitch restoring moment ``BG W sin(theta)``.
+        Label that prefixes error messages (``master``, ``slave``, or ``vehicle`` on a plant node).
+    mass, inertia, linear_damping, quadratic_damping, weight, buoyancy, bg
+        See their declarations below; the model assumes W = B (neutral buoyancy), as the paper does.
     """
 
     name: str = "vehicle"
-    mass: float = 1.0
-    inertia: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    linear_damping: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    quadratic_damping: Vec5 = (1.0, 1.0, 1.0, 1.0, 1.0)
-    weight: float = 0.0
-    buoyancy: float = 0.0
-    bg: float = 0.0
+    mass: float = param(
+        1.0, "rigid-body mass m (informational: the dynamics use inertia)", unit="kg", lo=0.0, lo_open=True,
+        read_only=True,
+    )  # fmt: skip
+    inertia: Vec5 = param(
+        (1.0,) * 5, "diagonal of M with added mass, m11 m22 m33 m44 m55", unit="kg, kg, kg, kg m^2, kg m^2",
+        lo=0.0, lo_open=True, read_only=True,
+    )  # fmt: skip
+    linear_damping: Vec5 = param(
+        (1.0,) * 5, "linear damping X_u Y_v Z_w M_q N_r", unit="kg/s, kg/s, kg/s, kg m^2/s, kg m^2/s",
+        lo=0.0, lo_open=True, read_only=True,
+    )  # fmt: skip
+    quadratic_damping: Vec5 = param(
+        (1.0,) * 5, "quadratic damping X_u|u| Y_v|v| Z_w|w| M_q|q| N_r|r|",
+        unit="kg/m, kg/m, kg/m, kg m^2, kg m^2", lo=0.0, read_only=True,
+    )  # fmt: skip
+    weight: float = param(0.0, "weight W = m g", unit="N", lo=0.0, read_only=True)
+    buoyancy: float = param(0.0, "buoyancy B; must equal weight", unit="N", lo=0.0, read_only=True)
+    bg: float = param(
+        0.0, "metacentric height BG (pitch restoring moment BG W sin(theta))", unit="m", lo=0.0, read_only=True
+    )
     # Derived once: 1/m_ii, used in every derivative evaluation.
     inv_inertia: Vec5 = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         p = self.name
-        object.__setattr__(self, "mass", _scalar(f"{p}.mass", self.mass, positive=True))
-        object.__setattr__(self, "inertia", _vec5(f"{p}.inertia", self.inertia, positive=True))
-        object.__setattr__(
-            self, "linear_damping", _vec5(f"{p}.linear_damping", self.linear_damping, positive=True)
-        )
-        object.__setattr__(
-            self, "quadratic_damping", _vec5(f"{p}.quadratic_damping", self.quadratic_damping, nonneg=True)
-        )
-        object.__setattr__(self, "weight", _scalar(f"{p}.weight", self.weight, nonneg=True))
-        object.__setattr__(self, "buoyancy", _scalar(f"{p}.buoyancy", self.buoyancy, nonneg=True))
-        object.__setattr__(self, "bg", _scalar(f"{p}.bg", self.bg, nonneg=True))
+        validate(self, f"{p}.")
         if abs(self.weight - self.buoyancy) > 1e-9 * max(1.0, self.weight):
             raise ConfigError(f"{p}.buoyancy", f"must equal {p}.weight (the model is neutrally buoyant)")
         m = self.inertia
