@@ -51,7 +51,7 @@ def scenario_from_dict(data: Mapping[str, Any], overrides: Iterable[str] = ()) -
     _walk(data, "", flat)
     for item in overrides:
         _override(flat, item)
-    return build(Scenario, {LEAVES[path].attrs: value for path, value in flat.items()})  # type: ignore[no-any-return]
+    return build(Scenario, {LEAVES[path].attrs: value for path, value in flat.items()})
 
 
 def _walk(data: Any, prefix: str, flat: dict[str, Any]) -> None:

@@ -97,7 +97,7 @@ class AdpParams:
         (1.0,) * 10, "diagonal of Q in U = E'Q E + tau'R tau, E = [E1; E2]", unit="1", **_GAIN
     )
     R: Vec5 = param((1.0,) * 5, "diagonal of R", unit="1", **_GAIN)
-    gamma: Vec5 = param((10.0, 10.0, 10.0, 5.0, 5.0), "hard saturation |tau_i| <= gamma_i", unit=_ACC, **_GAIN)
+    gamma: Vec5 = param((10.0, 10.0, 10.0, 5.0, 5.0), "hard clip |tau_i| <= gamma_i", unit=_ACC, **_GAIN)
     k1: float = param(0.5, "learning rate of the weight law", unit="1", lo=0.0, hi=1e6)
     W0: tuple[float, ...] = param(
         (5.0,) * 10, "initial critic weights", unit="1", lo=-1e4, hi=1e4, read_only=True

@@ -74,7 +74,7 @@ class ControllerConfig:
     )  # fmt: skip
     wrench_limit: Vec5 = param(
         (5000.0, 5000.0, 5000.0, 1000.0, 1000.0),
-        "clip of the slave's body wrench X Y Z M N (its actuator limit; never reached in the paper's scenario)",
+        "clip of the slave's body wrench X Y Z M N (actuator limit; never reached in the paper's scenario)",
         unit=_WRENCH, lo=0.0, lo_open=True, read_only=True,
     )  # fmt: skip
     osm_adp: OsmAdpParams = field(default_factory=OsmAdpParams)

@@ -252,7 +252,8 @@ def build(cls: type[Any], values: Mapping[tuple[str, ...], Any], base: Any | Non
     """An instance of the dataclass ``cls`` from values by attribute path (missing ones from ``base``).
 
     Nested groups are built the same way, from the group's current value object (which keeps its
-    label, e.g. the ``name`` of a :class:`VehicleParams` that prefixes its messages). Validation is the constructors' (:func:`validate` and the cross-field rules), done once.
+    label, e.g. the ``name`` of a :class:`VehicleParams` that prefixes its messages). Validation
+    is the constructors' (:func:`validate` and the cross-field rules), done once.
     """
     kw: dict[str, Any] = {}
     for f in dataclasses.fields(cls):

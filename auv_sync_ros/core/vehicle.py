@@ -75,8 +75,9 @@ class VehicleParams:
     weight: float = param(0.0, "weight W = m g", unit="N", lo=0.0, read_only=True)
     buoyancy: float = param(0.0, "buoyancy B; must equal weight", unit="N", lo=0.0, read_only=True)
     bg: float = param(
-        0.0, "metacentric height BG (pitch restoring moment BG W sin(theta))", unit="m", lo=0.0, read_only=True
-    )
+        0.0, "metacentric height BG (restoring pitch moment BG W sin(theta))", unit="m",
+        lo=0.0, read_only=True,
+    )  # fmt: skip
     # Derived once: 1/m_ii, used in every derivative evaluation.
     inv_inertia: Vec5 = field(init=False, repr=False, compare=False)
 
