@@ -15,11 +15,13 @@ from auv_sync_ros.ros import params as P
 ROOT = Path(__file__).resolve().parents[1]
 
 BAD = [
-    ("plant", ["-p", "dt:=5.0"], "dt: must be in [0.0001, 0.1], got 5.0"),
+    ("plant", ["-p", "dt:=5.0"], "dt: must be in (0, 0.1], got 5.0"),
+    ("plant", ["-p", "dt:=0.0"], "dt: must be in (0, 0.1], got 0.0"),
     ("plant", ["-p", "role:=boss"], "role: must be one of master, slave"),
-    ("plant", ["-p", "vehicle.inertia:=[1.0,2.0]"], "vehicle.inertia: must have 5 values, got 2"),
+    ("plant", ["-p", "vehicle.inertia:=[1.0,2.0]"], "vehicle.inertia: must have 5 elements, got 2"),
     ("plant", ["-p", "initial_eta:=[0.0,0.0,0.0,1.55,0.0]"], "initial_eta"),
-    ("plant", ["-p", "vehicle.buoyancy:=1.0"], "vehicle.buoyancy"),
+    ("plant", ["-p", "vehicle.buoyancy:=1.0"], "vehicle.buoyancy: must equal vehicle.weight"),
+    ("plant", ["-p", "vehicle.mass:=-185.0"], "vehicle.mass: must be > 0, got -185.0"),
     (
         "controller",
         ["-p", "osm_adp.rho_inf:=[5.0,5.0,5.0,5.0,5.0]"],
@@ -27,8 +29,13 @@ BAD = [
     ),
     ("controller", ["-p", "osm_adp.K:=[1,1,1,1,1]"], "osm_adp.K: must be a list of doubles"),
     ("controller", ["-p", "osm_adp.k1:=-1.0"], "osm_adp.k1: must be in [0, 1e+06], got -1.0"),
+    ("controller", ["-p", "osm_adp.k1:=fast"], "osm_adp.k1: must be a number, got 'fast'"),
+    ("controller", ["-p", "osm_adp.gamma:=[10.0,10.0,0.0,5.0,5.0]"],
+     "osm_adp.gamma[2]: must be > 0, got 0.0"),
     ("controller", ["-p", "controller:=pid"], "controller: must be one of osm_adp, adp"),
     ("monitor", ["-p", "envelope_warn:=2.0"], "envelope_warn: must be in [0, 1]"),
+    ("monitor", ["-p", "osm_adp.rho_inf:=[5.0,5.0,5.0,5.0,5.0]"],
+     "osm_adp.rho_inf[0]: must be < osm_adp.rho0[0]"),
     ("clock", ["-p", "mode:=fast"], "mode: must be one of lockstep, realtime"),
     ("clock", ["-p", "rtf:=0.0"], "rtf: must be in [0.01, 1000]"),
 ]
@@ -69,24 +76,49 @@ def test_params_files_hold_the_paper_values() -> None:
     assert ctrl["master"]["inertia"][0] == 31.43  # Table 2
 
 
-def test_every_parameter_has_a_descriptor_with_units_and_range() -> None:
+def test_every_parameter_has_a_descriptor_with_units_and_its_constraint() -> None:
     sc = Scenario()
-    for specs in (
-        P.plant_specs(sc, "master"),
-        P.plant_specs(sc, "slave"),
-        P.controller_specs(sc),
-        P.monitor_specs(sc),
-        P.clock_specs(sc),
-    ):
-        for s in specs:
-            d = s.descriptor()
-            assert d.description, s.name
-            if isinstance(s.default, float) and not isinstance(s.default, bool):
-                assert d.floating_point_range, f"{s.name} has no FloatingPointRange"
-                assert "(" in s.description, f"{s.name}: no unit in {s.description!r}"
-            if isinstance(s.default, int) and not isinstance(s.default, bool):
-                assert d.integer_range, s.name
+    for node in P.NODES:
+        for role in ("master", "slave"):
+            for s in P.node_specs(sc, node, role):
+                d = s.descriptor()
+                assert d.description and d.read_only == s.read_only, s.name
+                assert d.additional_constraints == s.param.constraint(), s.name
+                if s.param.kind in ("float", "int", "vector"):
+                    assert d.description.endswith(f"({s.param.unit})") and s.param.unit, s.name
+                bounded = s.param.lo is not None or s.param.hi is not None
+                ranges = list(d.floating_point_range) + list(d.integer_range)
+                # A ROS range only where rclpy's own check can never be the one that answers at runtime.
+                assert bool(ranges) == (bounded and s.read_only and s.param.kind in ("float", "int")), s.name
     plant = {s.name: s for s in P.plant_specs(sc, "slave")}
     assert all(plant[n].read_only for n in ("vehicle.mass", "vehicle.inertia", "dt", "initial_eta"))
     ctrl = {s.name: s for s in P.controller_specs(sc)}
     assert not ctrl["osm_adp.rho_inf"].read_only and not ctrl["osm_adp.k1"].read_only
+    assert ctrl["slave.mass"].read_only and ctrl["osm_adp.W0"].read_only
+    assert all(s.read_only for s in P.monitor_specs(sc))  # the monitor applies nothing at runtime
+
+
+def test_one_declaration_gives_every_boundary_the_same_message(tmp_path: Path) -> None:
+    """The scenario's ``osm_adp.k1`` and the controller's: one Param, one message for one mistake."""
+    from auv_sync_ros.config import load_scenario
+    from auv_sync_ros.errors import ConfigError
+
+    ctrl = {s.name: s for s in P.controller_specs(Scenario())}
+    messages = []
+    for attempt in (
+        lambda: load_scenario(None, ["osm_adp.k1=-1.0"]),
+        lambda: ctrl["osm_adp.k1"].check(-1.0),
+        lambda: P.controller_config({**P.scenario_values(Scenario(), "controller"), "osm_adp.k1": -1.0}),
+    ):
+        with pytest.raises(ConfigError) as info:
+            attempt()
+        messages.append(str(info.value))
+    assert messages == ["osm_adp.k1: must be in [0, 1e+06], got -1.0"] * 3
+
+
+def test_generated_files_are_current() -> None:
+    """``python -m auv_sync_ros.ros.params --check`` (config/*.yaml and docs/parameters.md)."""
+    assert P.main(["--root", str(ROOT), "--check"]) == 0, "run: python -m auv_sync_ros.ros.params"
+    doc = (ROOT / "docs" / "parameters.md").read_text()
+    for path in ("osm_adp.k1", "master.eta0", "vehicle.mass", "lockstep_publish_every"):
+        assert f"`{path}`" in doc, path

@@ -65,7 +65,7 @@ class ControllerConfig:
     master: VehicleParams = PAPER_MASTER
     slave: VehicleParams = PAPER_SLAVE
     master_input: Vec5 = param(
-        (1.0,) * 5, "fixed body input of AUV-M, tau_v,M (the model-based controller assumes it)",
+        (1.0,) * 5, "fixed body input of AUV-M, tau_v,M (the controllers' model assumes it too)",
         unit=_WRENCH, key="master.input", read_only=True,
     )  # fmt: skip
     dt: float = param(

@@ -100,6 +100,8 @@ class Param:
         """Everything a value must satisfy beyond its type, as text (docs, descriptors)."""
         if self.choices:
             return "one of " + ", ".join(self.choices)
+        if self.kind == "bool":
+            return "true or false"
         rng = self.range_text()
         if self.kind == "vector":
             return f"{self.length} elements" + (f", each {rng}" if rng else "")

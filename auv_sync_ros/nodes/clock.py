@@ -40,6 +40,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from auv_sync_ros.core import Scenario
+from auv_sync_ros.errors import ParameterError
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
@@ -57,7 +58,8 @@ class ClockNode:
             NODE_NAME, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, False)]
         )
         self.stats = Stats(NODE_NAME)
-        v = P.declare(self.node, P.clock_specs(Scenario()))
+        self.specs = {s.name: s for s in P.clock_specs(Scenario())}
+        v = P.declare(self.node, self.specs.values())
         self.mode: str = v["mode"]
         self.dt_ns = seconds_to_ns(v["dt"])
         self.rtf: float = v["rtf"]
@@ -95,9 +97,10 @@ class ClockNode:
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
             if p.name == "paused":
-                if not isinstance(p.value, bool):
-                    return SetParametersResult(successful=False, reason="paused: must be true or false")
-                self._set_paused(p.value)
+                try:
+                    self._set_paused(self.specs["paused"].check(p.value))
+                except ParameterError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _set_paused(self, paused: bool) -> None:

@@ -35,6 +35,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, make_controller
+from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.errors import AuvSyncError
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
@@ -69,14 +70,14 @@ class ControllerNode:
         self.stats = Stats(NODE_NAME)
         self.specs = {s.name: s for s in P.controller_specs(Scenario())}
         self.values = P.declare(self.node, self.specs.values())
-        self.scenario = P.controller_scenario(self.values)
+        self.config = P.controller_config(self.values)
         self.name: str = self.values["controller"]
-        self.ctrl = make_controller(self.name, self.scenario)
+        self.ctrl = make_controller(self.name, self.config)
         self.state = self.ctrl.initial_state()
         self.dt: float = self.values["dt"]
         self.dt_ns = seconds_to_ns(self.dt)
         self.timeout_ns = seconds_to_ns(self.values["state_timeout"])
-        self.pending_gains: Scenario | None = None
+        self.pending_gains: ControllerConfig | None = None
         self.node.add_on_set_parameters_callback(self._on_set)
 
         self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
@@ -129,7 +130,7 @@ class ControllerNode:
             except AuvSyncError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         try:
-            sc = P.controller_scenario(candidate)
+            sc = P.controller_config(candidate)
         except AuvSyncError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.values = candidate
@@ -166,8 +167,8 @@ class ControllerNode:
 
     def _step(self, ns: int, xm: tuple[float, ...], xs: tuple[float, ...]) -> None:
         if self.pending_gains is not None:
-            self.scenario, self.pending_gains = self.pending_gains, None
-            self.ctrl = make_controller(self.name, self.scenario)
+            self.config, self.pending_gains = self.pending_gains, None
+            self.ctrl = make_controller(self.name, self.config)
         k, rem = divmod(ns, self.dt_ns)
         # t_k = k dt exactly as simulate() computes it, so rho(t) is bit-identical.
         t = k * self.dt if rem == 0 else ns / NS_PER_S

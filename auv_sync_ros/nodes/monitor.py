@@ -50,7 +50,6 @@ from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, body_to_earth
 from auv_sync_ros.core.performance import rho
-from auv_sync_ros.errors import ParameterError
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import topics as T
@@ -104,13 +103,8 @@ class MonitorNode:
         default_sim_time(self.node)
         self.stats = Stats(NODE_NAME)
         v = P.declare(self.node, P.monitor_specs(Scenario()))
-        self.K = tuple(v["osm_adp.K"])
-        self.rho0 = tuple(v["osm_adp.rho0"])
-        self.rho_inf = tuple(v["osm_adp.rho_inf"])
-        for i, (r0, ri) in enumerate(zip(self.rho0, self.rho_inf, strict=True)):
-            if ri >= r0:
-                raise ParameterError(f"osm_adp.rho_inf[{i}]", f"must be < osm_adp.rho0[{i}] ({r0}), got {ri}")
-        self.mu = tuple(v["osm_adp.mu"])
+        gains = P.osm_adp(v)  # the rules between gains (rho_inf < rho0) are OsmAdpParams'
+        self.K, self.rho0, self.rho_inf, self.mu = gains.K, gains.rho0, gains.rho_inf, gains.mu
         self.limit = tuple(v["wrench_limit"])
         self.warn = float(v["envelope_warn"])
         self.timeout_ns = round(v["state_timeout"] * NS_PER_S)

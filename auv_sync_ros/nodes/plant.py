@@ -56,13 +56,6 @@ from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
 NODE_NAME = "plant"
-ROLE_SPEC = P.Spec(
-    "role",
-    "master",
-    "which vehicle: master (AUV-M, fixed input) or slave (AUV-S, commanded)",
-    choices=("master", "slave"),
-    read_only=True,
-)
 DIAG_PERIOD_NS = 1_000_000_000
 
 
@@ -72,10 +65,10 @@ class PlantNode:
     def __init__(self) -> None:
         self.node = Node(NODE_NAME)
         default_sim_time(self.node)
-        role = P.declare(self.node, [ROLE_SPEC])["role"]
+        role = P.declare(self.node, [P.PLANT_ROLE])["role"]
         v = P.declare(self.node, P.plant_specs(Scenario(), role))
         self.role = role
-        self.params = P.vehicle_from(v, "vehicle.", role)
+        self.params = P.vehicle(v, "vehicle.")
         self.x: tuple[float, ...] = tuple(v["initial_eta"]) + tuple(v["initial_nu"])
         try:
             check_state(self.x, "initial_eta/initial_nu")

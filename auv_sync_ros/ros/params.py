@@ -1,243 +1,46 @@
-"""ROS parameters of the nodes: declared from one table of specs, defaults = ``core.Scenario()``.
+"""ROS parameters of the nodes: selections of the one schema (``core/schema.py``).
 
-Every parameter gets a :class:`ParameterDescriptor` (description with units, a
-``FloatingPointRange``/``IntegerRange`` for scalars, ``read_only`` for plant constants). The same
-table turns a :class:`~auv_sync_ros.core.Scenario` into a ROS 2 parameters file (the launcher writes
-one per node) and turns the declared values back into a Scenario, so the core's validation (for
-example ``rho_inf < rho0``) applies to ROS parameters too.
+A node's parameters are a *selection*: each ROS parameter names either a parameter of the
+``Scenario`` schema (the controller's ``osm_adp.k1`` is the scenario's ``osm_adp.k1``; the slave
+plant's ``vehicle.mass`` is ``slave.mass``) or a node-only setting, declared here on the
+``*Settings`` value objects with the same :func:`~auv_sync_ros.core.schema.param`. Nothing about a
+parameter is written here twice: its type, unit, range, description and read-only flag come
+from its declaration, and so do the ``ParameterDescriptor`` (:meth:`NodeParam.descriptor`), the
+shipped parameter files (:func:`params_file_text`) and ``docs/parameters.md``
+(:func:`parameters_markdown`). Regenerate them with ``python -m auv_sync_ros.ros.params`` from the
+repository root; ``test_nodes_params`` checks they are current.
 
-Vector parameters are double arrays; ROS ranges only apply to scalars, so their elements are checked
-here. Every failure is a :class:`~auv_sync_ros.errors.ParameterError` naming the parameter and
-what it must satisfy: the nodes print it as one line and exit 2.
+Validation: a value is checked once at the ROS boundary by the schema's
+:meth:`~auv_sync_ros.core.schema.Param.check`, at startup (:func:`declare`) and at runtime (a
+node's ``on_set_parameters`` callback), giving the same one-line message as the scenario file and
+``--set``; rules across fields are the value objects' own (:func:`controller_config` builds a
+:class:`~auv_sync_ros.core.scenario.ControllerConfig`, whose constructors check ``rho_inf <
+rho0``). Every failure is a :class:`~auv_sync_ros.errors.ParameterError`: the nodes print it as one
+line and exit 2.
+
+Descriptors carry the constraint as text (``additional_constraints``) and, for read-only
+parameters, a ``FloatingPointRange``/``IntegerRange`` too. A tunable parameter has no ROS range on
+purpose: rclpy applies a range before the node's callback and answers with its own wording, so
+the refusal of ``osm_adp.k1 = -1`` would not be the schema's message.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, replace
+import argparse
+import sys
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from auv_sync_ros.core import AdpParams, OsmAdpParams, Scenario, VehicleParams
+from auv_sync_ros.core import CONTROLLERS, OsmAdpParams, Scenario, VehicleParams
+from auv_sync_ros.core.scenario import ControllerConfig
+from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
 from auv_sync_ros.errors import ConfigError, ParameterError
-
-
-@dataclass(frozen=True)
-class Spec:
-    """One ROS parameter.
-
-    Attributes
-    ----------
-    name : str
-        Parameter name (dots for nesting, e.g. ``osm_adp.rho_inf``).
-    default : bool, int, float, str or list of float
-        Default value; its type is the parameter's type.
-    description : str
-        What it is, with units.
-    lo, hi : float, optional
-        Inclusive range of a scalar, or of every element of an array.
-    positive : bool
-        Strictly positive (an open lower bound at 0, which a ROS range cannot express).
-    length : int, optional
-        Required length of an array.
-    choices : tuple of str, optional
-        Allowed values of a string.
-    read_only : bool
-        Refused by ``set_parameters`` at runtime (plant constants, structure).
-    """
-
-    name: str
-    default: Any
-    description: str
-    lo: float | None = None
-    hi: float | None = None
-    positive: bool = False
-    length: int | None = None
-    choices: tuple[str, ...] | None = None
-    read_only: bool = False
-
-    def constraint(self) -> str:
-        """Human-readable constraint, used in error messages and the docs."""
-        parts = []
-        if self.length is not None:
-            parts.append(f"{self.length} values")
-        if self.choices is not None:
-            parts.append("one of " + ", ".join(self.choices))
-        if self.lo is not None or self.hi is not None:
-            lo = "(0" if self.positive and (self.lo is None or self.lo <= 0) else f"[{self.lo:g}"
-            hi = f"{self.hi:g}]" if self.hi is not None else "inf)"
-            parts.append(("each " if self.length else "") + f"in {lo}, {hi}")
-        elif self.positive:
-            parts.append(("each " if self.length else "") + "> 0")
-        return "; ".join(parts) if parts else "any"
-
-    def descriptor(self) -> ParameterDescriptor:
-        """The ParameterDescriptor declared for this parameter."""
-        d = ParameterDescriptor(
-            description=self.description,
-            additional_constraints=self.constraint(),
-            read_only=self.read_only,
-        )
-        if self.length is None and not isinstance(self.default, bool):
-            if isinstance(self.default, int) and (self.lo is not None or self.hi is not None):
-                d.integer_range = [
-                    IntegerRange(
-                        from_value=int(self.lo if self.lo is not None else -(2**62)),
-                        to_value=int(self.hi if self.hi is not None else 2**62),
-                        step=1,
-                    )
-                ]
-            elif isinstance(self.default, float) and (self.lo is not None or self.hi is not None):
-                d.floating_point_range = [
-                    FloatingPointRange(
-                        from_value=float(self.lo if self.lo is not None else -1e300),
-                        to_value=float(self.hi if self.hi is not None else 1e300),
-                        step=0.0,
-                    )
-                ]
-        return d
-
-    def check(self, value: Any) -> Any:
-        """Return ``value`` normalised (floats, lists) or raise :class:`ParameterError`."""
-        if isinstance(self.default, str):
-            if not isinstance(value, str):
-                raise ParameterError(self.name, f"must be a string ({self.constraint()})")
-            if self.choices is not None and value not in self.choices:
-                raise ParameterError(self.name, f"must be one of {', '.join(self.choices)}, got {value!r}")
-            return value
-        if isinstance(self.default, bool):
-            if not isinstance(value, bool):
-                raise ParameterError(self.name, "must be true or false")
-            return value
-        if isinstance(self.default, list):
-            try:
-                items = [float(v) for v in value]
-            except (TypeError, ValueError):
-                raise ParameterError(self.name, f"must be a list of numbers ({self.constraint()})") from None
-            if self.length is not None and len(items) != self.length:
-                raise ParameterError(self.name, f"must have {self.length} values, got {len(items)}")
-            for i, v in enumerate(items):
-                self._check_scalar(f"{self.name}[{i}]", v)
-            return items
-        if isinstance(self.default, int):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ParameterError(self.name, f"must be an integer ({self.constraint()})")
-            self._check_scalar(self.name, float(value))
-            return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(self.name, f"must be a number ({self.constraint()})")
-        self._check_scalar(self.name, float(value))
-        return float(value)
-
-    def _check_scalar(self, name: str, v: float) -> None:
-        if not math.isfinite(v):
-            raise ParameterError(name, f"must be finite ({self.constraint()}), got {v}")
-        bad = (
-            (self.lo is not None and v < self.lo)
-            or (self.hi is not None and v > self.hi)
-            or (self.positive and v <= 0.0)
-        )
-        if bad:
-            raise ParameterError(name, f"must be {self.constraint().split('; ')[-1]}, got {v:g}")
-
-
-# ---------------------------------------------------------------------------------------------
-# The tables.
-
-_VEHICLE = (
-    ("mass", "rigid-body mass m (kg)", 1),
-    ("inertia", "diagonal of M with added mass: m11, m22, m33 (kg), m44, m55 (kg m^2)", 5),
-    ("linear_damping", "X_u, Y_v, Z_w (kg/s), M_q, N_r (kg m^2/s)", 5),
-    ("quadratic_damping", "X_u|u|, Y_v|v|, Z_w|w| (kg/m), M_q|q|, N_r|r| (kg m^2)", 5),
-    ("weight", "weight W = m g (N)", 1),
-    ("buoyancy", "buoyancy B (N); must equal weight", 1),
-    ("bg", "metacentric height BG (m)", 1),
-)
-
-
-def vehicle_specs(prefix: str, v: VehicleParams, *, read_only: bool = True) -> list[Spec]:
-    """Parameters of one vehicle model (Tables 1-2), under ``prefix`` (e.g. ``vehicle.``)."""
-    out = []
-    for field, desc, n in _VEHICLE:
-        value = getattr(v, field)
-        if n == 1:
-            positive = field == "mass"
-            out.append(
-                Spec(
-                    f"{prefix}{field}",
-                    float(value),
-                    desc,
-                    lo=0.0,
-                    hi=1e7,
-                    positive=positive,
-                    read_only=read_only,
-                )
-            )
-        else:
-            positive = field != "quadratic_damping"
-            out.append(
-                Spec(
-                    f"{prefix}{field}",
-                    [float(x) for x in value],
-                    desc,
-                    lo=0.0,
-                    hi=1e7,
-                    positive=positive,
-                    length=5,
-                    read_only=read_only,
-                )
-            )
-    return out
-
-
-def vehicle_from(values: dict[str, Any], prefix: str, name: str) -> VehicleParams:
-    """Build VehicleParams from declared values (core validation errors name the ROS parameter)."""
-    kw: dict[str, Any] = {
-        field: (tuple(values[prefix + field]) if n == 5 else values[prefix + field])
-        for field, _, n in _VEHICLE
-    }
-    try:
-        return VehicleParams(name=name, **kw)
-    except ConfigError as exc:
-        raise ParameterError(_ros_key(exc.key, {f"{name}.": prefix}), exc.constraint) from None
-
-
-def _ros_key(core_key: str, mapping: dict[str, str]) -> str:
-    for core_prefix, ros_prefix in mapping.items():
-        if core_key.startswith(core_prefix):
-            return ros_prefix + core_key[len(core_prefix) :]
-    return core_key
-
-
-def _f5(v: Sequence[float]) -> list[float]:
-    return [float(x) for x in v]
-
-
-def timing_specs(sc: Scenario) -> list[Spec]:
-    """``dt`` and ``plant_substeps`` (read-only: the graph's sampling)."""
-    return [
-        Spec(
-            "dt",
-            float(sc.dt),
-            "controller sample period and zero-order-hold interval (s)",
-            lo=1e-4,
-            hi=0.1,
-            read_only=True,
-        ),
-        Spec(
-            "plant_substeps",
-            int(sc.plant_substeps),
-            "RK4 steps of each plant per sample (1)",
-            lo=1,
-            hi=1000,
-            read_only=True,
-        ),
-    ]
-
 
 LOCKSTEP_WINDOW = 40
 """How many samples a lockstep plant may run ahead of ``/clock``.
@@ -267,357 +70,325 @@ ahead (2026-12-15, 200-s missions, three each): every 10th sample (window 20) 18
 is 10 Hz by default.
 """
 
+_MODES = ("lockstep", "realtime")
 
-def plant_specs(sc: Scenario, role: str) -> list[Spec]:
+
+# ---------------------------------------------------------------------------------------------
+# Node-only settings (no counterpart in the scenario): declared once, like the scenario's.
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Parameters of the plant node that are not the scenario's."""
+
+    role: str = param(
+        "master", "which vehicle: master (AUV-M, fixed input) or slave (AUV-S, commanded)",
+        choices=("master", "slave"), read_only=True,
+    )  # fmt: skip
+    time_mode: str = param(
+        "realtime", "lockstep: step from t_k to t_k+1 on the command stamped t_k and publish at once; "
+        "realtime: publish t_k when the clock reaches it, holding the last command",
+        choices=_MODES, read_only=True,
+    )  # fmt: skip
+    duration: float = param(
+        0.0, "lockstep: time of the last state published; 0 runs until stopped", unit="s",
+        lo=0.0, hi=1e7, read_only=True,
+    )  # fmt: skip
+    lockstep_window: int = param(
+        LOCKSTEP_WINDOW, "lockstep: samples a published state may be ahead of /clock", unit="1",
+        lo=1, hi=LOCKSTEP_WINDOW_MAX, read_only=True,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Parameters of the controller node that are not the scenario's."""
+
+    controller: str = param(
+        "osm_adp", "controller: osm_adp (OSM-ADP, Section 3.2) or adp (baseline, 3.1)",
+        choices=CONTROLLERS, read_only=True,
+    )  # fmt: skip
+    state_timeout: float = param(
+        0.05, "a state older than this (ROS time) stops the controller: zero wrench, adaptation "
+        "frozen, ERROR on /diagnostics", unit="s", lo=1e-3, hi=10.0,
+    )  # fmt: skip
+    watchdog_rate: float = param(
+        100.0, "rate of the staleness check on ROS time", unit="Hz", lo=1.0, hi=1000.0, read_only=True
+    )
+
+
+@dataclass(frozen=True)
+class MonitorSettings:
+    """Parameters of the monitor node that are not the scenario's (it applies none at runtime)."""
+
+    envelope_warn: float = param(
+        0.8, "WARN when max |s_i|/rho_i reaches this", unit="1", lo=0.0, hi=1.0, read_only=True
+    )
+    state_timeout: float = param(
+        0.05, "an input older than this (ROS time) is stale: ERROR", unit="s", lo=1e-3, hi=10.0,
+        read_only=True,
+    )  # fmt: skip
+    diagnostics_period: float = param(
+        1.0, "period of /diagnostics on ROS time", unit="s", lo=0.01, hi=60.0, read_only=True
+    )
+
+
+@dataclass(frozen=True)
+class ClockSettings:
+    """Parameters of the clock node that are not the scenario's."""
+
+    mode: str = param(
+        "realtime", "lockstep: t follows the loop (t_k once the monitor's /sync/progress reached t_k); "
+        "realtime: t follows wall time x rtf", choices=_MODES, read_only=True,
+    )  # fmt: skip
+    rtf: float = param(1.0, "real-time factor of realtime mode", unit="1", lo=0.01, hi=1000.0, read_only=True)
+    duration: float = param(
+        0.0, "last time published; 0 runs until stopped", unit="s", lo=0.0, hi=1e7, read_only=True
+    )
+    paused: bool = param(
+        False,
+        "hold the time; the launcher starts the clock paused and unpauses it once the graph is connected",
+    )
+    stall_timeout: float = param(
+        0.0, "lockstep: exit 1 if no step completes for this long (wall time); 0 = wait forever", unit="s",
+        lo=0.0, hi=3600.0, read_only=True,
+    )  # fmt: skip
+    exit_at_end: bool = param(True, "exit 0 after publishing the last time", read_only=True)
+    lockstep_publish_every: int = param(
+        LOCKSTEP_PUBLISH_EVERY,
+        "lockstep: publish every n-th sample's time, and the last (1 = every sample); "
+        "must be below the plants' lockstep_window",
+        unit="1", lo=1, hi=1000, read_only=True,
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------
+# One ROS parameter of one node.
+
+
+@dataclass(frozen=True)
+class NodeParam:
+    """One ROS parameter of a node: its ROS name, its schema declaration and its default.
+
+    Attributes
+    ----------
+    name : str
+        ROS name (dots for nesting, e.g. ``osm_adp.rho_inf``).
+    param : Param
+        The declaration (from the scenario schema or a ``*Settings`` class).
+    default : bool, int, float, str or list of float
+        Default value in the ROS type (vectors as lists).
+    source : str
+        The scenario key it selects (``slave.mass``), empty for a node-only setting.
+    read_only : bool
+        Refused by ``set_parameters`` at runtime.
+    """
+
+    name: str
+    param: Param
+    default: Any
+    source: str = ""
+    read_only: bool = True
+
+    def check(self, value: Any) -> Any:
+        """``value`` checked by the schema (ROS form: lists for vectors), else ParameterError."""
+        try:
+            v = self.param.check(self.name, value)
+        except ConfigError as exc:
+            raise ParameterError(exc.key, exc.constraint) from None
+        return list(v) if isinstance(v, tuple) else v
+
+    def descriptor(self) -> ParameterDescriptor:
+        """The ParameterDescriptor declared for this parameter."""
+        p = self.param
+        d = ParameterDescriptor(
+            description=f"{p.description} ({p.unit})" if p.unit else p.description,
+            additional_constraints=p.constraint(),
+            read_only=self.read_only,
+        )
+        if self.read_only and p.kind == "int" and (p.lo is not None or p.hi is not None):
+            lo = int(p.lo) if p.lo is not None else -(2**62)
+            hi = int(p.hi) if p.hi is not None else 2**62
+            d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+        elif self.read_only and p.kind == "float" and (p.lo is not None or p.hi is not None):
+            lo_f = float(p.lo) if p.lo is not None else -1e300
+            hi_f = float(p.hi) if p.hi is not None else 1e300
+            d.floating_point_range = [FloatingPointRange(from_value=lo_f, to_value=hi_f, step=0.0)]
+        return d
+
+
+_SCENARIO: dict[str, Leaf] = {leaf.path: leaf for leaf in leaves(Scenario)}
+
+
+def _ros(value: Any) -> Any:
+    return [float(x) for x in value] if isinstance(value, tuple) else value
+
+
+def _select(sc: Scenario, name: str, path: str, *, tunable: bool = False) -> NodeParam:
+    """ROS parameter ``name`` = the scenario's ``path``; tunable only if the node applies it at
+    runtime and the schema allows it."""
+    leaf = _SCENARIO[path]
+    return NodeParam(name, leaf.param, _ros(leaf.get(sc)), path, not tunable or leaf.param.read_only)
+
+
+def _settings(cls: type[Any], **defaults: Any) -> list[NodeParam]:
+    """The node-only parameters of ``cls``, with optional per-run defaults."""
+    return [
+        NodeParam(
+            leaf.path, leaf.param, _ros(defaults.get(leaf.path, leaf.default)), "", leaf.param.read_only
+        )
+        for leaf in leaves(cls)
+    ]
+
+
+def _vehicle(sc: Scenario, ros_prefix: str, vehicle: str) -> list[NodeParam]:
+    return [
+        _select(sc, f"{ros_prefix}{p[len(vehicle) + 1 :]}", p)
+        for p, leaf in _SCENARIO.items()
+        if leaf.attrs[0] == vehicle
+    ]
+
+
+def _group(
+    sc: Scenario, group: str, fields: Iterable[str] | None = None, *, tunable: bool
+) -> list[NodeParam]:
+    return [
+        _select(sc, p, p, tunable=tunable)
+        for p in _SCENARIO
+        if p.startswith(f"{group}.") and (fields is None or p.split(".", 1)[1] in fields)
+    ]
+
+
+# ---------------------------------------------------------------------------------------------
+# The selections.
+
+
+def plant_specs(sc: Scenario, role: str) -> list[NodeParam]:
     """Parameters of the plant node for ``role`` (``master`` or ``slave``); defaults from ``sc``."""
-    master = role == "master"
-    v = sc.master if master else sc.slave
-    eta0 = sc.eta0_master if master else sc.eta0_slave
-    nu0 = sc.nu0_master if master else sc.nu0_slave
     return [
-        *timing_specs(sc),
-        *vehicle_specs("vehicle.", v),
-        Spec(
-            "initial_eta",
-            _f5(eta0),
-            "initial pose x, y, z (m, NED), theta, psi (rad)",
-            lo=-1e6,
-            hi=1e6,
-            length=5,
-            read_only=True,
-        ),
-        Spec(
-            "initial_nu",
-            _f5(nu0),
-            "initial body velocity u, v, w (m/s), q, r (rad/s)",
-            lo=-100.0,
-            hi=100.0,
-            length=5,
-            read_only=True,
-        ),
-        Spec(
-            "body_input",
-            _f5(sc.master_input),
-            "fixed body input X, Y, Z (N), M, N (N m) of the master (role master only)",
-            lo=-1e6,
-            hi=1e6,
-            length=5,
-            read_only=True,
-        ),
-        Spec(
-            "wrench_limit",
-            _f5(sc.wrench_limit),
-            "largest |command| accepted per axis X, Y, Z (N), M, N "
-            "(N m); a larger or non-finite command is refused and the last valid one held (role slave)",
-            lo=0.0,
-            hi=1e7,
-            positive=True,
-            length=5,
-            read_only=True,
-        ),
-        Spec(
-            "time_mode",
-            "realtime",
-            "lockstep: step from t_k to t_k+1 on the command stamped t_k and publish at once; "
-            "realtime: publish t_k when the clock reaches it, holding the last command",
-            choices=("lockstep", "realtime"),
-            read_only=True,
-        ),
-        Spec(
-            "duration",
-            float(sc.duration),
-            "lockstep: time of the last state published (s); 0 runs until stopped",
-            lo=0.0,
-            hi=1e7,
-            read_only=True,
-        ),
-        Spec(
-            "lockstep_window",
-            LOCKSTEP_WINDOW,
-            "lockstep: samples a published state may be ahead of /clock (1)",
-            lo=1,
-            hi=LOCKSTEP_WINDOW_MAX,
-            read_only=True,
-        ),
+        *_settings(PlantSettings, role=role, duration=sc.duration),
+        _select(sc, "dt", "dt"),
+        _select(sc, "plant_substeps", "plant_substeps"),
+        *_vehicle(sc, "vehicle.", role),
+        _select(sc, "initial_eta", f"{role}.eta0"),
+        _select(sc, "initial_nu", f"{role}.nu0"),
+        _select(sc, "body_input", "master.input"),  # used by the master only
+        _select(sc, "wrench_limit", "wrench_limit"),  # the slave refuses larger commands
     ]
 
 
-def controller_specs(sc: Scenario) -> list[Spec]:
+def controller_specs(sc: Scenario) -> list[NodeParam]:
     """Parameters of the controller node; defaults from ``sc``. Gains are tunable at runtime."""
-    o, a = sc.osm_adp, sc.adp
-    gain: dict[str, Any] = dict(lo=0.0, hi=1e6, positive=True, length=5)
     return [
-        Spec(
-            "controller",
-            "osm_adp",
-            "controller: osm_adp (OSM-ADP, Section 3.2) or adp (baseline, 3.1)",
-            choices=("osm_adp", "adp"),
-            read_only=True,
-        ),
-        *timing_specs(sc)[:1],
-        *vehicle_specs("master.", sc.master),
-        *vehicle_specs("slave.", sc.slave),
-        Spec(
-            "master_input",
-            _f5(sc.master_input),
-            "body input of AUV-M the model-based controller assumes X, Y, Z (N), M, N (N m)",
-            lo=-1e6,
-            hi=1e6,
-            length=5,
-            read_only=True,
-        ),
-        Spec(
-            "wrench_limit",
-            _f5(sc.wrench_limit),
-            "clip of the published body wrench X, Y, Z (N), M, N (N m)",
-            lo=0.0,
-            hi=1e7,
-            positive=True,
-            length=5,
-            read_only=True,
-        ),
-        Spec("osm_adp.K", _f5(o.K), "sliding-surface gain, s = K E1 + E2 (1/s)", **gain),
-        Spec("osm_adp.Q1", _f5(o.Q1), "state weight of U = S'Q1 S + Phi(tau) (1)", **gain),
-        Spec("osm_adp.R1", _f5(o.R1), "input weight of Phi(tau) (1)", **gain),
-        Spec("osm_adp.gamma", _f5(o.gamma), "input bound |tau_i| < gamma_i (m/s^2; rad/s^2)", **gain),
-        Spec("osm_adp.rho0", _f5(o.rho0), "initial performance bound rho(0) (m/s; rad/s)", **gain),
-        Spec("osm_adp.rho_inf", _f5(o.rho_inf), "final performance bound, < rho0 (m/s; rad/s)", **gain),
-        Spec("osm_adp.mu", _f5(o.mu), "convergence rate of rho(t) (1/s)", **gain),
-        Spec("osm_adp.k1", float(o.k1), "learning rate of the weight law (1)", lo=0.0, hi=1e6),
-        Spec(
-            "osm_adp.W0", _f5(o.W0), "initial critic weights (1)", lo=-1e4, hi=1e4, length=5, read_only=True
-        ),
-        Spec(
-            "osm_adp.sdot",
-            o.sdot,
-            "dS/dt form: paper (drops -M s rho_dot/rho) or exact",
-            choices=("paper", "exact"),
-        ),
-        Spec(
-            "osm_adp.weight_limit",
-            float(o.weight_limit),
-            "weights beyond +-limit are refused (1)",
-            lo=1e-6,
-            hi=1e12,
-        ),
-        Spec(
-            "adp.Q",
-            [float(x) for x in a.Q],
-            "diagonal of Q in U = E'Q E + tau'R tau, E = [E1; E2] (1)",
-            lo=0.0,
-            hi=1e6,
-            positive=True,
-            length=10,
-        ),
-        Spec("adp.R", _f5(a.R), "diagonal of R (1)", **gain),
-        Spec("adp.gamma", _f5(a.gamma), "hard saturation |tau_i| <= gamma_i (m/s^2; rad/s^2)", **gain),
-        Spec("adp.k1", float(a.k1), "learning rate (1)", lo=0.0, hi=1e6),
-        Spec(
-            "adp.W0",
-            [float(x) for x in a.W0],
-            "initial critic weights (1)",
-            lo=-1e4,
-            hi=1e4,
-            length=10,
-            read_only=True,
-        ),
-        Spec(
-            "adp.weight_limit",
-            float(a.weight_limit),
-            "weights beyond +-limit are refused (1)",
-            lo=1e-6,
-            hi=1e12,
-        ),
-        Spec(
-            "state_timeout",
-            0.05,
-            "a state older than this (ROS time) stops the controller: zero wrench, "
-            "adaptation frozen, ERROR on /diagnostics (s)",
-            lo=1e-3,
-            hi=10.0,
-        ),
-        Spec(
-            "watchdog_rate",
-            100.0,
-            "rate of the staleness check on ROS time (Hz)",
-            lo=1.0,
-            hi=1000.0,
-            read_only=True,
-        ),
+        *_settings(ControllerSettings),
+        _select(sc, "dt", "dt"),
+        *_vehicle(sc, "master.", "master"),
+        *_vehicle(sc, "slave.", "slave"),
+        _select(sc, "master_input", "master.input"),
+        _select(sc, "wrench_limit", "wrench_limit"),
+        *_group(sc, "osm_adp", tunable=True),
+        *_group(sc, "adp", tunable=True),
     ]
 
 
-def monitor_specs(sc: Scenario) -> list[Spec]:
-    """Parameters of the monitor node (its own copy of the surface and bound, for an independent check)."""
-    o = sc.osm_adp
-    gain: dict[str, Any] = dict(lo=0.0, hi=1e6, positive=True, length=5)
+MONITOR_GAINS = ("K", "rho0", "rho_inf", "mu")
+"""The OSM-ADP gains the monitor keeps its own copy of (surface and bound, an independent check)."""
+
+
+def monitor_specs(sc: Scenario) -> list[NodeParam]:
+    """Parameters of the monitor node: its copy of the surface and bound, the saturation limit."""
     return [
-        Spec("osm_adp.K", _f5(o.K), "sliding-surface gain, s = K E1 + E2 (1/s)", **gain),
-        Spec("osm_adp.rho0", _f5(o.rho0), "initial performance bound (m/s; rad/s)", **gain),
-        Spec("osm_adp.rho_inf", _f5(o.rho_inf), "final performance bound, < rho0 (m/s; rad/s)", **gain),
-        Spec("osm_adp.mu", _f5(o.mu), "convergence rate of rho(t) (1/s)", **gain),
-        Spec(
-            "wrench_limit",
-            _f5(sc.wrench_limit),
-            "actuator limit used to flag saturation X, Y, Z (N), M, N (N m)",
-            lo=0.0,
-            hi=1e7,
-            positive=True,
-            length=5,
-        ),
-        Spec("envelope_warn", 0.8, "WARN when max |s_i|/rho_i reaches this (1)", lo=0.0, hi=1.0),
-        Spec(
-            "state_timeout", 0.05, "an input older than this (ROS time) is stale: ERROR (s)", lo=1e-3, hi=10.0
-        ),
-        Spec("diagnostics_period", 1.0, "period of /diagnostics on ROS time (s)", lo=0.01, hi=60.0),
+        *_group(sc, "osm_adp", MONITOR_GAINS, tunable=False),
+        _select(sc, "wrench_limit", "wrench_limit"),
+        *_settings(MonitorSettings),
     ]
 
 
-def clock_specs(sc: Scenario) -> list[Spec]:
+def clock_specs(sc: Scenario) -> list[NodeParam]:
     """Parameters of the clock node."""
-    return [
-        Spec(
-            "mode",
-            "realtime",
-            "lockstep: t follows the loop (t_k once the monitor's /sync/progress reached t_k); "
-            "realtime: t follows wall time x rtf",
-            choices=("lockstep", "realtime"),
-            read_only=True,
-        ),
-        Spec("dt", float(sc.dt), "step of the published time (s)", lo=1e-4, hi=0.1, read_only=True),
-        Spec("rtf", 1.0, "real-time factor of realtime mode (1)", lo=0.01, hi=1000.0, read_only=True),
-        Spec(
-            "duration",
-            float(sc.duration),
-            "last time published (s); 0 runs until stopped",
-            lo=0.0,
-            hi=1e7,
-            read_only=True,
-        ),
-        Spec(
-            "paused",
-            False,
-            "hold the time; the launcher starts the clock paused and unpauses it once the graph is connected",
-        ),
-        Spec(
-            "stall_timeout",
-            0.0,
-            "lockstep: exit 1 if no step completes for this long (wall s); 0 = wait forever",
-            lo=0.0,
-            hi=3600.0,
-            read_only=True,
-        ),
-        Spec("exit_at_end", True, "exit 0 after publishing the last time", read_only=True),
-        Spec(
-            "lockstep_publish_every",
-            LOCKSTEP_PUBLISH_EVERY,
-            "lockstep: publish every n-th sample's time, and the last (1 = every sample); "
-            "must be below the plants' lockstep_window",
-            lo=1,
-            hi=1000,
-            read_only=True,
-        ),
-    ]
+    return [*_settings(ClockSettings, duration=sc.duration), _select(sc, "dt", "dt")]
+
+
+NODES = ("plant", "controller", "monitor", "clock")
+
+
+def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]:
+    """Parameters of ``node`` (one of :data:`NODES`) for scenario ``sc``."""
+    if node == "plant":
+        return plant_specs(sc, role)
+    tables = {"controller": controller_specs, "monitor": monitor_specs, "clock": clock_specs}
+    if node not in tables:
+        raise ValueError(f"unknown node {node!r}")
+    return tables[node](sc)
+
+
+PLANT_ROLE = plant_specs(Scenario(), "master")[0]
+"""The plant's ``role``, declared before the rest (whose defaults depend on it)."""
+
+_CONTROLLER_SOURCES = {s.name: s.source for s in controller_specs(Scenario()) if s.source}
 
 
 # ---------------------------------------------------------------------------------------------
 # Declaring and reading.
 
 
-def declare(node: Node, specs: Iterable[Spec]) -> dict[str, Any]:
-    """Declare every spec on ``node`` and return the checked values (ParameterError on bad input)."""
+def declare(node: Node, specs: Iterable[NodeParam]) -> dict[str, Any]:
+    """Declare every parameter on ``node`` and return the checked values (ParameterError on bad input)."""
     values: dict[str, Any] = {}
     for spec in specs:
+        if node.has_parameter(spec.name):  # declared ahead (the plant's role)
+            values[spec.name] = spec.check(node.get_parameter(spec.name).value)
+            continue
+        given = getattr(node, "_parameter_overrides", {}).get(spec.name)
         try:
             p = node.declare_parameter(spec.name, spec.default, spec.descriptor())
-        except InvalidParameterTypeException:
-            kind = type(spec.default).__name__
-            if isinstance(spec.default, list):
-                kind = "list of doubles (write 1.0, not 1)"
-            elif isinstance(spec.default, float):
-                kind = "double (write 1.0, not 1)"
-            raise ParameterError(spec.name, f"must be a {kind}") from None
-        except InvalidParameterValueException:
-            given = getattr(node, "_parameter_overrides", {}).get(spec.name)
-            got = f", got {given.value}" if given is not None else ""
-            raise ParameterError(spec.name, f"must be {spec.constraint()}{got}") from None
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            if given is not None:
+                spec.check(given.value)  # the schema's message for the value given, if it has one
+            kind = {"vector": "list of doubles (write 1.0, not 1)", "float": "double (write 1.0, not 1)"}
+            raise ParameterError(
+                spec.name, f"must be a {kind.get(spec.param.kind, spec.param.kind)}"
+            ) from None
         values[spec.name] = spec.check(p.value)
     return values
 
 
-def osm_adp_from(values: dict[str, Any], base: OsmAdpParams) -> OsmAdpParams:
-    """OsmAdpParams from ``osm_adp.*`` values (missing keys keep ``base``)."""
-    kw: dict[str, Any] = {}
-    for f in ("K", "Q1", "R1", "gamma", "rho0", "rho_inf", "mu", "W0"):
-        if f"osm_adp.{f}" in values:
-            kw[f] = tuple(values[f"osm_adp.{f}"])
-    for f in ("k1", "weight_limit", "sdot"):
-        if f"osm_adp.{f}" in values:
-            kw[f] = values[f"osm_adp.{f}"]
+def vehicle(values: dict[str, Any], prefix: str) -> VehicleParams:
+    """VehicleParams from declared values ``<prefix><field>`` (messages name ``<prefix><field>``)."""
+    attrs = {leaf.attrs: values[prefix + leaf.path] for leaf in leaves(VehicleParams)}
+    attrs[("name",)] = prefix.rstrip(".")
+    return _build(VehicleParams, attrs, None)
+
+
+def osm_adp(values: dict[str, Any]) -> OsmAdpParams:
+    """OsmAdpParams from the ``osm_adp.*`` values given (the others keep the paper's)."""
+    attrs = {leaf.attrs: values[f"osm_adp.{leaf.path}"] for leaf in leaves(OsmAdpParams)
+             if f"osm_adp.{leaf.path}" in values}  # fmt: skip
+    return _build(OsmAdpParams, attrs, OsmAdpParams())
+
+
+def controller_config(values: dict[str, Any]) -> ControllerConfig:
+    """The ControllerConfig a controller node runs, from its declared values (its rules applied)."""
+    attrs = {
+        _SCENARIO[_CONTROLLER_SOURCES[k]].attrs: v for k, v in values.items() if k in _CONTROLLER_SOURCES
+    }
+    return _build(ControllerConfig, attrs, None)
+
+
+def _build(cls: type[Any], attrs: dict[tuple[str, ...], Any], base: Any) -> Any:
     try:
-        return replace(base, **kw)
+        return build(cls, attrs, base)
     except ConfigError as exc:
         raise ParameterError(exc.key, exc.constraint) from None
-
-
-def adp_from(values: dict[str, Any], base: AdpParams) -> AdpParams:
-    """AdpParams from ``adp.*`` values (missing keys keep ``base``)."""
-    kw: dict[str, Any] = {}
-    for f in ("Q", "R", "gamma", "W0"):
-        if f"adp.{f}" in values:
-            kw[f] = tuple(values[f"adp.{f}"])
-    for f in ("k1", "weight_limit"):
-        if f"adp.{f}" in values:
-            kw[f] = values[f"adp.{f}"]
-    try:
-        return replace(base, **kw)
-    except ConfigError as exc:
-        raise ParameterError(exc.key, exc.constraint) from None
-
-
-def controller_scenario(values: dict[str, Any]) -> Scenario:
-    """The Scenario a controller node runs: models, input, limit and gains from its parameters."""
-    base = Scenario()
-    master = vehicle_from(values, "master.", "master")
-    slave = vehicle_from(values, "slave.", "slave")
-    try:
-        sc = replace(
-            base,
-            master=master,
-            slave=slave,
-            master_input=tuple(values["master_input"]),
-            wrench_limit=tuple(values["wrench_limit"]),
-            dt=values["dt"],
-            duration=values["dt"],  # the controller never ends by itself; any whole multiple of dt
-        )
-    except ConfigError as exc:
-        raise ParameterError(exc.key, exc.constraint) from None
-    return replace(sc, osm_adp=osm_adp_from(values, base.osm_adp), adp=adp_from(values, base.adp))
 
 
 # ---------------------------------------------------------------------------------------------
-# Parameter files (the launcher's generated YAML and config/*.yaml).
+# Parameter files (the launcher's generated YAML and config/*.yaml) and docs/parameters.md.
 
 
 def scenario_values(sc: Scenario, node: str, *, role: str = "master") -> dict[str, Any]:
     """Parameter values of ``node`` (plant, controller, monitor or clock) for scenario ``sc``."""
-    if node == "plant":
-        specs = plant_specs(sc, role)
-        vals: dict[str, Any] = {"role": role}
-    elif node == "controller":
-        specs = controller_specs(sc)
-        vals = {}
-    elif node == "monitor":
-        specs = monitor_specs(sc)
-        vals = {}
-    elif node == "clock":
-        specs = clock_specs(sc)
-        vals = {}
-    else:
-        raise ValueError(f"unknown node {node!r}")
-    for s in specs:
-        vals[s.name] = s.default
-    return vals
+    return {s.name: s.default for s in node_specs(sc, node, role)}
 
 
 def nest(values: dict[str, Any]) -> dict[str, Any]:
@@ -658,7 +429,105 @@ def params_file_text(sc: Scenario, filename: str) -> str:
     header = (
         f"# ROS 2 parameters of the {node} node{f' (role {role})' if role else ''}: the paper's scenario.\n"
         f"# Usage: ros2 run auv_sync_ros {node} --ros-args --params-file config/{filename}\n"
-        "# Generated by auv_sync_ros.ros.params.params_file_text; test_nodes_params checks it is current.\n"
+        "# Generated by `python -m auv_sync_ros.ros.params` from the schema; test_nodes_params checks it.\n"
     )
     doc = params_document(values, use_sim_time=node != "clock")
     return header + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, tuple):
+        return str(list(value)) if len(set(value)) > 1 else f"{value[0]} (each)"
+    return str(value)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def _table(head: str, rows: Iterable[tuple[str, Param, str, str | None]]) -> list[str]:
+    """Markdown rows: name, type, unit, constraint, ``head``, description[, scenario key]."""
+    rows = list(rows)
+    keys = any(src is not None for *_, src in rows)
+    out = [
+        f"| name | type | unit | constraint | {head} | description |" + (" scenario key |" if keys else "")
+    ]
+    out.append("|---" * (7 if keys else 6) + "|")
+    for name, p, col, src in rows:
+        out.append(
+            f"| `{name}` | {p.type_text()} | {_cell(p.unit)} | {_cell(p.constraint())} | {_cell(col)} "
+            f"| {_cell(p.description)} |" + (f" {f'`{src}`' if src else ''} |" if keys else "")
+        )
+    return out
+
+
+def _file_order(paths: Iterable[str]) -> list[str]:
+    """Top-level keys first, then each group's keys together (the layout of a scenario file)."""
+    paths = list(paths)
+    groups = list(dict.fromkeys(p.split(".")[0] for p in paths if "." in p))
+    return sorted(paths, key=lambda p: groups.index(p.split(".")[0]) + 1 if "." in p else 0)
+
+
+def parameters_markdown(sc: Scenario | None = None) -> str:
+    """Text of ``docs/parameters.md``: the scenario file's keys and every node's parameters."""
+    sc = sc or Scenario()
+    lines = [
+        "# Parameters",
+        "",
+        "Generated from the schema (`auv_sync_ros/core/schema.py` and the value objects that declare",
+        "their parameters) by `python -m auv_sync_ros.ros.params`; `test_nodes_params` checks it is",
+        "current. To add a parameter, declare it on its value object's field with `param(...)`; this",
+        "page, the `--set` keys, the ROS descriptors and `config/*.yaml` follow.",
+        "",
+        "Vectors are in DOF order x, y, z, theta, psi (units per element). Constraints apply to every",
+        "element of a vector; rules across fields (rho_inf < rho0, buoyancy = weight, duration a",
+        "whole number of dt, |theta0| < 85 deg) are checked by the value objects.",
+        "",
+        "## Scenario file and `--set` keys",
+        "",
+        "`config/paper_scenario.yaml` holds the paper's values; `--set KEY=VALUE` or `KEY[i]=VALUE`.",
+        "",
+        *_table(
+            "default",
+            ((p, _SCENARIO[p].param, _text(_SCENARIO[p].get(sc)), None) for p in _file_order(_SCENARIO)),
+        ),
+    ]
+    for node in NODES:
+        specs = node_specs(sc, node, "slave")
+        note = " (role slave; role master selects `master.*`)" if node == "plant" else ""
+        lines += ["", f"## Node `{node}`{note}", ""]
+        lines += _table(
+            "read-only", ((s.name, s.param, "yes" if s.read_only else "no", s.source) for s in specs)
+        )
+    return "\n".join(lines) + "\n"
+
+
+def generated_files(root: Path) -> dict[Path, str]:
+    """Every file generated from the schema, by path under the repository ``root``."""
+    sc = Scenario()
+    out = {root / "config" / name: params_file_text(sc, name) for name in PARAMS_FILES}
+    out[root / "docs" / "parameters.md"] = parameters_markdown(sc)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m auv_sync_ros.ros.params [--check] [--root DIR]``: regenerate (or check) the files."""
+    ap = argparse.ArgumentParser(prog="python -m auv_sync_ros.ros.params", description=main.__doc__)
+    ap.add_argument("--root", type=Path, default=Path.cwd(), help="repository root (default: .)")
+    ap.add_argument("--check", action="store_true", help="exit 1 if a file is not current, write nothing")
+    args = ap.parse_args(argv)
+    stale = [p for p, text in generated_files(args.root).items()
+             if not p.exists() or p.read_text(encoding="utf-8") != text]  # fmt: skip
+    if args.check:
+        for p in stale:
+            print(f"not current: {p}", file=sys.stderr)
+        return 1 if stale else 0
+    for p, text in generated_files(args.root).items():
+        if p in stale:
+            p.write_text(text, encoding="utf-8")
+            print(f"wrote {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
