@@ -7,6 +7,8 @@
     time_mode: realtime
     duration: 200.0
     lockstep_window: 40
+    frame_id: world_ned
+    child_frame_id: auv_s/base_link_frd
     dt: 0.01
     plant_substeps: 1
     vehicle:

@@ -122,3 +122,9 @@ def test_generated_files_are_current() -> None:
     doc = (ROOT / "docs" / "parameters.md").read_text()
     for path in ("osm_adp.k1", "master.eta0", "vehicle.mass", "lockstep_publish_every"):
         assert f"`{path}`" in doc, path
+
+
+def test_plant_frame_ids_are_parameters_with_per_role_defaults() -> None:
+    for role, body in (("master", "auv_m/base_link_frd"), ("slave", "auv_s/base_link_frd")):
+        values = P.scenario_values(Scenario(), "plant", role=role)
+        assert (values["frame_id"], values["child_frame_id"]) == ("world_ned", body)

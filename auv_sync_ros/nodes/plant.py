@@ -85,7 +85,6 @@ class PlantNode:
         self.master = role == "master"
         self.u: tuple[float, ...] = tuple(v["body_input"]) if self.master else (0.0,) * 5
         self.topic = T.ODOM_MASTER if self.master else T.ODOM_SLAVE
-        self.frame = T.FRAME_MASTER if self.master else T.FRAME_SLAVE
         self.stats = Stats(f"auv_{'m' if self.master else 's'}_plant")
         self.stats.node = self.node.get_name()
 
@@ -99,7 +98,7 @@ class PlantNode:
         self._next_diag_ns = 0
         self.finished: int | None = None  # 1 once the vehicle left the model's domain
 
-        self.encoder = cdr.OdometryEncoder(T.FRAME_WORLD, self.frame)
+        self.encoder = cdr.OdometryEncoder(v["frame_id"], v["child_frame_id"])
         self.pub = self.node.create_publisher(Odometry, self.topic, qos_for(self.topic))
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
         # Raw subscriptions and publications (ros.cdr): message objects cost more than the physics.

@@ -41,6 +41,7 @@ from auv_sync_ros.core import CONTROLLERS, OsmAdpParams, Scenario, VehicleParams
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
 from auv_sync_ros.errors import ConfigError, ParameterError
+from auv_sync_ros.ros import topics as T
 
 LOCKSTEP_WINDOW = 40
 """How many samples a lockstep plant may run ahead of ``/clock``.
@@ -97,6 +98,13 @@ class PlantSettings:
     lockstep_window: int = param(
         LOCKSTEP_WINDOW, "lockstep: samples a published state may be ahead of /clock", unit="1",
         lo=1, hi=LOCKSTEP_WINDOW_MAX, read_only=True,
+    )  # fmt: skip
+    frame_id: str = param(
+        T.FRAME_WORLD, "header.frame_id of the odometry: the NED earth frame", read_only=True
+    )
+    child_frame_id: str = param(
+        T.FRAME_MASTER, "child_frame_id of the odometry: the FRD body frame of the twist (default per role)",
+        read_only=True,
     )  # fmt: skip
 
 
@@ -263,10 +271,13 @@ def _group(
 # The selections.
 
 
+_BODY_FRAME = {"master": T.FRAME_MASTER, "slave": T.FRAME_SLAVE}
+
+
 def plant_specs(sc: Scenario, role: str) -> list[NodeParam]:
     """Parameters of the plant node for ``role`` (``master`` or ``slave``); defaults from ``sc``."""
     return [
-        *_settings(PlantSettings, role=role, duration=sc.duration),
+        *_settings(PlantSettings, role=role, duration=sc.duration, child_frame_id=_BODY_FRAME[role]),
         _select(sc, "dt", "dt"),
         _select(sc, "plant_substeps", "plant_substeps"),
         *_vehicle(sc, "vehicle.", role),
