@@ -447,29 +447,29 @@ def params_file_text(sc: Scenario, filename: str) -> str:
 
 
 def _text(value: Any) -> str:
-    if isinstance(value, tuple):
-        return str(list(value)) if len(set(value)) > 1 else f"{value[0]} (each)"
-    return str(value)
+    if isinstance(value, (tuple, list)):
+        return f"[{', '.join(f'{v:g}' for v in value)}]" if len(set(value)) > 1 else f"{value[0]:g} (each)"
+    return str(value).lower() if isinstance(value, bool) else str(value)
 
 
 def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def _table(head: str, rows: Iterable[tuple[str, Param, str, str | None]]) -> list[str]:
-    """Markdown rows: name, type, unit, constraint, ``head``, description[, scenario key]."""
-    rows = list(rows)
-    keys = any(src is not None for *_, src in rows)
-    out = [
-        f"| name | type | unit | constraint | {head} | description |" + (" scenario key |" if keys else "")
-    ]
-    out.append("|---" * (7 if keys else 6) + "|")
-    for name, p, col, src in rows:
-        out.append(
-            f"| `{name}` | {p.type_text()} | {_cell(p.unit)} | {_cell(p.constraint())} | {_cell(col)} "
-            f"| {_cell(p.description)} |" + (f" {f'`{src}`' if src else ''} |" if keys else "")
-        )
+def _table(columns: tuple[str, ...], rows: Iterable[dict[str, str]]) -> list[str]:
+    """A markdown table of ``columns`` (cells escaped; name and scenario key as code)."""
+    out = ["| " + " | ".join(columns) + " |", "|---" * len(columns) + "|"]
+    for row in rows:
+        cells = [
+            f"`{row[c]}`" if c in ("name", "scenario key") and row[c] else _cell(row[c]) for c in columns
+        ]
+        out.append("| " + " | ".join(cells) + " |")
     return out
+
+
+def _row(name: str, p: Param, default: Any, **extra: str) -> dict[str, str]:
+    return {"name": name, "type": p.type_text(), "unit": p.unit, "constraint": p.constraint(),
+            "default": _text(default), "description": p.description, **extra}  # fmt: skip
 
 
 def _file_order(paths: Iterable[str]) -> list[str]:
@@ -499,8 +499,8 @@ def parameters_markdown(sc: Scenario | None = None) -> str:
         "`config/paper_scenario.yaml` holds the paper's values; `--set KEY=VALUE` or `KEY[i]=VALUE`.",
         "",
         *_table(
-            "default",
-            ((p, _SCENARIO[p].param, _text(_SCENARIO[p].get(sc)), None) for p in _file_order(_SCENARIO)),
+            ("name", "type", "unit", "constraint", "default", "description"),
+            (_row(p, _SCENARIO[p].param, _SCENARIO[p].get(sc)) for p in _file_order(_SCENARIO)),
         ),
     ]
     for node in NODES:
@@ -508,8 +508,10 @@ def parameters_markdown(sc: Scenario | None = None) -> str:
         note = " (role slave; role master selects `master.*`)" if node == "plant" else ""
         lines += ["", f"## Node `{node}`{note}", ""]
         lines += _table(
-            "read-only", ((s.name, s.param, "yes" if s.read_only else "no", s.source) for s in specs)
-        )
+            ("name", "type", "unit", "constraint", "default", "runtime", "description", "scenario key"),
+            (_row(s.name, s.param, s.default, runtime="read-only" if s.read_only else "tunable",
+                  **{"scenario key": s.source}) for s in specs),
+        )  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
