@@ -21,14 +21,16 @@ from test.faults.injector import wait_for
 SC = Scenario()
 DT_NS = 10_000_000
 
+# The reasons are the schema's one-line messages, the same as at startup and in a scenario file.
 REFUSED_CONTROLLER = [
-    ("osm_adp.k1", -1.0, "osm_adp.k1"),  # out of range
-    ("osm_adp.k1", math.nan, "osm_adp.k1"),  # non-finite
+    ("osm_adp.k1", -1.0, "osm_adp.k1: must be in [0, 1e+06], got -1.0"),  # out of range
+    ("osm_adp.k1", math.nan, "osm_adp.k1: must be finite, got nan"),  # non-finite
     ("osm_adp.k1", "fast", ""),  # wrong type (rclpy refuses the type change itself)
-    ("osm_adp.gamma", [1.0, 2.0], "osm_adp.gamma"),  # wrong length
-    ("osm_adp.gamma", [10.0, 10.0, -1.0, 5.0, 5.0], "osm_adp.gamma[2]"),  # element out of range
-    ("osm_adp.rho_inf", [4.0, 4.0, 4.0, 4.0, 4.0], "rho0"),  # cross-field: rho_inf < rho0
-    ("osm_adp.rho0", [0.1, 0.1, 0.1, 0.1, 0.1], "rho0"),  # cross-field the other way round
+    ("osm_adp.gamma", [1.0, 2.0], "osm_adp.gamma: must have 5 elements, got 2"),  # wrong length
+    ("osm_adp.gamma", [10.0, 10.0, -1.0, 5.0, 5.0], "osm_adp.gamma[2]: must be > 0, got -1.0"),
+    # Cross-field: rho_inf < rho0, either way round.
+    ("osm_adp.rho_inf", [4.0] * 5, "osm_adp.rho_inf[0]: must be < osm_adp.rho0[0] (3.0), got 4.0"),
+    ("osm_adp.rho0", [0.1] * 5, "osm_adp.rho_inf[0]: must be < osm_adp.rho0[0] (0.1), got 0.2"),
     ("slave.mass", 100.0, "read-only"),  # the controller's plant model
     ("master_input", [0.0, 0.0, 0.0, 0.0, 0.0], "read-only"),
     ("dt", 0.02, "read-only"),  # the graph's sampling

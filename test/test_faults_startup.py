@@ -38,12 +38,12 @@ CMDLINE = [
     ("controller", ["-p", "osm_adp.k1:=-1.0"], "osm_adp.k1", "[0, 1e+06]"),
     ("controller", ["-p", "osm_adp.rho_inf:=[5.0, 0.2, 0.2, 0.2, 0.2]"], "osm_adp.rho_inf[0]",
      "< osm_adp.rho0[0]"),
-    ("controller", ["-p", "osm_adp.gamma:=[10.0, 10.0]"], "osm_adp.gamma", "5 values"),
+    ("controller", ["-p", "osm_adp.gamma:=[10.0, 10.0]"], "osm_adp.gamma", "must have 5 elements, got 2"),
     ("controller", ["-p", "state_timeout:=0.0"], "state_timeout", "[0.001, 10]"),
     ("controller", ["-p", "controller:=pid"], "controller", "osm_adp, adp"),
-    ("plant", ["-p", "role:=slave", "-p", "vehicle.mass:=-5.0"], "vehicle.mass", "(0, 1e+07]"),
+    ("plant", ["-p", "role:=slave", "-p", "vehicle.mass:=-5.0"], "vehicle.mass", "must be > 0, got -5.0"),
     ("plant", ["-p", "role:=master", "-p", "initial_eta:=[0.0, 0.0, 0.0, 1.6, 0.0]"], "initial_eta", "85"),
-    ("clock", ["-p", "dt:=5.0"], "dt", "[0.0001, 0.1]"),
+    ("clock", ["-p", "dt:=5.0"], "dt", "must be in (0, 0.1], got 5.0"),
     ("monitor", ["-p", "envelope_warn:=2.0"], "envelope_warn", "[0, 1]"),
 ]
 
@@ -61,10 +61,10 @@ def test_bad_parameter_on_the_command_line_exits_2_with_one_line(
 
 
 PARAMS_FILES = [
-    ("controller", "osm_adp:\n      gamma: [1.0, 2.0]\n", "osm_adp.gamma", "5 values"),
+    ("controller", "osm_adp:\n      gamma: [1.0, 2.0]\n", "osm_adp.gamma", "must have 5 elements, got 2"),
     ("controller", "osm_adp:\n      k1: 1\n", "osm_adp.k1", "double"),
-    ("controller", "osm_adp:\n      mu: [0.5, 0.5, -0.5, 0.5, 0.5]\n", "osm_adp.mu[2]", "(0, 1e+06]"),
-    ("plant", "role: slave\n    wrench_limit: [0.0, 1.0, 1.0, 1.0, 1.0]\n", "wrench_limit[0]", "(0, 1e+07]"),
+    ("controller", "osm_adp:\n      mu: [0.5, 0.5, -0.5, 0.5, 0.5]\n", "osm_adp.mu[2]", "> 0, got -0.5"),
+    ("plant", "role: slave\n    wrench_limit: [0.0, 1.0, 1.0, 1.0, 1.0]\n", "wrench_limit[0]", "> 0, got 0"),
 ]
 
 
