@@ -53,7 +53,8 @@ def test_check_normalises() -> None:
 
 
 def test_the_scenario_file_keys_are_the_schema() -> None:
-    """Every key of the shipped scenario file is a schema leaf, and every leaf is in the file."""
+    """The shipped scenario file's keys are schema leaves, grouped as the schema groups them (today it
+    lists every one; a new parameter need not be added there, its default is the schema's)."""
 
     def flat(d: dict, prefix: str = "") -> set[str]:
         out: set[str] = set()
@@ -62,7 +63,7 @@ def test_the_scenario_file_keys_are_the_schema() -> None:
         return out
 
     shipped = yaml.safe_load((ROOT / "config" / "paper_scenario.yaml").read_text())
-    assert flat(shipped) == set(LEAVES)
+    assert flat(shipped) <= set(LEAVES) and "master.eta0" in flat(shipped)
     assert LEAVES["master.eta0"].attrs == ("eta0_master",)
     assert LEAVES["osm_adp.k1"].attrs == ("osm_adp", "k1") and LEAVES["osm_adp.k1"].default == 0.5
 
