@@ -56,13 +56,6 @@ from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
 
 NODE_NAME = "plant"
-ROLE_SPEC = P.Spec(
-    "role",
-    "master",
-    "which vehicle: master (AUV-M, fixed input) or slave (AUV-S, commanded)",
-    choices=("master", "slave"),
-    read_only=True,
-)
 DIAG_PERIOD_NS = 1_000_000_000
 
 
@@ -72,10 +65,10 @@ class PlantNode:
     def __init__(self) -> None:
         self.node = Node(NODE_NAME)
         default_sim_time(self.node)
-        role = P.declare(self.node, [ROLE_SPEC])["role"]
+        role = P.declare(self.node, [P.PLANT_ROLE])["role"]
         v = P.declare(self.node, P.plant_specs(Scenario(), role))
         self.role = role
-        self.params = P.vehicle_from(v, "vehicle.", role)
+        self.params = P.vehicle(v, "vehicle.")
         self.x: tuple[float, ...] = tuple(v["initial_eta"]) + tuple(v["initial_nu"])
         try:
             check_state(self.x, "initial_eta/initial_nu")
@@ -91,7 +84,6 @@ class PlantNode:
         self.master = role == "master"
         self.u: tuple[float, ...] = tuple(v["body_input"]) if self.master else (0.0,) * 5
         self.topic = T.ODOM_MASTER if self.master else T.ODOM_SLAVE
-        self.frame = T.FRAME_MASTER if self.master else T.FRAME_SLAVE
         self.stats = Stats(f"auv_{'m' if self.master else 's'}_plant")
         self.stats.node = self.node.get_name()
 
@@ -105,7 +97,7 @@ class PlantNode:
         self._next_diag_ns = 0
         self.finished: int | None = None  # 1 once the vehicle left the model's domain
 
-        self.encoder = cdr.OdometryEncoder(T.FRAME_WORLD, self.frame)
+        self.encoder = cdr.OdometryEncoder(v["frame_id"], v["child_frame_id"])
         self.pub = self.node.create_publisher(Odometry, self.topic, qos_for(self.topic))
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
         # Raw subscriptions and publications (ros.cdr): message objects cost more than the physics.
