@@ -58,7 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--work-dir",
         type=Path,
         metavar="DIR",
-        help="where node logs and parameter files go (default: next to the bag, or a temp dir)",
+        help="the run's own directory for node logs and parameter files (default: <bag>.launch "
+        "beside the bag, numbered if taken, or a temp dir with --no-record)",
     )
 
 
@@ -120,8 +121,8 @@ def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path |
     try:
         graph.start()
         print(
-            f"launch: domain {graph.domain_id}, {'network' if args.network else 'loopback-only'} DDS, "
-            f"{args.mode}, logs in {graph.work_dir / 'logs'}",
+            f"launch: run files (logs, parameters) in {graph.work_dir}; domain {graph.domain_id}, "
+            f"{'network' if args.network else 'loopback-only'} DDS, {args.mode}",
             file=sys.stderr,
         )
         startup = graph.wait_ready()
@@ -156,13 +157,10 @@ def default_record_dir() -> Path:
 def run(args: argparse.Namespace) -> int:
     validated_scenario(args)  # bad input fails before any directory is created
     record = None if args.no_record else (args.record if args.record is not None else default_record_dir())
-    work = args.work_dir
-    if work is None and record is not None:
-        work = record.parent / "graph"
     if record is not None:
         record.parent.mkdir(parents=True, exist_ok=True)
     try:
-        launch_graph(args, record, work)
+        launch_graph(args, record, args.work_dir)
     except GraphError as exc:
         print(f"auv-sync launch: error: {exc}", file=sys.stderr)
         return 1

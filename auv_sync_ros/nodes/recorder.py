@@ -53,6 +53,7 @@ from auv_sync_ros.bag.metadata import INFINITE_NS, QosDict, qos_dict
 from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError, BagError, ParameterError
 from auv_sync_ros.ros import topics as topic_table
+from auv_sync_ros.ros.runtime import Readiness
 
 NODE_NAME = "recorder"
 WILDCARD = "*"
@@ -321,7 +322,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         node.get_logger().info(f"recording {len(recorder.received())} topics into {bag_path}")
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        readiness = Readiness(node)
         while not stop["flag"]:
+            readiness.poll()
             spin_step(executor, recorder)
         drain(executor, recorder)
         recorder.close()

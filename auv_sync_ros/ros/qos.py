@@ -52,35 +52,20 @@ STATUS_QOS = _profile(HISTORY_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_QOS = _profile(100, DurabilityPolicy.TRANSIENT_LOCAL)
 """``/diagnostics``: reliable, transient-local, depth 100 (about 1 Hz per publisher)."""
 
-QOS_BY_TOPIC: dict[str, QoSProfile] = {
-    topics.CLOCK: CLOCK_QOS,
-    topics.ODOM_MASTER: STATE_QOS,
-    topics.ODOM_SLAVE: STATE_QOS,
-    topics.WRENCH_CMD: COMMAND_QOS,
-    topics.CONTROLLER_STATUS: STATUS_QOS,
-    topics.SYNC_E1: STATUS_QOS,
-    topics.SYNC_E2: STATUS_QOS,
-    topics.SYNC_S: STATUS_QOS,
-    topics.SYNC_RHO: STATUS_QOS,
-    topics.SYNC_PROGRESS: STATUS_QOS,
-    topics.DIAGNOSTICS: DIAGNOSTICS_QOS,
+PROFILES: dict[str, QoSProfile] = {
+    "CLOCK_QOS": CLOCK_QOS,
+    "STATE_QOS": STATE_QOS,
+    "COMMAND_QOS": COMMAND_QOS,
+    "STATUS_QOS": STATUS_QOS,
+    "DIAGNOSTICS_QOS": DIAGNOSTICS_QOS,
 }
+"""The named profiles; each topic of :data:`auv_sync_ros.ros.topics.TOPICS` names one of them."""
+
+QOS_BY_TOPIC: dict[str, QoSProfile] = {name: PROFILES[t.qos] for name, t in topics.TOPICS.items()}
 """The profile every publisher of a topic offers; readers (recorder included) should request it."""
 
-PROFILE_NAMES: dict[str, str] = {
-    topics.CLOCK: "CLOCK_QOS",
-    topics.ODOM_MASTER: "STATE_QOS",
-    topics.ODOM_SLAVE: "STATE_QOS",
-    topics.WRENCH_CMD: "COMMAND_QOS",
-    topics.CONTROLLER_STATUS: "STATUS_QOS",
-    topics.SYNC_E1: "STATUS_QOS",
-    topics.SYNC_E2: "STATUS_QOS",
-    topics.SYNC_S: "STATUS_QOS",
-    topics.SYNC_RHO: "STATUS_QOS",
-    topics.SYNC_PROGRESS: "STATUS_QOS",
-    topics.DIAGNOSTICS: "DIAGNOSTICS_QOS",
-}
-"""Name of each topic's profile, for the documentation and the stats output."""
+PROFILE_NAMES: dict[str, str] = {name: t.qos for name, t in topics.TOPICS.items()}
+"""Name of each topic's profile (a view of the topic table, kept for the bag tools)."""
 
 
 def qos_for(topic: str) -> QoSProfile:

@@ -2,6 +2,11 @@
 
 * Bad parameters: one line ``<node>: error: <param>: <constraint>`` on stderr, exit code 2.
 * Ctrl-C (``KeyboardInterrupt``) or an external shutdown: exit 0, as in ros2/examples.
+* Readiness: once every endpoint has matched its peers, ``auv_sync_ros.ready`` on stdout
+  (:class:`Readiness`); the launcher unpauses the clock when every node has said so.
+* Stop: SIGINT/SIGTERM waits until every reliable reader acknowledged every sample (zero loss);
+  :data:`~auv_sync_ros.ros.protocol.ABORT_SIGNAL` (another node died) waits at most
+  :data:`ABORT_FLUSH_BUDGET_S`.
 * At shutdown every node prints ``auv_sync_ros.stats {json}`` (ARCHITECTURE.md) to stdout.
 
 Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (see :func:`make_executor`).
@@ -9,8 +14,6 @@ Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (see :fu
 
 from __future__ import annotations
 
-import contextlib
-import json
 import os
 import signal
 import sys
@@ -29,8 +32,11 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError
+from auv_sync_ros.ros import protocol
+from auv_sync_ros.ros import topics as T
+from auv_sync_ros.ros.protocol import STATS_PREFIX
 
-STATS_PREFIX = "auv_sync_ros.stats "
+__all__ = ["STATS_PREFIX", "Readiness", "Stats", "default_sim_time", "flush_publishers", "run_node"]
 
 
 class Stats:
@@ -53,7 +59,7 @@ class Stats:
         if self.rejected:
             body["rejected"] = dict(self.rejected)
         body.update(self.extra)
-        return STATS_PREFIX + json.dumps(body, sort_keys=True)
+        return protocol.stats_line(body)
 
 
 def default_sim_time(node: Node) -> None:
@@ -65,6 +71,49 @@ def default_sim_time(node: Node) -> None:
     overrides = getattr(node, "_parameter_overrides", {})
     if "use_sim_time" not in overrides:
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+
+
+class Readiness:
+    """Tells the launcher, once, that every endpoint of ``node`` has matched its peers.
+
+    What each endpoint needs comes from the topic table (:func:`auv_sync_ros.ros.topics.expected_peers`)
+    and the graph's composition the launcher puts in the environment; each writer counts its
+    matched readers (``get_subscription_count``), each reader its matched writers
+    (``get_publisher_count``): what DDS itself has matched, not what discovery has seen. A node
+    started outside the launcher (no such environment) has no one to report to and is ready at once.
+    The counts are lower bounds: a test's extra reader, or rclpy's own ``/clock`` subscription
+    beside a plant's, may add to them.
+    """
+
+    def __init__(self, node: Node, name: str | None = None) -> None:
+        self.node = node
+        self.name = name or node.get_name()
+        members = os.environ.get(protocol.GRAPH_NODES_VAR, "").split()
+        lockstep = os.environ.get(protocol.GRAPH_MODE_VAR, "lockstep") == "lockstep"
+        self.expected = T.expected_peers(self.name, members, lockstep) if members else {}
+        self.ready = not members
+
+    def missing(self) -> list[str]:
+        """The endpoints still short of peers, as ``"pub /topic 1/2"``."""
+        out = []
+        for pub in self.node.publishers:
+            want = self.expected.get(("pub", pub.topic_name), 0)
+            have = pub.get_subscription_count()
+            if have < want:
+                out.append(f"pub {pub.topic_name} {have}/{want}")
+        for sub in self.node.subscriptions:
+            want = self.expected.get(("sub", sub.topic_name), 0)
+            have = sub.get_publisher_count()
+            if have < want:
+                out.append(f"sub {sub.topic_name} {have}/{want}")
+        return out
+
+    def poll(self) -> bool:
+        """Check the endpoints; print the readiness line the first time all are matched."""
+        if not self.ready and not self.missing():
+            self.ready = True
+            print(protocol.ready_line(self.name), flush=True)
+        return self.ready
 
 
 def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
@@ -81,6 +130,9 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
     def on_signal(signum: int, frame: FrameType | None) -> None:
         stop.append(signum)
 
+    # Before rclpy.init: an abort that arrives while the node is still starting stops it cleanly.
+    signal.signal(protocol.ABORT_SIGNAL, on_signal)
+
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as exc:
@@ -96,9 +148,12 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
         obj = factory()
         executor = make_executor()
         executor.add_node(obj.node)
+        readiness = Readiness(obj.node)
         try:
             while not stop and getattr(obj, "finished", None) is None and rclpy.ok():
-                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+                # Until ready, look at the matches often: the mission waits for this line.
+                ready = readiness.poll()
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S if ready else READY_POLL_S)
         finally:
             executor.shutdown(timeout_sec=0.5)
         finished = getattr(obj, "finished", None)
@@ -113,7 +168,8 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
             close = getattr(obj, "close", None)
             if close is not None:
                 close()
-            flush_publishers(obj.node)
+            aborted = protocol.ABORT_SIGNAL in stop
+            flush_publishers(obj.node, ABORT_FLUSH_BUDGET_S if aborted else FLUSH_BUDGET_S)
             print(obj.stats.line(), flush=True)
             obj.node.destroy_node()
         if rclpy.ok():
@@ -123,28 +179,44 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
 
 FLUSH_BUDGET_S = 15.0
 """Longest a stopping node waits for its readers' acknowledgements (s); the launcher waits longer."""
+ABORT_FLUSH_BUDGET_S = 0.25
+"""The same after another node died: the dead node's readers never acknowledge, and the live
+ones (the recorder) are not behind, as the loop stopped with the crash."""
+FLUSH_POLL_S = 0.02
+"""Each writer's wait per round of :func:`flush_publishers` (s)."""
 
 
-def flush_publishers(node: Node, budget_s: float = FLUSH_BUDGET_S) -> None:
+def flush_publishers(node: Node, budget_s: float = FLUSH_BUDGET_S) -> bool:
     """Wait (at most ``budget_s`` in all) until every reliable reader acknowledged every sample.
 
-    Destroying a writer discards what a slow reader has not acknowledged yet. The recorder can be
-    seconds behind the loop at the end of a lockstep mission on a loaded machine (its KEEP_ALL
-    reader stops acknowledging while its history is full): with a 3 s budget the monitor lost 743
-    of 20001 ``/sync/*`` samples from the bag at load 4-7. Returns as soon as everything is acked,
-    so a normal stop is not slowed down.
+    Destroying a writer discards what a slow reader has not acknowledged yet: the recorder can be
+    seconds behind the loop at the end of a lockstep mission on a loaded machine
+    (docs/performance.md). The writers are polled in rounds, so one that waits for a reader that
+    will never answer (a dead node's, until its participant's lease expires) does not use up the
+    budget of the others. Returns True once everything is acked (at once in a normal stop).
     """
     deadline = time.monotonic() + budget_s
-    for pub in list(node.publishers):
-        if pub.topic_name in ("/rosout", "/parameter_events"):
-            continue  # nobody reliable reads them here; waiting would only cost the budget
+    # Nobody reliable reads /rosout and /parameter_events here; waiting would only cost the budget.
+    pending = [p for p in node.publishers if p.topic_name not in ("/rosout", "/parameter_events")]
+    while pending:
         left = deadline - time.monotonic()
         if left <= 0:
-            return
-        with contextlib.suppress(Exception):
-            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            return False
+        wait_ns = int(min(left, FLUSH_POLL_S) * 1e9)
+        still = []
+        for pub in pending:
+            try:
+                acked = pub.wait_for_all_acked(Duration(nanoseconds=wait_ns))
+            except Exception:  # the writer is gone (context shutting down): nothing left to wait for
+                acked = True
+            if not acked:
+                still.append(pub)
+        pending = still
+    return True
 
 
+READY_POLL_S = 0.01
+"""Executor timeout while a node waits for its endpoints to match (s)."""
 SPIN_TIMEOUT_S = 0.1
 """Longest a node waits in the executor before it looks at its stop flags (s)."""
 

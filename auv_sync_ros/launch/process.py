@@ -1,0 +1,195 @@
+"""The graph's OS processes: spawn (own session, death signal, priority), watch, stop.
+
+Every node runs as ``python -m auv_sync_ros.nodes.<module>`` in its own process group with
+``PR_SET_PDEATHSIG``: if the launcher itself is killed, the nodes die too, so no process is ever
+left behind. Stopping is :func:`terminate`: a normal stop sends SIGINT and gives the nodes time to
+have every sample acknowledged (zero loss, :func:`auv_sync_ros.ros.runtime.flush_publishers`);
+after a crash it sends :data:`~auv_sync_ros.ros.protocol.ABORT_SIGNAL`, which cuts that wait short,
+and escalates to SIGKILL after :data:`ABORT_TIMEOUT_S`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import functools
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from auv_sync_ros.ros import protocol
+
+STOP_TIMEOUT_S = 20.0
+"""SIGINT-to-SIGTERM wait of the nodes (s): above their acknowledgement budget (runtime.FLUSH_BUDGET_S)."""
+RECORDER_STOP_TIMEOUT_S = 30.0
+"""SIGINT-to-SIGTERM wait of the nodes stopped last (the recorder drains and closes the bag)."""
+ABORT_TIMEOUT_S = 1.5
+"""Abort-to-SIGKILL wait (s): above the nodes' abort budget (runtime.ABORT_FLUSH_BUDGET_S) and exit."""
+
+REALTIME_PRIORITY = 20
+"""SCHED_RR priority of the realtime nodes and of the lockstep loop (see :func:`node_priority`)."""
+LOCKSTEP_RT_NODES = ("auv_m_plant", "auv_s_plant", "controller", "recorder")
+"""Nodes at real-time priority in lockstep: the loop (slave state -> controller -> command), the
+master it pairs with, and the recorder, the one follower nothing paces (the clock waits for the
+monitor), which must keep up so a crash loses little."""
+REALTIME_CHAIN = {"clock": 3, "auv_m_plant": 2, "auv_s_plant": 2, "controller": 1}
+"""Realtime: priority above ``rt_priority`` of each node a sample goes through, in its order."""
+FOLLOWER_PRIORITY_DROP = 10
+"""Realtime: how far below ``rt_priority`` the followers (monitor, recorder) run."""
+
+
+def node_priority(name: str, mode: str, rt_priority: int) -> int:
+    """SCHED_RR priority of node ``name`` (0: normal scheduling).
+
+    Realtime: graded along a sample's path (clock, plants, controller, then the followers 10
+    below), every node under SCHED_RR. Lockstep: the loop's nodes and the recorder only
+    (:data:`LOCKSTEP_RT_NODES`); the clock and the monitor use the CPU the loop leaves. Why these
+    choices, with the measurements: docs/performance.md, "Scheduling".
+    """
+    if rt_priority <= 0:
+        return 0
+    if mode == "realtime":
+        if name in REALTIME_CHAIN:
+            return min(99, rt_priority + REALTIME_CHAIN[name])
+        return max(1, rt_priority - FOLLOWER_PRIORITY_DROP)
+    return rt_priority if name in LOCKSTEP_RT_NODES else 0
+
+
+_PR_SET_PDEATHSIG = 1
+
+_SPAWN_BLOCKED = {signal.SIGINT, signal.SIGTERM}
+"""Held back while a node is spawned. A Ctrl-C that lands in the interpreter's fork handlers (for
+example logging's lock release) raises KeyboardInterrupt where Python only prints "Exception
+ignored" and drops it; the launcher then ran the whole mission and exited 0 (seen once in CI).
+Blocked, the signal waits and is delivered once the spawn is over."""
+
+
+def _child_setup(rt_priority: int = 0) -> None:  # runs in the child between fork and exec
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SPAWN_BLOCKED)  # the mask survives exec
+    os.setsid()
+    with contextlib.suppress(Exception):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if rt_priority:
+        # Needs CAP_SYS_NICE (or an rtprio limit); without it the node runs at normal priority.
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(rt_priority))
+
+
+def _scheduling(pid: int) -> str:
+    try:
+        if os.sched_getscheduler(pid) == os.SCHED_RR:
+            return f"SCHED_RR {os.sched_getparam(pid).sched_priority}"
+    except OSError:  # already gone
+        return "unknown"
+    return "normal"
+
+
+@dataclass
+class NodeProcess:
+    """One node of the graph and its process."""
+
+    name: str
+    module: str
+    params_file: Path
+    log_file: Path
+    stop_last: bool = False
+    ends_run: bool = False
+    rt_priority: int = 0
+    proc: subprocess.Popen[bytes] | None = None
+    scheduling: str = ""
+    """What the process got: ``SCHED_RR <priority>`` or ``normal`` (read back after the start)."""
+    returncode: int | None = None
+    started_at: float = 0.0
+    ready_at: float | None = None
+    """``time.monotonic()`` when the launcher saw the node's readiness line."""
+
+    @property
+    def running(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def output(self) -> str:
+        """Everything the node printed (stdout and stderr, interleaved)."""
+        try:
+            return self.log_file.read_text(errors="replace")
+        except OSError:
+            return ""
+
+    def ready(self) -> bool:
+        """The node has printed its readiness line (its endpoints matched their peers)."""
+        if self.ready_at is None and any(
+            ln.startswith(protocol.READY_PREFIX) for ln in self.output().splitlines()
+        ):
+            self.ready_at = time.monotonic()
+        return self.ready_at is not None
+
+    def stats(self) -> dict[str, Any] | None:
+        """The node's ``auv_sync_ros.stats`` line, parsed (None if it printed none)."""
+        return protocol.last_stats(self.output())
+
+    def last_words(self) -> str:
+        """The last line the node printed that is not one of the protocol's ('' if none)."""
+        lines = [
+            ln.strip()
+            for ln in self.output().splitlines()
+            if ln.strip() and not ln.startswith((protocol.STATS_PREFIX, protocol.READY_PREFIX))
+        ]
+        return lines[-1] if lines else ""
+
+    def spawn(self, env: dict[str, str]) -> None:
+        """Start the node's process (its output goes to :attr:`log_file`)."""
+        module = self.module if "." in self.module else f"auv_sync_ros.nodes.{self.module}"
+        cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__node:={self.name}",
+               "--params-file", str(self.params_file)]  # fmt: skip
+        log = open(self.log_file, "wb")
+        old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _SPAWN_BLOCKED)
+        try:
+            self.proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                env=env,
+                preexec_fn=functools.partial(_child_setup, self.rt_priority),  # noqa: PLW1509 - only setsid and prctl, async-signal-safe
+                close_fds=True,
+            )
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+            log.close()
+        self.started_at = time.monotonic()
+        self.scheduling = _scheduling(self.proc.pid)
+
+
+def terminate(nodes: list[NodeProcess], timeout: float, *, abort: bool = False) -> None:
+    """Stop ``nodes`` and reap them.
+
+    Normal: SIGINT, SIGTERM after ``timeout``, SIGKILL 2 s later. ``abort``: the abort signal,
+    SIGKILL after ``timeout``.
+    """
+    steps: tuple[tuple[signal.Signals, float], ...]
+    if abort:
+        steps = ((protocol.ABORT_SIGNAL, timeout), (signal.SIGKILL, 2.0))
+    else:
+        steps = ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0))
+    for sig, wait_s in steps:
+        alive = [n for n in nodes if n.running]
+        if not alive:
+            break
+        for n in alive:
+            assert n.proc is not None
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(n.proc.pid, sig)
+        deadline = time.monotonic() + wait_s
+        for n in alive:
+            assert n.proc is not None
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                n.proc.wait(max(0.0, deadline - time.monotonic()))
+    # Reap whatever else is left in the groups (a node never forks, but be certain).
+    for n in nodes:
+        if n.proc is not None:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(n.proc.pid, signal.SIGKILL)
