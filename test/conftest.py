@@ -3,7 +3,8 @@
 Graph tests take their ROS_DOMAIN_ID from 10-39 (the range of this test set) through
 :class:`auv_sync_ros.ros.dds.DomainLease`, so concurrent test runs never share a domain. The
 ``lockstep_run`` fixture runs the launcher once per session (20 s of sim time with the recorder and
-the launcher's own capture of the states and commands) and every lockstep test reads its results:
+a test tap capturing the states and commands, :class:`test.faults.tap.Tap`) and every lockstep test
+reads its results:
 this keeps the whole graph test set to a few wall minutes on 2 cores.
 """
 
@@ -56,24 +57,21 @@ class GraphRun:
     startup: float
     bag: Path
     error: str | None
+    captured: dict[str, list[tuple[int, bytes]]]
+    """What the test tap captured: ``{topic: [(monotonic ns, serialized bytes)]}``."""
 
 
 @pytest.fixture(scope="session")
 def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GraphRun]:
     """The default scenario, 20 s, lockstep, recorded, with the states and commands captured."""
     from auv_sync_ros.launch import Graph
+    from test.faults.tap import Tap
 
     base = tmp_path_factory.mktemp("lockstep")
     sc = replace(Scenario(), duration=LOCKSTEP_DURATION)
     lease = lease_test_domain()
-    graph = Graph(
-        sc,
-        mode="lockstep",
-        record_dir=base / "bag",
-        domain_id=lease.domain_id,
-        work_dir=base / "graph",
-        capture=(T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS),
-    )
+    graph = Graph(sc, mode="lockstep", record_dir=base / "bag", domain_id=lease.domain_id)
+    tap = Tap(lease.domain_id, capture=(T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS))
     error = None
     wall = startup = 0.0
     try:
@@ -84,5 +82,6 @@ def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GraphRun]
         error = str(exc)
     finally:
         graph.stop()
+        tap.close()
         lease.release()
-    yield GraphRun(sc, graph, wall, startup, base / "bag", error)
+    yield GraphRun(sc, graph, wall, startup, base / "bag", error, tap.captured)

@@ -23,6 +23,7 @@ from auv_sync_ros.launch import Graph
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import state_to_pose_twist, wrench_to_force_torque
+from test.faults.tap import Tap
 
 pytestmark = pytest.mark.graph
 
@@ -85,14 +86,8 @@ def test_dead_node_noticed_within_one_second(domain: int, tmp_path) -> None:
 
 
 def test_watchdog_zero_wrench_then_resume(domain: int, tmp_path) -> None:
-    g = Graph(
-        duration=8.0,
-        mode="realtime",
-        domain_id=domain,
-        work_dir=tmp_path,
-        capture=(T.WRENCH_CMD, T.DIAGNOSTICS),
-    )
-    with g:
+    g = Graph(duration=8.0, mode="realtime", domain_id=domain, work_dir=tmp_path)
+    with Tap(domain, capture=(T.WRENCH_CMD, T.DIAGNOSTICS)) as tap, g:
         g.wait_ready(90.0)
         time.sleep(2.0)
         master = g.nodes["auv_m_plant"].proc
@@ -101,7 +96,7 @@ def test_watchdog_zero_wrench_then_resume(domain: int, tmp_path) -> None:
         time.sleep(0.5)
         os.kill(master.pid, signal.SIGCONT)
         g.wait(60.0)
-    wrenches = [cdr.decode_wrench(d) for _, d in g.captured[T.WRENCH_CMD]]
+    wrenches = [cdr.decode_wrench(d) for _, d in tap.captured[T.WRENCH_CMD]]
     zero = [ns for ns, ft in wrenches if ns % 10_000_000 != 0 or not any(ft)]
     assert zero, "the watchdog published no zero wrench while the master was frozen"
     assert all(not any(ft) for ns, ft in wrenches if ns % 10_000_000 != 0)
@@ -116,17 +111,17 @@ def test_watchdog_zero_wrench_then_resume(domain: int, tmp_path) -> None:
 
 def test_bad_command_refused_by_plant_and_bad_state_by_controller(domain: int, tmp_path) -> None:
     g = Graph(duration=6.0, mode="realtime", domain_id=domain, work_dir=tmp_path)
-    with g:
+    with Tap(domain, publish=(T.WRENCH_CMD, T.ODOM_MASTER)) as tap, g:
         g.wait_ready(90.0)
         time.sleep(1.0)
         wrench = cdr.WrenchEncoder(T.FRAME_SLAVE)
-        g.publish(T.WRENCH_CMD, wrench.encode(1, wrench_to_force_torque((math.nan, 0.0, 0.0, 0.0, 0.0))))
-        g.publish(T.WRENCH_CMD, wrench.encode(2, wrench_to_force_torque((1e9, 0.0, 0.0, 0.0, 0.0))))
+        tap.publish(T.WRENCH_CMD, wrench.encode(1, wrench_to_force_torque((math.nan, 0.0, 0.0, 0.0, 0.0))))
+        tap.publish(T.WRENCH_CMD, wrench.encode(2, wrench_to_force_torque((1e9, 0.0, 0.0, 0.0, 0.0))))
         odom = cdr.OdometryEncoder(T.FRAME_WORLD, T.FRAME_MASTER)
         bad_state = (math.inf, 0, 0, 0, 0, 0, 0, 0, 0, 0)
-        g.publish(T.ODOM_MASTER, odom.encode(3, *state_to_pose_twist(bad_state)))
+        tap.publish(T.ODOM_MASTER, odom.encode(3, *state_to_pose_twist(bad_state)))
         pitched = (0, 0, 0, math.radians(89.0), 0, 0, 0, 0, 0, 0)
-        g.publish(T.ODOM_MASTER, odom.encode(4, *state_to_pose_twist(pitched)))
+        tap.publish(T.ODOM_MASTER, odom.encode(4, *state_to_pose_twist(pitched)))
         g.wait(60.0)
     plant = g.stats["auv_s_plant"]
     assert plant["rejected"][T.WRENCH_CMD] == 2
@@ -138,17 +133,17 @@ def test_bad_command_refused_by_plant_and_bad_state_by_controller(domain: int, t
 
 def test_runtime_parameters(domain: int, tmp_path) -> None:
     g = Graph(duration=30.0, mode="realtime", domain_id=domain, work_dir=tmp_path)
-    with g:
+    with Tap(domain) as tap, g:
         g.wait_ready(90.0)
-        ok, reason = g.set_parameters("controller", {"osm_adp.rho_inf": [5.0] * 5})[0]
+        ok, reason = tap.set_parameters("controller", {"osm_adp.rho_inf": [5.0] * 5})[0]
         assert not ok and "rho_inf" in reason and "rho0" in reason
-        ok, reason = g.set_parameters("controller", {"osm_adp.k1": -1.0})[0]
+        ok, reason = tap.set_parameters("controller", {"osm_adp.k1": -1.0})[0]
         assert not ok
-        ok, reason = g.set_parameters("controller", {"osm_adp.k1": 0.25})[0]
+        ok, reason = tap.set_parameters("controller", {"osm_adp.k1": 0.25})[0]
         assert ok, reason
-        ok, reason = g.set_parameters("controller", {"master.mass": 10.0})[0]
+        ok, reason = tap.set_parameters("controller", {"master.mass": 10.0})[0]
         assert not ok and "read-only" in reason.lower()
-        ok, reason = g.set_parameters("auv_s_plant", {"vehicle.mass": 10.0})[0]
+        ok, reason = tap.set_parameters("auv_s_plant", {"vehicle.mass": 10.0})[0]
         assert not ok and "read-only" in reason.lower()
         g.stop()
     assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes

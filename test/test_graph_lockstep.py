@@ -1,7 +1,7 @@
 """The graph in lockstep, launch-testing style: readiness, active checks, post-shutdown, offline equality.
 
 One run of the launcher (``lockstep_run`` in conftest: the paper's scenario for 20 s, recorded) is
-shared by every test here; what the launcher's own node captured is compared with the offline
+shared by every test here; what a test tap captured is compared with the offline
 ``simulate()`` of the same scenario.
 """
 
@@ -26,7 +26,7 @@ DT_NS = 10_000_000
 def _states(run, topic: str) -> tuple[np.ndarray, np.ndarray]:
     unwrap = YawUnwrapper()
     stamps, rows = [], []
-    for _, data in run.graph.captured[topic]:
+    for _, data in run.captured[topic]:
         ns, pose, twist = cdr.decode_odometry(data)
         stamps.append(ns)
         rows.append(pose_twist_to_state(pose, twist, unwrap))
@@ -35,7 +35,7 @@ def _states(run, topic: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _wrenches(run) -> tuple[np.ndarray, np.ndarray]:
     stamps, rows = [], []
-    for _, data in run.graph.captured[T.WRENCH_CMD]:
+    for _, data in run.captured[T.WRENCH_CMD]:
         ns, ft = cdr.decode_wrench(data)
         stamps.append(ns)
         rows.append(force_torque_to_wrench(ft))
@@ -51,6 +51,24 @@ def test_ready_every_topic_with_its_type(lockstep_run) -> None:
     seen = lockstep_run.graph.topic_types
     for topic, type_name in T.TOPIC_TYPES.items():
         assert type_name in seen.get(topic, []), f"{topic}: expected {type_name}, saw {seen.get(topic)}"
+
+
+def test_bag_holds_every_message_from_t0(lockstep_run) -> None:
+    """The clock starts only once every node has matched its peers, the recorder included: the bag
+    holds the first sample of every topic and every one after it (read with rosbags and mcap)."""
+    from test.faults.bags import check_bag
+
+    chk = check_bag(lockstep_run.bag)
+    assert chk.counts_rosbags == chk.counts_mcap
+    n = lockstep_run.scenario.steps + 1
+    assert chk.wrench_stamps_ns == [k * DT_NS for k in range(n)]
+    for topic in (T.ODOM_MASTER, T.ODOM_SLAVE, T.CONTROLLER_STATUS,
+                  T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO):  # fmt: skip
+        assert chk.counts_rosbags.get(topic) == n, (topic, chk.counts_rosbags.get(topic), n)
+    # Every node said it was ready before the clock was unpaused, the recorder first among equals.
+    nodes = lockstep_run.graph.nodes.values()
+    assert all(p.ready_at is not None for p in nodes)
+    assert max(p.ready_at for p in nodes) <= lockstep_run.graph.unpaused_at
 
 
 def test_every_wrench_finite_and_within_bounds(lockstep_run) -> None:
@@ -97,7 +115,7 @@ def test_status_matches_offline_weights(lockstep_run) -> None:
     traj = simulate(lockstep_run.scenario, "osm_adp")
     dims = None
     rows = []
-    for _, data in lockstep_run.graph.captured[T.CONTROLLER_STATUS]:
+    for _, data in lockstep_run.captured[T.CONTROLLER_STATUS]:
         dims, values = cdr.decode_float64_array(data)
         rows.append(values)
     assert dims is not None

@@ -8,6 +8,7 @@ import pytest
 from auv_sync_ros.launch import Graph
 from auv_sync_ros.ros import cdr
 from auv_sync_ros.ros import topics as T
+from test.faults.tap import Tap
 
 pytestmark = pytest.mark.graph
 
@@ -15,18 +16,12 @@ pytestmark = pytest.mark.graph
 @pytest.mark.parametrize("rtf", [1.0, 2.0])
 def test_realtime_command_rate(domain: int, tmp_path, rtf: float) -> None:
     duration = 3.0
-    g = Graph(
-        duration=duration,
-        mode="realtime",
-        rtf=rtf,
-        domain_id=domain,
-        work_dir=tmp_path,
-        capture=(T.WRENCH_CMD,),
-    )
-    wall = g.run()
+    g = Graph(duration=duration, mode="realtime", rtf=rtf, domain_id=domain, work_dir=tmp_path)
+    with Tap(domain, capture=(T.WRENCH_CMD,)) as tap:
+        wall = g.run()
     # The mission takes its sim time / rtf of wall time (plus the end-of-run flush).
     assert duration / rtf * 0.95 <= wall <= duration / rtf + 4.0
-    rx = [(t, cdr.stamp_ns(d)) for t, d in g.captured[T.WRENCH_CMD]]
+    rx = [(t, cdr.stamp_ns(d)) for t, d in tap.captured[T.WRENCH_CMD]]
     stamps = [ns for _, ns in rx if ns % 10_000_000 == 0]
     n = round(duration / 0.01) + 1
     assert stamps == [k * 10_000_000 for k in range(n)], "one command per 10 ms of ROS time"

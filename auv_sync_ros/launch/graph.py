@@ -214,6 +214,11 @@ class Graph:
         return self._lease.domain_id
 
     @property
+    def unpaused_at(self) -> float:
+        """``time.monotonic()`` when the clock was unpaused (0 before)."""
+        return self._t_run
+
+    @property
     def log_dir(self) -> Path:
         """Where the node logs go."""
         return self.work_dir / "logs"

@@ -28,7 +28,8 @@ itself, as ERROR on ``/diagnostics``.)
 
 Its shutdown stats line includes receive-time statistics (wall clock, monotonic): the command
 period and the state-to-command latency (the status stamped t_k minus the later of the two states
-stamped t_k).
+stamped t_k), as fixed-size histograms (:mod:`auv_sync_ros.ros.histogram`): the node's memory does
+not grow with the mission.
 """
 
 from __future__ import annotations
@@ -39,7 +40,6 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RosClock
@@ -62,6 +62,7 @@ from auv_sync_ros.ros.conversions import (
     odometry_problem,
     pose_twist_to_state,
 )
+from auv_sync_ros.ros.histogram import DurationHistogram
 from auv_sync_ros.ros.pairing import StampPairer
 from auv_sync_ros.ros.qos import HISTORY_DEPTH, qos_for
 from auv_sync_ros.ros.runtime import Stats, default_sim_time, run_node
@@ -71,23 +72,12 @@ AGREEMENT_TOL = 1e-6
 INPUTS = (T.ODOM_MASTER, T.ODOM_SLAVE, T.CONTROLLER_STATUS)
 
 
-def percentiles_ms(values_ns: Sequence[int]) -> dict[str, float]:
-    """p50/p99/max (ms) of a list of durations (ns); empty dict for no data."""
-    if not values_ns:
-        return {}
-    a = np.asarray(values_ns, dtype=float) * 1e-6
-    return {
-        "n": int(a.size),
-        "p50": float(np.percentile(a, 50)),
-        "p99": float(np.percentile(a, 99)),
-        "max": float(a.max()),
-    }
-
-
 PAIRING_WINDOW = HISTORY_DEPTH
 """Unpaired states kept per stream. As deep as the topics' history: a lagging monitor gets one
 stream's backlog in a burst before the other's (one executor wait set per callback), and a
 shallower window dropped steps under load."""
+RECENT = 256
+"""Stamps kept for matching a status or a command with its states (samples)."""
 PROGRESS_SPACING_NS = 2_000_000
 """Least wall time between two ``/sync/progress`` messages (ns): the lockstep clock follows them,
 and one per sample would cost the graph two message hops per step."""
@@ -133,8 +123,8 @@ class MonitorNode:
         self.state_rx: dict[int, int] = {}
         self.cmd_rx: dict[int, int] = {}
         self.cmd_rx_last: int | None = None
-        self.periods: list[int] = []
-        self.latencies: list[int] = []
+        self.periods = DurationHistogram()
+        self.latencies = DurationHistogram()
 
         # Hot path in raw CDR (ros.cdr), as in the controller.
         self.sync_enc = cdr.Float64ArrayEncoder(DOF_LAYOUT)
@@ -179,7 +169,7 @@ class MonitorNode:
         cmd = self.cmd_rx.pop(ns, None)
         if cmd is not None:
             # The command overtook our copy of the state: the reorder is ours, count it as 0.
-            self.latencies.append(max(0, cmd - rx))
+            self.latencies.add(max(0, cmd - rx))
         else:
             self.state_rx[ns] = rx
         self._pair(ns, *pair)
@@ -198,8 +188,8 @@ class MonitorNode:
         self.ratio_max = max(self.ratio_max, ratio)
         self.e1_norm = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
         self.s_by_ns[ns] = tuple(s)
-        if len(self.s_by_ns) > 256:
-            del self.s_by_ns[min(self.s_by_ns)]
+        if len(self.s_by_ns) > RECENT:
+            del self.s_by_ns[next(iter(self.s_by_ns))]  # pairs come in stamp order: the oldest
         enc = self.sync_enc.encode
         for topic, values in ((T.SYNC_E1, e1), (T.SYNC_E2, e2), (T.SYNC_S, s), (T.SYNC_RHO, r)):
             self.pubs[topic].publish(enc(values))
@@ -234,15 +224,15 @@ class MonitorNode:
 
     def _command_timing(self, ns: int, rx: int) -> None:
         if self.cmd_rx_last is not None:
-            self.periods.append(rx - self.cmd_rx_last)
+            self.periods.add(rx - self.cmd_rx_last)
         self.cmd_rx_last = rx
         t_state = self.state_rx.pop(ns, None)
         if t_state is not None:
-            self.latencies.append(rx - t_state)
+            self.latencies.add(rx - t_state)
         elif ns > self.last_pair_ns:
             self.cmd_rx[ns] = rx
         for d in (self.state_rx, self.cmd_rx):
-            if len(d) > 256:
+            if len(d) > RECENT:
                 del d[min(d)]
 
     def _progress(self, force: bool = False) -> None:
@@ -338,12 +328,12 @@ class MonitorNode:
 
     def close(self) -> None:
         """Put the timing statistics into the stats line."""
-        med = float(np.median(self.periods)) if self.periods else 0.0
+        med = self.periods.quantile(0.5) if self.periods.n else 0.0
         self.stats.extra["timing"] = {
-            "command_period_ms": percentiles_ms(self.periods),
+            "command_period_ms": self.periods.summary_ms(),
             # Jitter: |period - median period| (the median is the nominal period dt / rtf).
-            "command_jitter_ms": percentiles_ms([round(abs(p - med)) for p in self.periods]),
-            "state_to_command_ms": percentiles_ms(self.latencies),
+            "command_jitter_ms": self.periods.folded(med).summary_ms(),
+            "state_to_command_ms": self.latencies.summary_ms(),
         }
         self.stats.extra["s_disagreement"] = self.disagreement
 
