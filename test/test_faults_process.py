@@ -1,9 +1,11 @@
 """Fault table rows 9-11, with the real ``auv-sync launch`` executable:
 
 * row 9: any node SIGKILLed mid-run -> the launcher notices within 1 s, stops the rest, exits
-  non-zero naming the node; the bag up to the crash is readable (rosbags, mcap) and analysable;
+  non-zero naming the node; within :data:`STOP_BOUND_S` of the kill the graph is down and the bag
+  closed, readable (rosbags, mcap) and analysable;
 * row 10: Ctrl-C at any moment, startup included -> no process left, bag closed, exit code reported;
-* row 11: two graphs at once -> both succeed, no cross-talk.
+* row 11: two graphs at once -> both succeed, no cross-talk, and two launches recording side by
+  side in one folder keep their logs and parameter files apart (each in ``<bag>.launch/``).
 
 Every process a launch starts inherits a unique environment tag, so "no orphans" is checked on
 ``/proc`` for exactly the processes of that launch (see ``faults.procs``).
@@ -32,6 +34,9 @@ NODES = ("recorder", "clock", "auv_m_plant", "auv_s_plant", "controller", "monit
 # command, the command publisher. The master plant and the monitor die through the same launcher path.
 VICTIMS = ("recorder", "clock", "auv_s_plant", "controller")
 DT_NS = 10_000_000
+STOP_BOUND_S = 2.0
+"""Kill of a node to the graph down and the bag closed (issue 10): the survivors are told not to wait
+for the dead node's acknowledgements."""
 
 
 def _launch(tmp_path: Path, domain: int, *extra: str, duration: float = 120.0) -> Launch:
@@ -94,9 +99,9 @@ def test_sigkill_of_any_node_is_noticed_named_and_the_bag_survives(
     reacted: list[float] = []
     real_stop = Graph.stop
 
-    def timed_stop(self: Graph) -> Any:
+    def timed_stop(self: Graph, abort: bool = False) -> Any:
         reacted.append(time.monotonic())
-        return real_stop(self)
+        return real_stop(self, abort=abort)
 
     monkeypatch.setattr(Graph, "stop", timed_stop)
     with fault_domains(1) as (d,), FaultInjector(d) as inj:
@@ -125,8 +130,10 @@ def test_sigkill_of_any_node_is_noticed_named_and_the_bag_survives(
         before_flush = len([w for w in inj.wrenches() if w.wall < t_kill - flush - 0.2])
     noticed = reacted[0] - t_kill
     down = t_done - t_kill
-    print(f"SIGKILL {victim}: stop began after {noticed * 1000:.0f} ms, graph down after {down:.2f} s")
+    print(f"SIGKILL {victim}: stop began after {noticed * 1000:.0f} ms, graph down and bag closed "
+          f"after {down:.2f} s")
     assert noticed <= 1.0, f"the launcher reacted after {noticed:.2f} s"
+    assert down <= STOP_BOUND_S, f"the graph took {down:.2f} s to stop"
     assert f"node {victim} died" in str(err.value), str(err.value)
     codes = g.exit_codes
     assert codes[victim] == -signal.SIGKILL, codes
@@ -141,12 +148,13 @@ def test_sigkill_of_any_node_is_noticed_named_and_the_bag_survives(
 
 @pytest.mark.graph
 def test_sigkill_through_the_cli_exits_non_zero_naming_the_node(tmp_path: Path) -> None:
-    """The same fault end to end: ``auv-sync launch`` exits non-zero with one line naming the node."""
+    """The same fault end to end: ``auv-sync launch`` exits non-zero with one line naming the node,
+    within :data:`STOP_BOUND_S` of the kill of the slave plant (the case the issue timed)."""
     with fault_domains(1) as (d,), FaultInjector(d) as inj:
         run = _launch(tmp_path, d)
         try:
             assert wait_for(lambda: inj.clock_ns() >= 200 * DT_NS, 90.0), "the graph never ran"
-            pid = find_node_pid(run.tag, "controller")
+            pid = find_node_pid(run.tag, "auv_s_plant")
             assert pid is not None
             t_kill = time.monotonic()
             os.kill(pid, signal.SIGKILL)
@@ -154,12 +162,13 @@ def test_sigkill_through_the_cli_exits_non_zero_naming_the_node(tmp_path: Path) 
             took = time.monotonic() - t_kill
         finally:
             run.kill_all()
-    print(f"SIGKILL controller via the CLI: launcher exit {rc} after {took:.2f} s")
+    print(f"SIGKILL auv_s_plant via the CLI: launcher exit {rc} after {took:.2f} s")
     assert rc not in (0, None), err
     died = [ln for ln in err.splitlines() if "died" in ln]
-    assert len(died) == 1 and "controller" in died[0] and "-9" in died[0], err
+    assert len(died) == 1 and "auv_s_plant" in died[0] and "-9" in died[0], err
     assert tagged_pids(run.tag) == [], "processes left behind"
-    _check_bag_after_crash(tmp_path / "bag", "controller", 150)
+    assert took <= STOP_BOUND_S, f"the launcher exited {took:.2f} s after the kill"
+    _check_bag_after_crash(tmp_path / "bag", "auv_s_plant", 150)
 
 
 SIGINT_MOMENTS = (
@@ -246,3 +255,38 @@ def test_two_graphs_at_once_do_not_cross_talk(tmp_path: Path) -> None:
         assert sorted(chk.wrench_stamps_ns) == [k * DT_NS for k in range(n)]
         assert chk.clock_last_ns == round(dur * 1e9)
         assert list(_analyze(bag, tmp_path / name / "analysis")) == [ctrl]
+
+
+@pytest.mark.graph
+def test_two_launches_recording_in_one_folder_keep_their_files_apart(tmp_path: Path) -> None:
+    """``--record DIR/run1`` and ``--record DIR/run2`` at once, no ``--work-dir``: each launch has its
+    own run directory (``run1.launch``, ``run2.launch``, named in its first line), both bags are
+    complete, and neither run's files mention the other's bag."""
+    plans = {"run1": 3.0, "run2": 2.0}
+    runs: dict[str, Launch] = {}
+    with fault_domains(2) as domains:
+        try:
+            for (name, dur), d in zip(plans.items(), domains, strict=True):
+                args = ["launch", "--duration", str(dur), "--record", str(tmp_path / name),
+                        "--domain-id", str(d)]  # fmt: skip
+                runs[name] = auv_sync(args, dds_env(d))
+            results = {name: r.finish(timeout=120) for name, r in runs.items()}
+        finally:
+            for r in runs.values():
+                r.kill_all()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run1", "run1.launch", "run2", "run2.launch"]
+    for name, dur in plans.items():
+        rc, _out, err = results[name]
+        assert rc == 0, (name, err)
+        run_dir = tmp_path / f"{name}.launch"
+        assert str(run_dir) in err.splitlines()[0], err
+        other = "run2" if name == "run1" else "run1"
+        params = sorted((run_dir / "params").iterdir())
+        assert [p.stem for p in params] == sorted(NODES)
+        assert f"bag_path: {tmp_path / name}\n" in (run_dir / "params" / "recorder.yaml").read_text()
+        for f in [*params, *(run_dir / "logs").iterdir()]:
+            assert str(tmp_path / other) not in f.read_text(errors="replace"), f
+        chk = check_bag(tmp_path / name)
+        n = round(dur / 0.01) + 1
+        assert sorted(chk.wrench_stamps_ns) == [k * DT_NS for k in range(n)], name
+        assert chk.clock_last_ns == round(dur * 1e9)

@@ -73,9 +73,9 @@ def test_dead_node_noticed_within_one_second(domain: int, tmp_path) -> None:
         original_stop = g.stop
         seen: list[float] = []
 
-        def timed_stop() -> dict:
+        def timed_stop(abort: bool = False) -> dict:
             seen.append(time.monotonic() - t0)
-            return original_stop()
+            return original_stop(abort=abort)
 
         g.stop = timed_stop  # type: ignore[method-assign]
         with pytest.raises(GraphError, match="monitor"):

@@ -17,6 +17,9 @@ HELP = "benchmark the controller, simulator, ROS graph, recorder and analysis; J
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="short runs of every figure (under a minute; for CI, not for the README)")
+    parser.add_argument("--long", type=float, metavar="SECONDS",
+                        help="instead: one lockstep mission of SECONDS with the recorder; RSS of every node "
+                        "at 10 %% and 100 %%, rtf and CPU per step per tenth (e.g. --long 3600)")
     parser.add_argument("--out", metavar="FILE.json", help="write the report as JSON")
     parser.add_argument("--markdown", metavar="FILE.md",
                         help="write the Markdown page (the format of docs/performance.md)")
@@ -53,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError("--domain-id", f"must be in [0, 232], got {args.domain_id}")
     scenario = scenario_from_args(args)
+    if args.long is not None:
+        return _long(args.long, scenario, args.domain_id, out)
     report = run_suite(QUICK if args.quick else FULL, scenario, args.domain_id)
     problems = validate_report(report)
     if problems:  # a bug in the suite; refuse to write a report that breaks its own schema
@@ -65,4 +70,19 @@ def run(args: argparse.Namespace) -> int:
         md.write_text(page, encoding="utf-8")
         print(f"wrote {md}", file=sys.stderr)
     print(page, end="")
+    return 0
+
+
+def _long(seconds: float, scenario: object, domain_id: int | None, out: Path | None) -> int:
+    from auv_sync_ros.bench.long import long_mission, render
+    from auv_sync_ros.core import Scenario
+
+    if not (seconds > 0 and seconds <= 86400):
+        raise ConfigError("--long", f"must be in (0, 86400] s, got {seconds:g}")
+    assert isinstance(scenario, Scenario)
+    result = long_mission(seconds, scenario, domain_id, log=lambda m: print(f"bench: {m}", file=sys.stderr))
+    if out is not None:
+        write_json(out, result)
+        print(f"wrote {out}", file=sys.stderr)
+    print(render(result))
     return 0

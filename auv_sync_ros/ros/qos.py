@@ -1,4 +1,6 @@
-"""Named QoS profiles, one per topic: the single place that fixes reliability, durability and depth.
+"""Named QoS profiles: the single place that fixes reliability, durability and depth.
+
+Which topic uses which profile is a column of the topic table (:data:`auv_sync_ros.ros.topics.TOPICS`).
 
 Why these choices
 -----------------
@@ -10,9 +12,10 @@ Why these choices
   sample). Readers in our nodes request TRANSIENT_LOCAL for the same reason.
 * KEEP_LAST with a deep history (:data:`HISTORY_DEPTH` samples, 100 s at 100 Hz) instead of
   KEEP_ALL: a stalled reader can never block a publisher (which would stall the simulation), and
-  any reader that keeps within 100 s of sim time of the writer loses nothing. 1000 samples were
-  not enough: on a machine at load 12 the recorder fell more than 1000 samples behind the monitor
-  in a lockstep mission (19077 of 20001 ``/sync/*`` samples recorded).
+  any reader that keeps within 100 s of sim time of the writer loses nothing (why not shallower:
+  docs/performance.md, "History depth"). A full history costs a writer about its depth in samples
+  of memory, reached after 100 s of sim time (the clock's, which publishes every 20th sample in
+  lockstep, after 2000 s): bounded, whatever the mission's length.
 * ``/diagnostics`` is transient-local too (with a shorter history: it is ~1 Hz per publisher), so the
   recorder also gets the first reports, sent while it was still matching the publishers; a
   volatile reader (the ROS convention, e.g. a diagnostic aggregator) still matches.

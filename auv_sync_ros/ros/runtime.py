@@ -224,10 +224,10 @@ SPIN_TIMEOUT_S = 0.1
 def make_executor() -> Executor:
     """The executor every node spins (``AUV_SYNC_EXECUTOR=single`` selects the classic one).
 
-    ``EventsExecutor`` is used through ``spin_once`` in a loop: measured on this machine, a
-    publish/subscribe round trip costs 28 us with it against 350 us with ``SingleThreadedExecutor``
-    (which rebuilds its wait set in Python on every spin), but its ``spin()`` never dispatches
-    anything in the PyPI Jazzy build (rclpy 7.1.6).
+    ``EventsExecutor``, driven through ``spin_once`` in a loop: far cheaper per message than
+    ``SingleThreadedExecutor``, which rebuilds its wait set in Python on every spin
+    (docs/performance.md, "Executor"); its ``spin()`` never dispatches anything in the PyPI
+    Jazzy build (rclpy 7.1.6).
     """
     if os.environ.get("AUV_SYNC_EXECUTOR", "events") == "single":
         return SingleThreadedExecutor()

@@ -1,0 +1,145 @@
+"""The long-mission benchmark: does any node's memory or cost grow with the mission's length?
+
+``auv-sync bench --long SECONDS`` runs one lockstep mission of that length with the recorder (the
+launcher's graph, as ``auv-sync launch --duration SECONDS``) and prints, per tenth of the mission,
+the real-time factor and each node's CPU per step, and each node's resident memory (``VmRSS``) at
+10 % and at 100 % of the mission. Flat memory and a flat rtf are the goal (docs/performance.md).
+Not in the quick set: the hour takes about 7 minutes of wall time.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from auv_sync_ros.bench.procs import cpu_seconds
+from auv_sync_ros.core import Scenario
+
+SAMPLE_S = 0.1
+"""Sampling period of the progress and of /proc (s of wall time)."""
+TENTHS = 10
+
+
+def rss_mib(pid: int) -> float | None:
+    """Current resident set size (``VmRSS``) of a live process in MiB; None if it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+class _Sampler:
+    """Samples (wall, sim time, RSS and CPU per node) every :data:`SAMPLE_S` on a thread."""
+
+    def __init__(self, graph: Any) -> None:
+        self.graph = graph
+        self.rows: list[tuple[float, float, dict[str, float], dict[str, float]]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="long-bench", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def sample(self) -> None:
+        rss: dict[str, float] = {}
+        cpu: dict[str, float] = {}
+        for name, n in self.graph.nodes.items():
+            if n.proc is None or n.proc.poll() is not None:
+                continue
+            r = rss_mib(n.proc.pid)
+            c = cpu_seconds(n.proc.pid)
+            if r is not None and c is not None:
+                rss[name], cpu[name] = r, c
+        self.rows.append((time.monotonic(), self.graph.progress.sim_time, rss, cpu))
+
+    def _run(self) -> None:
+        while not self._stop.wait(SAMPLE_S):
+            self.sample()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+def _at(rows: list[tuple[float, float, dict[str, float], dict[str, float]]], sim: float) -> int:
+    """Index of the first sample at or past ``sim`` seconds of the mission (the last if none)."""
+    for i, row in enumerate(rows):
+        if row[1] >= sim:
+            return i
+    return len(rows) - 1
+
+
+def summarize(rows: list[tuple[float, float, dict[str, float], dict[str, float]]], duration: float,
+              dt: float) -> dict[str, Any]:
+    """Per tenth: rtf and CPU ms per step of each node; RSS of each node at 10 % and 100 %."""
+    marks = [_at(rows, duration * k / TENTHS) for k in range(TENTHS + 1)]
+    tenths = []
+    for k in range(TENTHS):
+        a, b = rows[marks[k]], rows[marks[k + 1]]
+        wall = b[0] - a[0]
+        sim = b[1] - a[1]
+        steps = sim / dt
+        cpu = {n: round((b[3][n] - a[3][n]) / steps * 1e3, 4) for n in b[3] if n in a[3] and steps > 0}
+        tenths.append({"tenth": k + 1, "sim_s": round(sim, 2), "wall_s": round(wall, 2),
+                       "rtf": round(sim / wall, 3) if wall > 0 else None, "cpu_ms_per_step": cpu})
+    rss10 = rows[marks[1]][2]
+    # At 100 %: each node's last reading while alive (the clock exits at the end of the mission).
+    rss100: dict[str, float] = {}
+    for _, _, rss, _ in rows:
+        rss100.update(rss)
+    return {"tenths": tenths, "rss_mib_10pct": rss10, "rss_mib_100pct": rss100}
+
+
+def long_mission(seconds: float, scenario: Scenario | None = None, domain_id: int | None = None,
+                 log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the long lockstep mission with the recorder; returns the summary (see :func:`summarize`)."""
+    from auv_sync_ros.launch.graph import Graph
+
+    sc = replace(scenario or Scenario(), duration=float(seconds))
+    with tempfile.TemporaryDirectory(prefix="auv_sync_bench_long_") as tmp:
+        bag = Path(tmp) / "bag"
+        g = Graph(sc, mode="lockstep", record_dir=bag, domain_id=domain_id)
+        sampler = _Sampler(g)
+        try:
+            g.start()
+            startup = g.wait_ready(120.0)
+            log(f"long mission: {seconds:g} s of sim time, graph connected in {startup:.1f} s")
+            sampler.start()
+            wall = g.wait(timeout=seconds * 2.0 + 120.0)
+            sampler.sample()
+        finally:
+            sampler.stop()
+            g.stop()
+        bag_mib = sum(f.stat().st_size for f in bag.glob("*")) / 2**20 if bag.is_dir() else 0.0
+        stats = g.stats
+    rec = (stats.get("recorder") or {}).get("received", {})
+    out = summarize(sampler.rows, sc.duration, sc.dt)
+    out.update(mission_s=sc.duration, wall_s=round(wall, 2), rtf=round(sc.duration / wall, 3),
+               bag_mib=round(bag_mib, 1), recorded=rec,
+               exit_codes=g.exit_codes)  # fmt: skip
+    return out
+
+
+def render(result: dict[str, Any]) -> str:
+    """The summary as a plain-text table."""
+    lines = [f"long lockstep mission: {result['mission_s']:g} s of sim time in {result['wall_s']:.1f} s "
+             f"wall ({result['rtf']:.2f}x), bag {result['bag_mib']:.1f} MiB"]
+    nodes = sorted(result["rss_mib_100pct"])
+    lines.append("RSS (MiB)       " + "".join(f"{n:>13}" for n in nodes))
+    for label, key in (("at 10 %", "rss_mib_10pct"), ("at 100 %", "rss_mib_100pct")):
+        lines.append(f"{label:<16}" + "".join(f"{result[key].get(n, float('nan')):13.1f}" for n in nodes))
+    lines.append("tenth   rtf   CPU ms/step " + " ".join(f"{n:>11}" for n in nodes))
+    for t in result["tenths"]:
+        cpu = t["cpu_ms_per_step"]
+        rtf = f"{t['rtf']:5.2f}" if t["rtf"] is not None else "  n/a"
+        lines.append(f"{t['tenth']:>5} {rtf}             " + " ".join(f"{cpu.get(n, float('nan')):11.4f}"
+                                                                     for n in nodes))
+    return "\n".join(lines)
