@@ -9,6 +9,7 @@ Not in the quick set: the hour takes about 7 minutes of wall time.
 
 from __future__ import annotations
 
+import math
 import tempfile
 import threading
 import time
@@ -89,7 +90,8 @@ def summarize(rows: list[tuple[float, float, dict[str, float], dict[str, float]]
         steps = sim / dt
         cpu = {n: round((b[3][n] - a[3][n]) / steps * 1e3, 4) for n in b[3] if n in a[3] and steps > 0}
         tenths.append({"tenth": k + 1, "sim_s": round(sim, 2), "wall_s": round(wall, 2),
-                       "rtf": round(sim / wall, 3) if wall > 0 else None, "cpu_ms_per_step": cpu})
+                       "rtf": round(sim / wall, 3) if wall > 0 else None, "cpu_ms_per_step": cpu,
+                       "rss_mib_end": {n: round(v, 1) for n, v in b[2].items()}})
     rss10 = rows[marks[1]][2]
     # At 100 %: each node's last reading while alive (the clock exits at the end of the mission).
     rss100: dict[str, float] = {}
@@ -135,11 +137,12 @@ def render(result: dict[str, Any]) -> str:
     nodes = sorted(result["rss_mib_100pct"])
     lines.append("RSS (MiB)       " + "".join(f"{n:>13}" for n in nodes))
     for label, key in (("at 10 %", "rss_mib_10pct"), ("at 100 %", "rss_mib_100pct")):
-        lines.append(f"{label:<16}" + "".join(f"{result[key].get(n, float('nan')):13.1f}" for n in nodes))
-    lines.append("tenth   rtf   CPU ms/step " + " ".join(f"{n:>11}" for n in nodes))
+        lines.append(f"{label:<16}" + "".join(f"{result[key].get(n, math.nan):13.1f}" for n in nodes))
+    lines.append("tenth   rtf   CPU ms/step " + " ".join(f"{n:>11}" for n in nodes) + "   RSS MiB at its end")
     for t in result["tenths"]:
-        cpu = t["cpu_ms_per_step"]
+        cpu, rss = t["cpu_ms_per_step"], t["rss_mib_end"]
         rtf = f"{t['rtf']:5.2f}" if t["rtf"] is not None else "  n/a"
-        lines.append(f"{t['tenth']:>5} {rtf}             " + " ".join(f"{cpu.get(n, float('nan')):11.4f}"
-                                                                     for n in nodes))
+        cpus = " ".join(f"{cpu.get(n, math.nan):11.4f}" for n in nodes)
+        rsss = " ".join(f"{rss.get(n, math.nan):6.1f}" for n in nodes)
+        lines.append(f"{t['tenth']:>5} {rtf}             {cpus}   {rsss}")
     return "\n".join(lines)

@@ -3,7 +3,9 @@
 A node that kept every period and latency grew by ~90 bytes a sample (0.8 GB a day at 100 Hz);
 :class:`DurationHistogram` holds a fixed ~560 KB whatever the length: 1-us bins up to 65.536 ms
 (so p50/p99 of a 10-ms period or a sub-ms latency are within 0.5 us of the exact percentile),
-then bins 0.27 % wide up to about 19 h; the count, minimum and maximum are exact.
+then bins 0.27 % wide up to about 19 h; the count, minimum and maximum are exact. A jitter
+(``|period - median|``, :meth:`DurationHistogram.folded`) is folded bin by bin, so its resolution
+is the period's bin: 1 us for periods below 65 ms (at dt = 10 ms: rtf >= 0.16), 0.27 % above.
 """
 
 from __future__ import annotations
