@@ -36,14 +36,6 @@ def stamp_ns(data: bytes) -> int:
     return int(sec) * 1_000_000_000 + int(nsec)
 
 
-def _msg_class(type_name: str) -> Any:
-    """``pkg/msg/Name`` -> the generated Python class."""
-    import importlib
-
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
-
-
 def run(topics: Sequence[str], out: Path) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -73,7 +65,7 @@ def run(topics: Sequence[str], out: Path) -> int:
         # raw: no deserialization, the stamp is read from the CDR bytes; the probe must cost the
         # measured graph as little CPU as possible.
         sub = node.create_subscription(
-            _msg_class(topic_table.TOPIC_TYPES[t]), t, cb, qos_for(t), raw=True  # type: ignore[arg-type]
+            topic_table.message_class(topic_table.TOPIC_TYPES[t]), t, cb, qos_for(t), raw=True  # type: ignore[arg-type]
         )
         subs.append((sub, cb))
     print(READY, flush=True)

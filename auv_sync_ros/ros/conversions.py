@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import MultiArrayDimension
 
 NS_PER_S = 1_000_000_000
 TWO_PI = 2.0 * math.pi
@@ -142,12 +142,6 @@ def wrench_to_msg(
     return msg
 
 
-def odometry_to_state(msg: Odometry, unwrap: YawUnwrapper | None = None) -> tuple[float, ...]:
-    """10-state from an Odometry message (see :func:`pose_twist_to_state`)."""
-    pose, twist = odometry_values(msg)
-    return pose_twist_to_state(pose, twist, unwrap)
-
-
 MAX_POSITION = 1.0e6
 """|position| (m) above which a state is absurd for this simulation."""
 MAX_SPEED = 100.0
@@ -229,15 +223,6 @@ def status_dims(n_weights: int) -> list[tuple[str, int, int]]:
 def status_layout(n_weights: int) -> list[MultiArrayDimension]:
     """:func:`status_dims` as the ``MultiArrayDimension`` list of a Float64MultiArray's layout."""
     return [MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in status_dims(n_weights)]
-
-
-def status_fields(msg: Float64MultiArray) -> dict[str, list[float]]:
-    """Split a controller status (or any labelled array built by :func:`status_layout`) by label."""
-    out: dict[str, list[float]] = {}
-    data = list(msg.data)
-    for dim in msg.layout.dim:
-        out[dim.label] = data[dim.stride : dim.stride + dim.size]
-    return out
 
 
 DOF_LABEL = "dof_x_y_z_theta_psi"
