@@ -20,6 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--long", type=float, metavar="SECONDS",
                         help="instead: one lockstep mission of SECONDS with the recorder; RSS of every node "
                         "at 10 %% and 100 %%, rtf and CPU per step per tenth (e.g. --long 3600)")
+    parser.add_argument("--crash-stop", type=int, metavar="N",
+                        help="instead: N launches, each with the slave plant SIGKILLed mid-mission; the time "
+                        "from the kill to the launcher's exit")
     parser.add_argument("--out", metavar="FILE.json", help="write the report as JSON")
     parser.add_argument("--markdown", metavar="FILE.md",
                         help="write the Markdown page (the format of docs/performance.md)")
@@ -58,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     if args.long is not None:
         return _long(args.long, scenario, args.domain_id, out)
+    if args.crash_stop is not None:
+        return _crash_stop(args.crash_stop, out)
     report = run_suite(QUICK if args.quick else FULL, scenario, args.domain_id)
     problems = validate_report(report)
     if problems:  # a bug in the suite; refuse to write a report that breaks its own schema
@@ -85,4 +90,17 @@ def _long(seconds: float, scenario: object, domain_id: int | None, out: Path | N
         write_json(out, result)
         print(f"wrote {out}", file=sys.stderr)
     print(render(result))
+    return 0
+
+
+def _crash_stop(runs: int, out: Path | None) -> int:
+    from auv_sync_ros.bench.crash import crash_stop
+
+    if not 1 <= runs <= 100:
+        raise ConfigError("--crash-stop", f"must be in [1, 100], got {runs}")
+    results = crash_stop(runs, log=lambda m: print(f"bench: {m}", file=sys.stderr))
+    if out is not None:
+        write_json(out, results)
+        print(f"wrote {out}", file=sys.stderr)
+    print("stop after SIGKILL of auv_s_plant (s): " + ", ".join(f"{r['stop_s']:.2f}" for r in results))
     return 0

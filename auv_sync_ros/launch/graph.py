@@ -48,6 +48,7 @@ from auv_sync_ros.launch.process import (
     STOP_TIMEOUT_S,
     NodeProcess,
     node_priority,
+    reap,
     terminate,
 )
 from auv_sync_ros.ros import dds, protocol
@@ -365,8 +366,13 @@ class Graph:
         self._stopped = True
         first = [n for n in self.nodes.values() if not n.stop_last]
         last = [n for n in self.nodes.values() if n.stop_last]
-        terminate(first, ABORT_TIMEOUT_S if abort else STOP_TIMEOUT_S, abort=abort)
+        # The recorder may start its drain once the others have printed their stats line: their
+        # writers are flushed by then (every sample acknowledged, or the abort budget spent), and
+        # nothing they still do (destroying the node, exiting) reaches the bag.
+        terminate(first, ABORT_TIMEOUT_S if abort else STOP_TIMEOUT_S, abort=abort,
+                  until=lambda n: n.stats() is not None)  # fmt: skip
         terminate(last, RECORDER_STOP_TIMEOUT_S)
+        reap(first + last)
         if self._launcher is not None:
             self._launcher.close()
             self._launcher = None

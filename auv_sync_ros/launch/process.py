@@ -18,6 +18,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,8 @@ RECORDER_STOP_TIMEOUT_S = 30.0
 """SIGINT-to-SIGTERM wait of the nodes stopped last (the recorder drains and closes the bag)."""
 ABORT_TIMEOUT_S = 1.5
 """Abort-to-SIGKILL wait (s): above the nodes' abort budget (runtime.ABORT_FLUSH_BUDGET_S) and exit."""
+WAIT_POLL_S = 0.01
+"""How often a stop looks at the nodes' state (s)."""
 
 REALTIME_PRIORITY = 20
 """SCHED_RR priority of the realtime nodes and of the lockstep loop (see :func:`node_priority`)."""
@@ -164,32 +167,48 @@ class NodeProcess:
         self.scheduling = _scheduling(self.proc.pid)
 
 
-def terminate(nodes: list[NodeProcess], timeout: float, *, abort: bool = False) -> None:
-    """Stop ``nodes`` and reap them.
+def _wait(nodes: list[NodeProcess], done: Callable[[NodeProcess], bool], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while not all(done(n) for n in nodes) and time.monotonic() < deadline:
+        time.sleep(WAIT_POLL_S)
+
+
+def terminate(nodes: list[NodeProcess], timeout: float, *, abort: bool = False,
+              until: Callable[[NodeProcess], bool] | None = None) -> None:
+    """Signal ``nodes`` until each has exited (or, with ``until``, reached that point).
 
     Normal: SIGINT, SIGTERM after ``timeout``, SIGKILL 2 s later. ``abort``: the abort signal,
-    SIGKILL after ``timeout``.
+    SIGKILL after ``timeout``. A node counts as done once it has exited or ``until(node)`` holds
+    (e.g. it printed its stats line: its writers are flushed, only its teardown is left); call
+    :func:`reap` for the exit itself.
     """
     steps: tuple[tuple[signal.Signals, float], ...]
     if abort:
         steps = ((protocol.ABORT_SIGNAL, timeout), (signal.SIGKILL, 2.0))
     else:
         steps = ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0))
+
+    def done(n: NodeProcess) -> bool:
+        return not n.running or (until is not None and until(n))
+
     for sig, wait_s in steps:
-        alive = [n for n in nodes if n.running]
-        if not alive:
+        pending = [n for n in nodes if not done(n)]
+        if not pending:
             break
-        for n in alive:
+        for n in pending:
             assert n.proc is not None
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(n.proc.pid, sig)
-        deadline = time.monotonic() + wait_s
-        for n in alive:
-            assert n.proc is not None
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                n.proc.wait(max(0.0, deadline - time.monotonic()))
-    # Reap whatever else is left in the groups (a node never forks, but be certain).
+        _wait(pending, done, wait_s)
+
+
+def reap(nodes: list[NodeProcess], timeout: float = 2.0) -> None:
+    """Wait up to ``timeout`` for ``nodes`` to exit, then SIGKILL what is left of their groups."""
+    _wait(nodes, lambda n: not n.running, timeout)
     for n in nodes:
         if n.proc is not None:
+            # Whatever is left in the group (a node never forks, but be certain).
             with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.killpg(n.proc.pid, signal.SIGKILL)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                n.proc.wait(1.0)
