@@ -51,7 +51,7 @@ def no_processes(monkeypatch: pytest.MonkeyPatch) -> list[str]:
         raise Tripwire("a DDS participant was created")
 
     monkeypatch.setattr(subprocess, "Popen", popen)
-    monkeypatch.setattr(graph, "_Probe", probe)
+    monkeypatch.setattr(graph, "LauncherNode", probe)
     return attempts
 
 

@@ -37,6 +37,18 @@ METHODS = """\
 """
 
 
+NOTES_HEADING = "## Measurement notes"
+"""Start of the hand-written part of docs/performance.md (why the numbers are what they are);
+:func:`keep_notes` carries it over when the page is regenerated."""
+
+
+def keep_notes(page: str, old: str | None) -> str:
+    """``page`` followed by the notes section of ``old`` (the previous page), if it had one."""
+    if not old or NOTES_HEADING not in old:
+        return page
+    return page.rstrip("\n") + "\n\n" + old[old.index(NOTES_HEADING) :]
+
+
 def _num(v: float) -> str:
     a = abs(v)
     if a == 0 or 0.01 <= a < 1e5:

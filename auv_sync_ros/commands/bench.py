@@ -72,7 +72,10 @@ def run(args: argparse.Namespace) -> int:
         write_json(out, report)
         print(f"wrote {out}", file=sys.stderr)
     if md is not None:
-        md.write_text(page, encoding="utf-8")
+        from auv_sync_ros.bench.markdown import keep_notes
+
+        old = md.read_text(encoding="utf-8") if md.is_file() else None
+        md.write_text(keep_notes(page, old), encoding="utf-8")
         print(f"wrote {md}", file=sys.stderr)
     print(page, end="")
     return 0
