@@ -33,8 +33,8 @@ if TYPE_CHECKING:
 LOCKSTEP_RTF_TARGET = 20.0
 JITTER_P99_TARGET_MS = 1.0
 LATENCY_P99_TARGET_MS = 2.0
-NODES = ("clock", "auv_m_plant", "auv_s_plant", "controller", "monitor", "recorder")
-"""Node names of the launcher's graph (:class:`auv_sync_ros.launch.graph.Graph`)."""
+NODES = (*topics.NODES, topics.RECORDER)
+"""Node names of the launcher's graph (the topic table's, and the recorder)."""
 
 _LOCK = "lockstep graph"
 _RT = "realtime graph"
