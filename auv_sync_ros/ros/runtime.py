@@ -85,9 +85,9 @@ class Readiness:
     beside a plant's, may add to them.
     """
 
-    def __init__(self, node: Node, name: str | None = None) -> None:
+    def __init__(self, node: Node) -> None:
         self.node = node
-        self.name = name or node.get_name()
+        self.name = node.get_name()
         members = os.environ.get(protocol.GRAPH_NODES_VAR, "").split()
         lockstep = os.environ.get(protocol.GRAPH_MODE_VAR, "lockstep") == "lockstep"
         self.expected = T.expected_peers(self.name, members, lockstep) if members else {}

@@ -306,10 +306,33 @@ class FaultInjector:
         if self.errors:
             raise AssertionError("fault injector callbacks failed: " + "; ".join(self.errors[:3]))
 
+    def drain(self, quiet_s: float = 0.5, max_s: float = 30.0) -> None:
+        """Wait until nothing new arrived for ``quiet_s``: dispatch what DDS already delivered.
+
+        The graph's writers count a sample as delivered once it is in this reader's history; on a
+        loaded machine the injector's executor can be seconds behind when the graph stops.
+        """
+        def total() -> int:
+            with self.rec.lock:
+                r = self.rec
+                return len(r.wrenches) + len(r.statuses) + len(r.diags) + sum(len(v) for v in r.odom.values())
+
+        deadline = time.monotonic() + max_s
+        last, since = -1, time.monotonic()
+        while time.monotonic() < deadline and self._ctx.ok():
+            n = total()
+            if n != last:
+                last, since = n, time.monotonic()
+            elif time.monotonic() - since >= quiet_s:
+                return
+            time.sleep(0.05)
+
     def close(self) -> None:
-        """Stop spinning and shut the private context down (idempotent)."""
+        """Dispatch what is still queued, stop spinning, shut the private context down (idempotent)."""
         import rclpy
 
+        if self._ctx.ok():
+            self.drain()
         if self._ctx.ok():
             rclpy.shutdown(context=self._ctx)
         self._thread.join(timeout=5.0)
