@@ -14,7 +14,7 @@ from auv_sync_ros.bench.results import Figure, figure, not_available, spread
 from auv_sync_ros.core import Scenario
 
 if TYPE_CHECKING:
-    from auv_sync_ros.bench.suite import Budget
+    from auv_sync_ros.bench.budget import Budget
 
 RECORDER_RATIO_TARGET = 10.0
 ANALYZE_TARGET_S = 3.0

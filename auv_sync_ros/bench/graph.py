@@ -28,7 +28,7 @@ from auv_sync_ros.errors import AuvSyncError
 from auv_sync_ros.ros import topics
 
 if TYPE_CHECKING:
-    from auv_sync_ros.bench.suite import Budget
+    from auv_sync_ros.bench.budget import Budget
 
 LOCKSTEP_RTF_TARGET = 20.0
 JITTER_P99_TARGET_MS = 1.0
