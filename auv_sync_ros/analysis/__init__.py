@@ -4,7 +4,8 @@
 - :func:`auv_sync_ros.analysis.report.write_report` -- report.md: Table 3, all metrics, figure links.
 
 Both take runs keyed by controller name (``osm_adp``, ``adp``); one run works as well as two.
-:func:`auv_sync_ros.commands.compare.write_comparison` writes both plus ``metrics.json``.
+:func:`auv_sync_ros.analysis.compare.write_comparison` writes both plus ``metrics.json``;
+:func:`auv_sync_ros.analysis.read.read_trajectory` reads any rosbag2 MCAP bag into a Trajectory.
 """
 
 from auv_sync_ros.analysis.figures import FIGURE_NAMES, iter_figures, write_figure_set

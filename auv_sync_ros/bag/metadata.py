@@ -140,32 +140,47 @@ def dump_qos_profiles(profiles: Sequence[QosDict]) -> str:
     return dump_yaml(list(profiles)).rstrip("\n")
 
 
+@dataclass
+class FileInfo:
+    """One storage file of a bag: its path relative to the bag, log-time span and message count."""
+
+    path: str
+    start_ns: int = 0
+    end_ns: int = 0
+    message_count: int = 0
+
+
 def metadata_dict(
     topics: Sequence[TopicInfo],
-    relative_file_paths: Sequence[str],
-    starting_time_ns: int,
-    duration_ns: int,
+    files: Sequence[FileInfo],
     *,
     custom_data: Mapping[str, str] | None = None,
     ros_distro: str | None = None,
     storage_identifier: str = "mcap",
 ) -> dict[str, Any]:
-    """The ``rosbag2_bagfile_information`` mapping, keys in rosbag2's order."""
+    """The ``rosbag2_bagfile_information`` mapping, keys in rosbag2's order.
+
+    The bag's start and duration span every file that holds a message; a file without messages
+    is listed with start 0 and duration 0, as rosbag2 lists it.
+    """
     total = sum(t.message_count for t in topics)
-    files = [
+    used = [f for f in files if f.message_count]
+    start = min((f.start_ns for f in used), default=0)
+    end = max((f.end_ns for f in used), default=0)
+    entries = [
         {
-            "path": p,
-            "starting_time": {"nanoseconds_since_epoch": int(starting_time_ns)},
-            "duration": {"nanoseconds": int(duration_ns)},
-            "message_count": total,
+            "path": f.path,
+            "starting_time": {"nanoseconds_since_epoch": int(f.start_ns)},
+            "duration": {"nanoseconds": int(f.end_ns - f.start_ns)},
+            "message_count": int(f.message_count),
         }
-        for p in relative_file_paths
+        for f in files
     ]
     return {
         "version": VERSION,
         "storage_identifier": storage_identifier,
-        "duration": {"nanoseconds": int(duration_ns)},
-        "starting_time": {"nanoseconds_since_epoch": int(starting_time_ns)},
+        "duration": {"nanoseconds": int(end - start)},
+        "starting_time": {"nanoseconds_since_epoch": int(start)},
         "message_count": total,
         "topics_with_message_count": [
             {
@@ -180,10 +195,11 @@ def metadata_dict(
             }
             for t in topics
         ],
+        # rosbag2's own (file or message) compression: none. MCAP compresses inside, per chunk.
         "compression_format": "",
         "compression_mode": "",
-        "relative_file_paths": list(relative_file_paths),
-        "files": files,
+        "relative_file_paths": [f.path for f in files],
+        "files": entries,
         "custom_data": dict(custom_data) if custom_data else None,
         "ros_distro": ros_distro or os.environ.get("ROS_DISTRO") or "jazzy",
     }

@@ -1,408 +1,390 @@
-"""Read a recorded bag back into a core :class:`~auv_sync_ros.core.sim.Trajectory`.
+"""Open any rosbag2 MCAP bag with the ``mcap`` library: find its files, scan them, stream messages.
 
-Rows are the header stamps present on all of ``/auv_m/odom``, ``/auv_s/odom``,
-``/auv_s/wrench_cmd`` and ``/auv_s/controller/status`` (the status carries its stamp in its
-``t`` field). Poses come from the odometry (pose in ``world_ned``, twist in the body frame; yaw
-from the quaternion, unwrapped), E1/E2 from the states (E2 from earth-frame rates, as the core
-computes them), the wrench from ``/auv_s/wrench_cmd`` and everything else from the controller
-status, sliced by its layout labels (never by position).
+A bag is any of
 
-Messages are read with ``rosbags`` (an independent reader of what our writer wrote). The fixed
-layouts of Odometry and WrenchStamped are decoded with numpy straight from the CDR bytes (every
-message of a topic has the same length when its frame ids do not change); anything else falls
-back to rosbags' CDR decoder. A bag whose MCAP file was cut short (no summary) is read from its
-complete chunks with the stdlib scanner, with a warning.
+* a rosbag2 directory with ``metadata.yaml``: its ``relative_file_paths``, in order;
+* a directory of ``*.mcap`` files without ``metadata.yaml`` (a recorder killed before it wrote
+  one): every ``.mcap`` file, in the order of the index rosbag2 appends (``<name>_<i>.mcap``);
+* a single ``.mcap`` file.
+
+Chunks may be compressed with zstd or lz4 or not at all; the library decompresses them. An
+intact file is read through its summary (chunk indexes: only the chunks holding the topics
+asked for are read). A file without a readable summary (cut short by SIGKILL) is read linearly
+with the library's stream reader up to the first record that does not parse whole, which is
+where it was cut: every complete chunk before it is read, the rest is reported.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import re
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
-import numpy as np
-from numpy.typing import NDArray
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 
-from auv_sync_ros.bag import mcap_writer
-from auv_sync_ros.bag.rosbag2 import METADATA_FILE
+from auv_sync_ros.bag.writer import METADATA_FILE
 from auv_sync_ros.errors import BagError
-from auv_sync_ros.ros import topics as T
 
-Array = NDArray[np.float64]
-
-REQUIRED_TOPICS = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS)
-STATUS_LABELS = ("t", "s", "rho", "S", "tau", "cost", "critic", "hjb", "guard", "weights")
+MAGIC = b"\x89MCAP0\r\n"
 
 
-@dataclass
-class BagContents:
-    """Raw messages of the topics asked for, plus what was found wrong with the bag."""
-
-    path: Path
-    mcap_path: Path
-    topics: dict[str, str]
-    counts: dict[str, int]
-    raw: dict[str, list[bytes]]
-    log_times: dict[str, list[int]]
-    custom_data: dict[str, str]
-    warnings: list[str] = field(default_factory=list)
-    truncated: bool = False
+# -- finding the files --------------------------------------------------------------------------
 
 
-def find_mcap(bag: Path) -> Path:
-    """The MCAP file of a bag directory (or ``bag`` itself if it is an ``.mcap`` file).
+def _file_index(p: Path) -> tuple[int, str]:
+    m = re.search(r"_(\d+)\.mcap$", p.name)
+    return (int(m.group(1)) if m else -1, p.name)
+
+
+def load_metadata(meta: Path) -> dict[str, Any]:
+    import yaml
+
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        why = getattr(exc, "problem", None) or type(exc).__name__
+        raise BagError(f"{meta} cannot be read as YAML ({why})") from None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{meta} is not a rosbag2 metadata.yaml (no rosbag2_bagfile_information mapping)")
+    storage = info.get("storage_identifier", "mcap")
+    if storage != "mcap":
+        raise BagError(f"{meta}: storage {storage!r} is not supported, only rosbag2 MCAP bags")
+    paths = info.get("relative_file_paths")
+    if not isinstance(paths, list) or not paths or not all(isinstance(p, str) for p in paths):
+        raise BagError(f"{meta}: relative_file_paths must be a non-empty list of file names")
+    return info
+
+
+def find_files(bag: Path) -> tuple[list[Path], dict[str, Any] | None]:
+    """The MCAP files of a bag in order, and its ``metadata.yaml`` mapping (None if it has none).
 
     Raises
     ------
     BagError
-        If ``bag`` does not exist or is not a rosbag2 MCAP bag.
+        If ``bag`` does not exist, is neither a bag directory nor an MCAP file, or its
+        ``metadata.yaml`` is broken or lists a file that is not there.
     """
     bag = Path(bag)
     if not bag.exists():
         raise BagError(f"{bag}: no such file or directory")
     if bag.is_file():
-        if bag.suffix == ".mcap":
-            return bag
-        raise BagError(f"{bag} is not a bag: expected a rosbag2 directory or an .mcap file")
-    files = sorted(bag.glob("*.mcap"))
+        return [bag], None
+    meta = bag / METADATA_FILE
+    if meta.is_file():
+        info = load_metadata(meta)
+        files = [bag / p for p in info["relative_file_paths"]]
+        missing = [f for f in files if not f.is_file()]
+        if missing:
+            raise BagError(f"{meta} lists {missing[0].name}, which is not in {bag}")
+        return files, info
+    files = sorted(bag.glob("*.mcap"), key=_file_index)
     if not files:
-        what = "has metadata.yaml but no .mcap file" if (bag / METADATA_FILE).exists() else \
-            "has neither metadata.yaml nor an .mcap file"
-        raise BagError(f"{bag} is not a rosbag2 MCAP bag: it {what}")
-    if len(files) > 1:
-        raise BagError(f"{bag} holds {len(files)} .mcap files; split bags are not supported")
-    return files[0]
+        raise BagError(f"{bag} is not a rosbag2 MCAP bag: it has neither metadata.yaml nor an .mcap file")
+    return files, None
 
 
-class _AllTopics(dict[str, tuple[list[bytes], list[int]]]):
-    """A collector that accepts every topic the scanner asks about."""
-
-    def get(self, key: str, default: object = None) -> tuple[list[bytes], list[int]]:
-        if key not in self:
-            self[key] = ([], [])
-        return self[key]
+# -- scanning one file --------------------------------------------------------------------------
 
 
-def read_raw(bag: Path, topics: Sequence[str] | None = None) -> BagContents:
-    """Raw CDR messages (file order) of ``topics`` (default: all) from a bag.
+@dataclass
+class FileScan:
+    """What one MCAP file holds (from its summary, or from a linear read up to a cut)."""
 
-    Our own (uncompressed) MCAP files are walked with the stdlib scanner, which also reads the
-    complete chunks of a file cut short; files with compressed chunks (``ros2 bag record
-    --compression-mode``) are read with rosbags.
+    path: Path
+    size: int
+    complete: bool = False
+    problem: str = ""
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=dict)
+    start_ns: int = 0
+    end_ns: int = 0
+    chunks: int = 0
+    compression: set[str] = field(default_factory=set)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+
+    @property
+    def message_count(self) -> int:
+        """Messages in the file (the readable part of it)."""
+        return sum(self.counts.values())
+
+    def topic_of(self, channel_id: int) -> str:
+        """Topic of a channel id."""
+        return self.channels[channel_id].topic
+
+    def type_of(self, channel: Channel) -> str:
+        """Message type of a channel ('' without a schema)."""
+        s = self.schemas.get(channel.schema_id)
+        return s.name if s is not None else ""
+
+
+def _check_magic(path: Path) -> int:
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as f:
+            head = f.read(len(MAGIC))
+    except OSError as exc:
+        raise BagError(f"{path}: {exc.strerror}") from None
+    if size == 0:
+        raise BagError(f"{path} is empty (0 bytes): the recorder wrote nothing")
+    if head != MAGIC:
+        raise BagError(f"{path} is not an MCAP file (it does not start with the MCAP magic)")
+    return size
+
+
+def _summary_scan(f: IO[bytes], scan: FileScan) -> bool:
+    """Fill ``scan`` from the summary section; False if there is none to trust."""
+    reader = SeekingReader(f)
+    try:
+        summary = reader.get_summary()
+    except Exception:  # no footer, or a summary that does not parse: the file was cut short
+        return False
+    if summary is None or summary.statistics is None:
+        return False
+    st = summary.statistics
+    scan.schemas = dict(summary.schemas)
+    scan.channels = dict(summary.channels)
+    scan.counts = {cid: int(st.channel_message_counts.get(cid, 0)) for cid in scan.channels}
+    scan.start_ns, scan.end_ns = int(st.message_start_time), int(st.message_end_time)
+    scan.chunks = len(summary.chunk_indexes)
+    scan.compression = {c.compression or "none" for c in summary.chunk_indexes}
+    try:
+        scan.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    except Exception:  # metadata records are optional extras: a bad one does not spoil the file
+        scan.metadata = {}
+    scan.complete = True
+    return True
+
+
+class LinearReader:
+    """Linear read of a file with the library's stream reader, stopping cleanly at a cut."""
+
+    def __init__(self, f: IO[bytes], scan: FileScan) -> None:
+        self.f = f
+        self.scan = scan
+
+    def records(self) -> Iterator[Schema | Channel | Message]:
+        scan = self.scan
+        scan.problem = ""
+        stream = StreamReader(self.f, emit_chunks=True, validate_crcs=True)
+        it = iter(stream.records)
+        while True:
+            try:
+                record = next(it)
+                inner: list[Any] = (breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk)
+                                    else [record])
+            except StopIteration:
+                return
+            except Exception as exc:  # the first record that does not parse whole: the cut
+                scan.problem = _describe(exc, self.f.tell(), scan.size)
+                return
+            if isinstance(record, Chunk):
+                scan.chunks += 1
+                scan.compression.add(record.compression or "none")
+            elif isinstance(record, Footer):
+                scan.complete = True
+            elif isinstance(record, Metadata):
+                scan.metadata[record.name] = dict(record.metadata)
+            for r in inner:
+                if isinstance(r, Schema):
+                    scan.schemas[r.id] = r
+                elif isinstance(r, Channel):
+                    scan.channels[r.id] = r
+                    scan.counts.setdefault(r.id, 0)
+                if isinstance(r, (Schema, Channel, Message)):
+                    yield r
+
+
+def _describe(exc: Exception, at: int, size: int) -> str:
+    what = type(exc).__name__
+    detail = str(exc).strip()
+    where = f"cut at or before byte {at} of {size}"
+    return f"{where} ({what}{': ' + detail[:80] if detail else ''})"
+
+
+def scan_file(path: Path) -> FileScan:
+    """Scan one MCAP file: from its summary when intact, else linearly up to where it was cut.
 
     Raises
     ------
     BagError
-        Not a bag, an empty or unreadable MCAP file.
+        If the file is empty, unreadable or not an MCAP file.
     """
-    bag = Path(bag)
-    mcap_path = find_mcap(bag)
-    try:
-        size = mcap_path.stat().st_size
-    except OSError as exc:
-        raise BagError(f"{mcap_path}: {exc.strerror}") from None
-    if size == 0:
-        raise BagError(f"{mcap_path} is empty (0 bytes): the recorder wrote nothing")
-    collect: mcap_writer.Collector = {}
-    wanted = None if topics is None else set(topics)
-
-    if wanted is None:
-        collect = _AllTopics()
-    else:
-        collect = {t: ([], []) for t in wanted}
-    try:
-        sr = mcap_writer.scan(mcap_path, collect)
-    except mcap_writer.McapUnsupportedError:
-        return _read_rosbags(bag, mcap_path, topics)
-    except mcap_writer.McapFormatError as exc:
-        raise BagError(str(exc)) from None
-    warnings = []
-    if not sr.complete:
-        if not sr.chunks:
-            raise BagError(f"{mcap_path} is truncated and holds no complete chunk ({sr.problem}): "
-                           "nothing to read")
-        warnings.append(f"{mcap_path.name} is truncated ({sr.problem}); reading its {len(sr.chunks)} "
-                        f"complete chunks ({sr.message_count} messages). Repair it with "
-                        f"`auv-sync bag recover {bag}`")
-    elif bag.is_dir() and not (bag / METADATA_FILE).exists():
-        warnings.append(f"{bag} has no metadata.yaml (run `auv-sync bag recover {bag}`)")
-    types = {c.topic: sr.schemas[c.schema_id].name for c in sr.channels.values() if c.schema_id in sr.schemas}
-    present = {c.topic for c in sr.channels.values()}
-    raw = {t: v[0] for t, v in collect.items() if t in present}
-    times = {t: v[1] for t, v in collect.items() if t in present}
-    counts = {c.topic: sr.channel_counts.get(cid, 0) for cid, c in sr.channels.items()}
-    custom = _custom_data(bag)
-    return BagContents(bag, mcap_path, types, counts, raw, times, custom, warnings, truncated=not sr.complete)
+    size = _check_magic(path)
+    scan = FileScan(path, size)
+    with path.open("rb") as f:
+        if _summary_scan(f, scan):
+            return scan
+        f.seek(0)
+        for r in LinearReader(f, scan).records():
+            if isinstance(r, Message):
+                scan.counts[r.channel_id] = scan.counts.get(r.channel_id, 0) + 1
+                if scan.start_ns == 0 and scan.end_ns == 0:
+                    scan.start_ns = scan.end_ns = r.log_time
+                else:
+                    scan.start_ns = min(scan.start_ns, r.log_time)
+                    scan.end_ns = max(scan.end_ns, r.log_time)
+    if not scan.problem and not scan.complete:
+        scan.problem = "no footer"
+    return scan
 
 
-def _custom_data(bag: Path) -> dict[str, str]:
-    # metadata.yaml is ours (block YAML); PyYAML is a dependency of the analysis side.
-    meta = bag / METADATA_FILE if bag.is_dir() else None
-    if meta is None or not meta.is_file():
-        return {}
-    try:
+# -- a whole bag --------------------------------------------------------------------------------
+
+
+class BagReader:
+    """A rosbag2 MCAP bag, opened and scanned; :meth:`messages` streams it.
+
+    Parameters
+    ----------
+    bag : path-like
+        Bag directory (with or without ``metadata.yaml``) or one ``.mcap`` file.
+
+    Raises
+    ------
+    BagError
+        If the path is not a bag or one of its files is not a readable MCAP file.
+    """
+
+    def __init__(self, bag: str | Path) -> None:
+        self.path = Path(bag)
+        self.files, self.metadata = find_files(self.path)
+        self.scans = [scan_file(f) for f in self.files]
+        self.warnings: list[str] = []
+        for s in self.scans:
+            if not s.complete:
+                self.warnings.append(f"{s.path.name} is truncated ({s.problem}); reading its {s.chunks} "
+                                     f"complete chunks ({s.message_count} messages). Repair it with "
+                                     f"`auv-sync bag recover {self.path}`")
+        if self.path.is_dir() and self.metadata is None:
+            self.warnings.append(f"{self.path} has no metadata.yaml (run `auv-sync bag recover {self.path}`)")
+        if not any(s.channels for s in self.scans):
+            raise BagError(f"{self.path} holds no topics: nothing was recorded")
+
+    @property
+    def truncated(self) -> bool:
+        """True if a file was cut short (only its complete chunks are read)."""
+        return any(not s.complete for s in self.scans)
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Topic -> message type, over every file."""
+        out: dict[str, str] = {}
+        for s in self.scans:
+            for c in s.channels.values():
+                out.setdefault(c.topic, s.type_of(c))
+        return out
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Topic -> messages (readable ones), over every file."""
+        out = dict.fromkeys(self.topics, 0)
+        for s in self.scans:
+            for cid, n in s.counts.items():
+                out[s.topic_of(cid)] += n
+        return out
+
+    @property
+    def custom_data(self) -> dict[str, str]:
+        """``custom_data`` of ``metadata.yaml`` (or of the rosbag2 metadata record in the files)."""
+        info = self.metadata
+        if info is None:
+            for s in reversed(self.scans):
+                text = s.metadata.get("rosbag2", {}).get("serialized_metadata")
+                if text:
+                    import yaml
+
+                    try:
+                        info = yaml.safe_load(text)
+                    except yaml.YAMLError:
+                        info = None
+                    break
+        cd = info.get("custom_data") if isinstance(info, dict) else None
+        return {str(k): str(v) for k, v in cd.items()} if isinstance(cd, dict) else {}
+
+    def offered_qos(self, topic: str) -> list[dict[str, Any]]:
+        """The QoS profiles the topic's publishers offered, as recorded ([] if unknown)."""
         import yaml
 
-        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
-        cd = doc["rosbag2_bagfile_information"].get("custom_data") or {}
-        return {str(k): str(v) for k, v in cd.items()}
-    except Exception:  # a broken metadata.yaml does not stop the analysis of the MCAP file
-        return {}
+        if self.metadata is not None:
+            for e in self.metadata.get("topics_with_message_count") or []:
+                tm = e.get("topic_metadata") or {} if isinstance(e, dict) else {}
+                if tm.get("name") == topic:
+                    q = tm.get("offered_qos_profiles") or []
+                    if isinstance(q, str):
+                        q = yaml.safe_load(q) or []
+                    return [dict(p) for p in q if isinstance(p, dict)]
+        for s in self.scans:
+            for c in s.channels.values():
+                if c.topic == topic:
+                    try:
+                        q = yaml.safe_load(c.metadata.get("offered_qos_profiles", "") or "") or []
+                    except yaml.YAMLError:
+                        return []
+                    return [dict(p) for p in q if isinstance(p, dict)] if isinstance(q, list) else []
+        return []
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
+        """``(topic, log_time_ns, data)`` of every message, file by file, in file order.
+
+        File order is write order: the recorder's receive order. Intact files are read with
+        rosbags (about 3x faster than the ``mcap`` library's pure-Python record parser), which
+        decompresses only the chunks holding the topics asked for; a file cut short is read
+        with the ``mcap`` stream reader up to the cut.
+        """
+        wanted = None if topics is None else set(topics)
+        for s in self.scans:
+            if s.complete and s.chunks:
+                yield from _rosbags_messages(s.path, wanted)
+                continue
+            with s.path.open("rb") as f:
+                names: dict[int, str] = {}
+                for r in LinearReader(f, FileScan(s.path, s.size)).records():
+                    if isinstance(r, Channel):
+                        names[r.id] = r.topic
+                    elif isinstance(r, Message):
+                        t = names.get(r.channel_id)
+                        if t is not None and (wanted is None or t in wanted):
+                            yield t, r.log_time, r.data
 
 
-def _read_rosbags(bag: Path, mcap_path: Path, topics: Sequence[str] | None) -> BagContents:
-    from rosbags.highlevel import AnyReader, AnyReaderError
+def _rosbags_messages(path: Path, wanted: set[str] | None) -> Iterator[tuple[str, int, bytes]]:
+    from rosbags.highlevel import AnyReader
 
-    src = bag if bag.is_dir() and (bag / METADATA_FILE).exists() else mcap_path
-    try:
-        with AnyReader([src]) as reader:
-            conns = [c for c in reader.connections if topics is None or c.topic in topics]
-            types = {c.topic: c.msgtype for c in reader.connections}
-            raw: dict[str, list[bytes]] = {c.topic: [] for c in conns}
-            times: dict[str, list[int]] = {c.topic: [] for c in conns}
-            for con, stamp, data in reader.messages(connections=conns):
-                raw[con.topic].append(bytes(data))
-                times[con.topic].append(stamp)
-    except (AnyReaderError, OSError, KeyError, ValueError, AssertionError) as exc:
-        raise BagError(f"{src} cannot be read: {exc}") from None
-    counts = {t: len(v) for t, v in raw.items()}
-    return BagContents(bag, mcap_path, types, counts, raw, times, _custom_data(bag), [])
+    with AnyReader([path]) as reader:
+        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        if not conns:
+            return
+        for con, log_time, data in reader.messages(connections=conns):
+            yield con.topic, log_time, bytes(data)
 
 
-# -- decoding -----------------------------------------------------------------------------------
+@dataclass
+class RawMessages:
+    """Every message of some topics held in memory, per topic in file order (replay, tests)."""
+
+    reader: BagReader
+    raw: dict[str, list[bytes]]
+    log_times: dict[str, list[int]]
+
+    @property
+    def warnings(self) -> list[str]:
+        """What was found wrong with the bag."""
+        return self.reader.warnings
 
 
-def _align(o: int, a: int) -> int:
-    return (o + a - 1) // a * a
-
-
-def _fixed(raws: list[bytes]) -> NDArray[np.uint8] | None:
-    if not raws:
-        return None
-    n = len(raws[0])
-    if any(len(r) != n for r in raws) or raws[0][:2] != b"\x00\x01":
-        return None  # frame ids changed length, or big-endian CDR: use the generic decoder
-    return np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), n)
-
-
-def _header_end(buf: bytes) -> int:
-    """Body offset just after ``std_msgs/Header`` (stamp + frame_id string)."""
-    (n,) = np.frombuffer(buf[12:16], dtype="<u4")
-    return 8 + 4 + int(n)
-
-
-def _f64(arr: NDArray[np.uint8], body_off: int, count: int) -> Array:
-    o = 4 + body_off
-    return np.ascontiguousarray(arr[:, o:o + 8 * count]).view("<f8").reshape(len(arr), count)
-
-
-def _stamps(arr: NDArray[np.uint8]) -> NDArray[np.int64]:
-    sec = np.ascontiguousarray(arr[:, 4:8]).view("<i4").astype(np.int64).ravel()
-    nsec = np.ascontiguousarray(arr[:, 8:12]).view("<u4").astype(np.int64).ravel()
-    return sec * 1_000_000_000 + nsec
-
-
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _typestore() -> Any:
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-def decode_odometry(raws: list[bytes]) -> tuple[NDArray[np.int64], Array]:
-    """Stamps (ns) and 10-states ``(x, y, z, theta, psi, u, v, w, q, r)`` (psi wrapped) of Odometries."""
-    arr = _fixed(raws)
-    if arr is not None:
-        o = _header_end(raws[0])
-        o = _align(o, 4)
-        (n2,) = np.frombuffer(raws[0][4 + o:4 + o + 4], dtype="<u4")
-        o = _align(o + 4 + int(n2), 8)
-        pose = _f64(arr, o, 7)
-        twist = _f64(arr, o + 8 * (7 + 36), 6)
-        stamps = _stamps(arr)
-    else:
-        ts = _typestore()
-        msgs = [ts.deserialize_cdr(r, "nav_msgs/msg/Odometry") for r in raws]
-        stamps = np.array([_stamp_ns(m.header.stamp) for m in msgs], np.int64)
-        pose = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z,
-                          m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
-                          m.pose.pose.orientation.w] for m in msgs]).reshape(-1, 7)
-        twist = np.array([[m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z,
-                           m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z]
-                          for m in msgs]).reshape(-1, 6)
-    qx, qy, qz, qw = pose[:, 3], pose[:, 4], pose[:, 5], pose[:, 6]
-    # Same ZYX extraction as ros.conversions.quaternion_to_attitude (roll = 0 for Rz(psi) Ry(theta)).
-    theta = np.arcsin(np.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
-    psi = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    x = np.column_stack([pose[:, 0], pose[:, 1], pose[:, 2], theta, psi,
-                         twist[:, 0], twist[:, 1], twist[:, 2], twist[:, 4], twist[:, 5]])
-    return stamps, x
-
-
-def decode_wrench(raws: list[bytes]) -> tuple[NDArray[np.int64], Array]:
-    """Stamps (ns) and body wrenches ``[X, Y, Z, M, N]`` of WrenchStamped messages."""
-    arr = _fixed(raws)
-    if arr is not None:
-        o = _align(_header_end(raws[0]), 8)
-        w = _f64(arr, o, 6)
-        stamps = _stamps(arr)
-    else:
-        ts = _typestore()
-        msgs = [ts.deserialize_cdr(r, "geometry_msgs/msg/WrenchStamped") for r in raws]
-        stamps = np.array([_stamp_ns(m.header.stamp) for m in msgs], np.int64)
-        w = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
-                       m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z] for m in msgs]).reshape(-1, 6)
-    return stamps, w[:, [0, 1, 2, 4, 5]]
-
-
-def decode_status(raws: list[bytes]) -> tuple[dict[str, tuple[int, int]], Array]:
-    """Field slices ``{label: (offset, size)}`` and the data rows of Float64MultiArray messages.
-
-    The layout is read from the first message; all messages must share it (the controller never
-    changes it during a run).
-    """
-    ts = _typestore()
-    first = ts.deserialize_cdr(raws[0], "std_msgs/msg/Float64MultiArray")
-    layout = {d.label: (int(d.stride), int(d.size)) for d in first.layout.dim}
-    n = len(first.data)
-    arr = _fixed(raws)
-    if arr is not None:
-        data = np.ascontiguousarray(arr[:, arr.shape[1] - 8 * n:]).view("<f8").reshape(len(raws), n)
-    else:
-        rows = [ts.deserialize_cdr(r, "std_msgs/msg/Float64MultiArray").data for r in raws]
-        if any(len(r) != n for r in rows):
-            raise BagError(f"{T.CONTROLLER_STATUS}: the status layout changes during the bag")
-        data = np.array(rows, dtype=float).reshape(len(raws), n)
-    return layout, data
-
-
-# -- trajectory ---------------------------------------------------------------------------------
-
-
-def earth_rates(x: Array) -> Array:
-    """``eta_dot = R(eta) nu`` for rows of 10-states (vectorised core.vehicle.body_to_earth)."""
-    th, ps = x[:, 3], x[:, 4]
-    u, v, w, q, r = x[:, 5], x[:, 6], x[:, 7], x[:, 8], x[:, 9]
-    ct, st, cp, sp = np.cos(th), np.sin(th), np.cos(ps), np.sin(ps)
-    return np.column_stack([cp * ct * u - sp * v + cp * st * w, sp * ct * u + cp * v + sp * st * w,
-                            -st * u + ct * w, q, r / ct])
-
-
-def _key(ns: NDArray[np.int64]) -> NDArray[np.int64]:
-    # Match stamps to the microsecond: the status carries its stamp as float seconds.
-    return np.asarray(np.rint(ns / 1000.0), dtype=np.int64)
-
-
-def _index_of(keys: NDArray[np.int64], want: NDArray[np.int64], topic: str,
-              warnings: list[str]) -> NDArray[np.intp]:
-    uniq, first = np.unique(keys, return_index=True)
-    if len(uniq) != len(keys):
-        warnings.append(f"{topic}: {len(keys) - len(uniq)} messages repeat a stamp; first kept")
-    pos = np.searchsorted(uniq, want)
-    return np.asarray(first[pos], dtype=np.intp)
-
-
-def trajectory_from_contents(bc: BagContents) -> Any:
-    """Build the Trajectory from raw messages (see module docstring).
-
-    Raises
-    ------
-    BagError
-        If a required topic is missing or empty, the status lacks a required label, or the
-        topics share no stamp.
-    """
-    from auv_sync_ros.core.sim import Trajectory
-
-    missing = [t for t in REQUIRED_TOPICS if not bc.raw.get(t)]
-    if missing:
-        absent = [t for t in missing if t not in bc.raw]
-        empty = [t for t in missing if t in bc.raw]
-        parts = []
-        if absent:
-            parts.append("missing topic(s) " + ", ".join(absent))
-        if empty:
-            parts.append("no messages on " + ", ".join(empty))
-        raise BagError(f"{bc.path}: {'; '.join(parts)} (needs {', '.join(REQUIRED_TOPICS)})")
-    warnings = bc.warnings
-    sm, xm = decode_odometry(bc.raw[T.ODOM_MASTER])
-    ss, xs = decode_odometry(bc.raw[T.ODOM_SLAVE])
-    sw, wr = decode_wrench(bc.raw[T.WRENCH_CMD])
-    layout, status = decode_status(bc.raw[T.CONTROLLER_STATUS])
-    lacking = [lab for lab in STATUS_LABELS if lab not in layout]
-    if lacking:
-        raise BagError(f"{T.CONTROLLER_STATUS}: layout has no field(s) {', '.join(lacking)} "
-                       f"(labels found: {', '.join(layout) or 'none'})")
-
-    t_off = layout["t"][0]
-    st = np.asarray(np.rint(status[:, t_off] * 1e9), dtype=np.int64)
-    keys = {T.ODOM_MASTER: _key(sm), T.ODOM_SLAVE: _key(ss), T.WRENCH_CMD: _key(sw),
-            T.CONTROLLER_STATUS: _key(st)}
-    common = keys[T.ODOM_MASTER]
-    for k in keys.values():
-        common = np.intersect1d(common, k)
-    if len(common) < 2:
-        raise BagError(f"{bc.path}: the topics {', '.join(REQUIRED_TOPICS)} share fewer than 2 stamps; "
-                       "nothing to align")
-    for topic, k in keys.items():
-        extra = len(np.unique(k)) - len(common)
-        if extra > 0:
-            warnings.append(f"{topic}: {extra} stamps have no match on the other topics and were dropped")
-    idx = {topic: _index_of(k, common, topic, warnings) for topic, k in keys.items()}
-    xm = xm[idx[T.ODOM_MASTER]]
-    xs = xs[idx[T.ODOM_SLAVE]]
-    xm[:, 4] = np.unwrap(xm[:, 4])
-    xs[:, 4] = np.unwrap(xs[:, 4])
-    stat = status[idx[T.CONTROLLER_STATUS]]
-
-    def f(label: str) -> Array:
-        off, size = layout[label]
-        return np.ascontiguousarray(stat[:, off:off + size])
-
-    # t_k = k dt exactly as the simulator makes it (stamps are k dt rounded to the microsecond).
-    t_us = common
-    dt_us = int(np.median(np.diff(t_us)))
-    k = (t_us - t_us[0]) / dt_us
-    dt = dt_us / 1e6
-    t = np.rint(k) * dt + t_us[0] / 1e6
-    gaps = int(np.count_nonzero(np.diff(t_us) != dt_us))
-    if gaps:
-        warnings.append(f"{gaps} gaps in the aligned samples (dt = {dt:g} s)")
-    nw = layout["weights"][1]
-    controller = bc.custom_data.get("controller") or ("adp" if nw == 10 else "osm_adp")
-    em = earth_rates(xm)
-    es = earth_rates(xs)
-    arrays = [xm, xs, f("s"), f("rho"), f("tau")]
-    if not all(np.all(np.isfinite(a)) for a in arrays):
-        raise BagError(f"{bc.path}: non-finite values in the recorded states or controller status")
-    return Trajectory(
-        controller=controller,
-        dt=dt,
-        t=t,
-        eta_m=np.ascontiguousarray(xm[:, :5]),
-        nu_m=np.ascontiguousarray(xm[:, 5:]),
-        eta_s=np.ascontiguousarray(xs[:, :5]),
-        nu_s=np.ascontiguousarray(xs[:, 5:]),
-        e1=xs[:, :5] - xm[:, :5],
-        e2=es - em,
-        tau=f("tau"),
-        wrench_s=np.ascontiguousarray(wr[idx[T.WRENCH_CMD]]),
-        s=f("s"),
-        rho=f("rho"),
-        S=f("S"),
-        weights=f("weights"),
-        cost=f("cost")[:, 0].copy(),
-        critic=f("critic")[:, 0].copy(),
-        hjb=f("hjb")[:, 0].copy(),
-        guard=f("guard")[:, 0] > 0.5,
-    )
-
-
-def read_trajectory(bag: Path) -> tuple[Any, BagContents]:
-    """Trajectory of a recorded run and the bag's contents (with any warnings)."""
-    bc = read_raw(bag, REQUIRED_TOPICS)
-    return trajectory_from_contents(bc), bc
-
+def read_raw(bag: str | Path, topics: Iterable[str] | None = None) -> RawMessages:
+    """The messages of ``topics`` (default: every topic, including empty ones) in memory."""
+    reader = BagReader(bag)
+    names = list(reader.topics) if topics is None else [t for t in topics if t in reader.topics]
+    raw: dict[str, list[bytes]] = {t: [] for t in names}
+    times: dict[str, list[int]] = {t: [] for t in names}
+    for topic, log_time, data in reader.messages(names):
+        raw[topic].append(data)
+        times[topic].append(log_time)
+    return RawMessages(reader, raw, times)

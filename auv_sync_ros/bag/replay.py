@@ -5,9 +5,11 @@ log-time order, message i at wall time ``t_start + (log_i - log_first) / rate``.
 the bag's own ``/clock`` if it has one (always replayed, whatever ``topics`` selects), else a
 Clock message carrying the log time is published before each new log time, so nodes with
 ``use_sim_time`` follow the recording. Each topic is published with the QoS its publishers
-offered when it was recorded (from ``metadata.yaml``), or the graph's profile for known topics.
+offered when it was recorded (``metadata.yaml`` or the MCAP channel metadata), or the graph's
+profile for known topics.
 
-A CLI tool (rclpy + the analysis-side readers), not a graph node.
+A CLI tool (rclpy + :mod:`auv_sync_ros.bag.reader`), not a graph node; rclpy is imported only
+when publishing.
 """
 
 from __future__ import annotations
@@ -21,8 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_sync_ros.bag.reader import BagContents, read_raw
-from auv_sync_ros.bag.rosbag2 import METADATA_FILE
+from auv_sync_ros.bag.reader import RawMessages, read_raw
 from auv_sync_ros.errors import BagError
 from auv_sync_ros.ros import topics as T
 
@@ -33,7 +34,7 @@ CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 class ReplayPlan:
     """What will be published: topics, types, the merged message order and the clock source."""
 
-    contents: BagContents
+    contents: RawMessages
     topics: list[str]
     order: np.ndarray  # rows (topic index, message index) in log-time order
     log_times: np.ndarray  # ns, same order
@@ -85,20 +86,6 @@ def plan(bag: Path, topics: Sequence[str] | None = None, start_offset: float = 0
         raise BagError(f"--start-offset {start_offset:g} s is past the end of {bag} "
                        f"({(int(all_t[-1]) - t0) / 1e9:g} s long)")
     return ReplayPlan(bc, chosen, rows[keep], all_t[keep], bag_clock, int(all_t[keep][0]), int(all_t[-1]))
-
-
-def _qos_from_metadata(bag: Path) -> dict[str, list[dict[str, Any]]]:
-    meta = bag / METADATA_FILE
-    if not meta.is_file():
-        return {}
-    try:
-        import yaml
-
-        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
-        return {e["topic_metadata"]["name"]: list(e["topic_metadata"].get("offered_qos_profiles") or [])
-                for e in doc["topics_with_message_count"]}
-    except Exception:  # unreadable metadata: fall back to the graph's profiles
-        return {}
 
 
 def _profile(topic: str, recorded: list[dict[str, Any]]) -> Any:
@@ -153,11 +140,11 @@ def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscriber
     if not rate > 0 or not np.isfinite(rate):
         raise BagError(f"--rate: must be a positive number, got {rate}")
     node = Node("replay")
-    qos = _qos_from_metadata(p.contents.path) if p.contents.path.is_dir() else {}
+    reader = p.contents.reader
     pubs = []
     for t in p.topics:
-        type_name = p.contents.topics.get(t, T.TOPIC_TYPES.get(t, ""))
-        pubs.append(node.create_publisher(_msg_class(type_name), t, _profile(t, qos.get(t, []))))
+        type_name = reader.topics.get(t) or T.TOPIC_TYPES.get(t, "")
+        pubs.append(node.create_publisher(_msg_class(type_name), t, _profile(t, reader.offered_qos(t))))
     clock_pub = None
     if not p.bag_clock:
         clock_pub = node.create_publisher(Clock, T.CLOCK, _profile(T.CLOCK, []))

@@ -1,6 +1,6 @@
 """Figures of the bag tools: the recorder's highest loss-free rate and ``auv-sync analyze`` speed.
 
-The measurements live with the bag tools (:mod:`auv_sync_ros.bag.bench`); this module runs them
+The measurements are :mod:`auv_sync_ros.bench.recorder`'s; this module runs them
 under the suite's budget and domain and turns their dicts into figures.
 """
 
@@ -32,7 +32,7 @@ def _why(exc: BaseException) -> str:
 def recorder_figures(budget: Budget, domain_id: int | None, log: Callable[[str], None]) -> list[Figure]:
     """Highest loss-free recorder rate and its ratio to the nominal graph rate."""
     try:
-        from auv_sync_ros.bag import bench as bag_bench
+        from auv_sync_ros.bench import recorder as bag_bench
         from auv_sync_ros.ros.dds import DomainLease
 
         nominal = float(bag_bench.NOMINAL_RATE_HZ)
@@ -84,7 +84,7 @@ def analyze_figures(budget: Budget, log: Callable[[str], None]) -> list[Figure]:
                             "bag": "written from an offline run (every topic of the graph at 100 Hz)",
                             "statistic": "median over runs"}
     try:
-        from auv_sync_ros.bag import bench as bag_bench
+        from auv_sync_ros.bench import recorder as bag_bench
 
         runs = []
         for i in range(budget.analyze_runs):

@@ -24,8 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from auv_sync_ros.analysis.compare import analyze_bag, summary_table
     from auv_sync_ros.analysis.figures import check_out_dir
-    from auv_sync_ros.bag.analyze import analyze_bag, summary_table
 
     check_out_dir(args.out)
     result = analyze_bag(args.bag, args.out, figures=not args.no_figures)

@@ -13,7 +13,8 @@ HELP = "bag tools: `info BAG` (contents, integrity) and `recover BAG` (rebuild s
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("action", choices=("info", "recover"),
                         help="info: describe; recover: repair in place")
-    parser.add_argument("bag", metavar="BAG", type=Path, help="rosbag2 directory (or its .mcap file)")
+    parser.add_argument("bag", metavar="BAG", type=Path,
+                        help="rosbag2 directory (with or without metadata.yaml) or one .mcap file")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -29,10 +30,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result, indent=2))
     elif result["recovered"]:
         total = sum(result["messages"].values())
-        print(f"recovered {args.bag}: {total} messages kept, {result['dropped_bytes']} bytes of incomplete "
-              f"tail dropped ({result['problem']}); metadata.yaml rewritten")
+        print(f"recovered {args.bag}: {total} messages kept; rewrote {', '.join(result['recovered'])} "
+              f"up to its last complete chunk ({result['problem']}); metadata.yaml rewritten")
     elif result["metadata_written"]:
-        print(f"{args.bag}: MCAP file intact; metadata.yaml rebuilt")
+        print(f"{args.bag}: MCAP files intact; metadata.yaml rebuilt")
     else:
         print(f"{args.bag}: intact, nothing to recover")
     return 0

@@ -1,20 +1,19 @@
 """`auv-sync compare`: OSM-ADP against ADP, as the paper's figure set, report.md and metrics.json.
 
 Without bag arguments both controllers are simulated offline on the same scenario
-(:func:`auv_sync_ros.core.simulate`); with two rosbag2 directories the recorded runs are read with
-:func:`auv_sync_ros.bag.reader.read_trajectory` instead. Either way :func:`write_comparison` writes
-the outputs, and every input is checked before the first file is written.
+(:func:`auv_sync_ros.core.simulate`); with two bags the recorded runs are read with
+:func:`auv_sync_ros.analysis.compare.read_bag_runs` instead. Either way
+:func:`auv_sync_ros.analysis.compare.write_comparison` writes the outputs, and every input is
+checked before the first file is written.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
-import os
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -23,10 +22,9 @@ from auv_sync_ros.errors import ConfigError
 # The heavy imports (matplotlib, the core) are inside the functions: cli.py imports every command
 # module to build its parser, and `auv-sync --help` should not pay for matplotlib.
 if TYPE_CHECKING:
+    from auv_sync_ros.analysis.compare import RunsAndMetrics
     from auv_sync_ros.core.scenario import Scenario
     from auv_sync_ros.core.sim import Trajectory
-
-    RunsAndMetrics = tuple[dict[str, Trajectory], dict[str, dict[str, Any]]]
 
 NAME = "compare"
 HELP = ("run OSM-ADP and ADP offline on one scenario (or read two bags) and write the paper's figure "
@@ -35,8 +33,6 @@ HELP = ("run OSM-ADP and ADP offline on one scenario (or read two bags) and writ
 CONTROLLERS = ("osm_adp", "adp")
 """Controllers compared offline, in column order."""
 
-METRICS_NAME = "metrics.json"
-FIGURES_DIR = "figures"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,73 +48,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output directory (created): report.md, metrics.json, figures/*.png")
 
 
-def metrics_json(runs: Mapping[str, Trajectory], metrics: Mapping[str, Mapping[str, Any]]) -> str:
-    """``metrics.json`` text: ``{name: metrics}`` in the order of ``runs``.
-
-    Raises
-    ------
-    ConfigError
-        If a run has no metrics or a value is not JSON (NaN and inf are refused: the schema uses null).
-    """
-    for name in runs:
-        if name not in metrics:
-            raise ConfigError("metrics", f"no metrics for run {name!r}")
-    try:
-        text = json.dumps({n: metrics[n] for n in runs}, indent=2, allow_nan=False, default=_numpy_scalar)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError("metrics", f"not valid JSON ({exc})") from None
-    return text + "\n"
-
-
-def _numpy_scalar(value: Any) -> Any:
-    # compute_metrics returns Python floats; numpy scalars or arrays from other producers are accepted too.
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON serializable")
-
-
-def write_comparison(
-    runs: Mapping[str, Trajectory],
-    metrics: Mapping[str, Mapping[str, Any]],
-    out_dir: str | os.PathLike[str],
-    source: str,
-) -> list[Path]:
-    """Write the figure set, ``report.md`` and ``metrics.json`` of the given runs.
-
-    Parameters
-    ----------
-    runs : Mapping[str, Trajectory]
-        Runs keyed by controller name (``osm_adp``, ``adp``); one run also works.
-    metrics : Mapping[str, dict]
-        The ``metrics.json`` dictionary of each run (:func:`auv_sync_ros.core.compute_metrics`).
-    out_dir : path-like
-        Output directory, created if missing; figures go to ``out_dir/figures``.
-    source : str
-        Where the runs come from, for the report header.
-
-    Returns
-    -------
-    list of Path
-        Every written file: the figures, then ``report.md``, then ``metrics.json``.
-
-    Raises
-    ------
-    ConfigError
-        On unusable runs, metrics or output directory; raised before anything is written.
-    """
-    from auv_sync_ros.analysis.figures import check_out_dir, check_runs, write_figure_set
-    from auv_sync_ros.analysis.report import write_report
-
-    check_runs(runs)
-    text = metrics_json(runs, metrics)
-    out = check_out_dir(out_dir)
-    figures = write_figure_set(runs, out / FIGURES_DIR)
-    report = write_report(runs, metrics, out, figures, source)
-    path = out / METRICS_NAME
-    path.write_text(text, encoding="utf-8")
-    return [*figures, report, path]
-
-
 def simulate_runs(scenario: Scenario, controllers: Sequence[str] = CONTROLLERS) -> RunsAndMetrics:
     """Simulate each controller on ``scenario``: the trajectories and their metrics (with wall time)."""
     from auv_sync_ros.core import compute_metrics, timed_simulate
@@ -131,33 +60,6 @@ def simulate_runs(scenario: Scenario, controllers: Sequence[str] = CONTROLLERS) 
         metrics[name] = compute_metrics(traj, wall_time_s=wall)
         print(f"auv-sync compare: {name}: {scenario.duration:g} s simulated in {wall:.2f} s", file=sys.stderr)
     return runs, metrics
-
-
-def read_bag_runs(bags: Sequence[str | os.PathLike[str]]) -> RunsAndMetrics:
-    """Read recorded runs and compute their metrics.
-
-    Runs are keyed by their controller name; a second run of the same controller gets
-    ``<controller>:<bag name>`` so both stay in the comparison.
-    """
-    from auv_sync_ros.core import compute_metrics
-
-    try:
-        from auv_sync_ros.bag.reader import read_trajectory
-    except ModuleNotFoundError as exc:
-        if exc.name != "auv_sync_ros.bag.reader":
-            raise
-        raise ConfigError("BAG", "reading bags needs auv_sync_ros.bag.reader (not in this build)") from None
-    runs: dict[str, Trajectory] = {}
-    for bag in bags:
-        got: Any = read_trajectory(Path(bag))
-        # The contract says read_trajectory -> Trajectory; the reader returns (Trajectory, BagContents)
-        # with the bag's warnings. Accept both until the two agree.
-        traj, contents = got if isinstance(got, tuple) else (got, None)
-        for warning in getattr(contents, "warnings", ()):
-            print(f"auv-sync compare: warning: {bag}: {warning}", file=sys.stderr)
-        name = traj.controller if traj.controller not in runs else f"{traj.controller}:{Path(bag).name}"
-        runs[name] = traj
-    return runs, {name: compute_metrics(traj) for name, traj in runs.items()}
 
 
 def _load_scenario(args: argparse.Namespace) -> Scenario:
@@ -180,6 +82,7 @@ def _num(v: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from auv_sync_ros.analysis.compare import FIGURES_DIR, read_bag_runs, write_comparison
     from auv_sync_ros.analysis.figures import check_out_dir
 
     out = check_out_dir(args.out)

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     except GraphError as exc:
         print(f"auv-sync run: error: {exc}", file=sys.stderr)
         return 1
-    from auv_sync_ros.bag.analyze import analyze_bag, summary_table
+    from auv_sync_ros.analysis.compare import analyze_bag, summary_table
 
     result = analyze_bag(bag, out / "analysis")
     for w in result.get("warnings", []):

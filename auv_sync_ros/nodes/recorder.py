@@ -9,10 +9,18 @@ topics : string array
     ``"*"`` also records any other topic discovered on the graph (except ``/rosout`` and
     ``/parameter_events``), polled every ``discovery_period`` seconds.
 chunk_size : int
-    MCAP chunk size in bytes (default 1 MiB).
+    MCAP chunk size in (uncompressed) bytes (default 1 MiB).
 flush_period : double
     Wall-clock seconds after which an open chunk is closed and flushed even if not full (bounds
     what a SIGKILL loses; default 1.0).
+compression : string
+    MCAP chunk compression: ``zstd`` (default, as rosbag2's MCAP plugin), ``lz4`` or ``none``.
+max_bag_size : int
+    Split the bag into a new ``<name>_<i>.mcap`` once the current file holds this many bytes
+    (0 = never, the default), like ``ros2 bag record --max-bag-size``.
+max_bag_duration : double
+    Split once a file spans this many seconds of log time (0 = never, the default), like
+    ``ros2 bag record --max-bag-duration``.
 use_sim_time : bool
     As for every node; the launcher sets it true, so log times are sim times.
 
@@ -25,8 +33,8 @@ reliable publisher never loses a sample to the recorder.
 On SIGINT/SIGTERM the node drains what the middleware still holds, closes the bag, prints
 ``auv_sync_ros.stats {json}`` and exits 0. Bad parameters exit 2 with one line on stderr.
 
-Only rclpy, message packages and the stdlib-only writer are imported: the node runs in a native
-ROS 2 install.
+The bag is written with the ``mcap`` library (:mod:`auv_sync_ros.bag.writer`); a native ROS 2
+install gets it with ``pip install mcap`` (docs/bags.md).
 """
 
 from __future__ import annotations
@@ -48,9 +56,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from auv_sync_ros.bag import mcap_writer
 from auv_sync_ros.bag.metadata import INFINITE_NS, QosDict, qos_dict
-from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+from auv_sync_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, Rosbag2Writer
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError, BagError, ParameterError
 from auv_sync_ros.ros import topics as topic_table
 
@@ -108,12 +115,12 @@ def subscription_qos(topic: str) -> QoSProfile:
 
 
 class _Topic:
-    __slots__ = ("channel", "count", "name", "qos", "type_name")
+    __slots__ = ("count", "name", "qos", "registered", "type_name")
 
     def __init__(self, name: str, type_name: str) -> None:
         self.name = name
         self.type_name = type_name
-        self.channel: int | None = None
+        self.registered = False
         self.count = 0
         self.qos: list[QosDict] | None = None
 
@@ -134,12 +141,20 @@ class Recorder:
         MCAP chunk size (bytes).
     flush_period : float
         Wall seconds after which an open chunk is flushed.
+    compression : str
+        Chunk compression (``zstd``, ``lz4``, ``none``).
+    max_bag_size : int
+        Bytes per file before the bag splits (0: never).
+    max_bag_duration : float
+        Seconds of log time per file before the bag splits (0: never).
     """
 
     def __init__(self, node: Node, bag_path: Path, topics: Sequence[str], chunk_size: int,
-                 flush_period: float, discovery_period: float = 1.0) -> None:
+                 flush_period: float, discovery_period: float = 1.0, compression: str = "zstd",
+                 max_bag_size: int = 0, max_bag_duration: float = 0.0) -> None:
         self.node = node
-        self.writer = Rosbag2Writer(bag_path, chunk_size)
+        self.writer = Rosbag2Writer(bag_path, chunk_size, compression, max_bag_size,
+                                    round(max_bag_duration * 1e9))
         self._topics: dict[str, _Topic] = {}
         self._subs: list[Any] = []
         self._clock = node.get_clock()
@@ -177,9 +192,9 @@ class Recorder:
         def on_message(data: bytes, info: dict[str, Any]) -> None:
             # Receive time on the ROS clock first: it is the log time the bag is indexed by.
             now = clock.now().nanoseconds
-            if topic.channel is None:
-                topic.channel = self._open_channel(topic)
-            writer.write(topic.channel, now, data, int(info.get("source_timestamp", now)),
+            if not topic.registered:
+                self._register(topic)
+            writer.write(name, now, data, int(info.get("source_timestamp", now)),
                          int(info.get("publication_sequence_number", 0)))
             topic.count += 1
 
@@ -215,10 +230,11 @@ class Recorder:
             return []
         return [qos_to_dict(i.qos_profile) for i in infos]
 
-    def _open_channel(self, topic: _Topic) -> int:
+    def _register(self, topic: _Topic) -> None:
         if topic.qos is None or not topic.qos:
             topic.qos = self._offered_qos(topic.name)
-        return self.writer.add_topic(topic.name, topic.type_name, topic.qos)
+        self.writer.add_topic(topic.name, topic.type_name, topic.qos)
+        topic.registered = True
 
     def _discover(self) -> None:
         for name, types in self.node.get_topic_names_and_types():
@@ -228,7 +244,7 @@ class Recorder:
 
     def _on_timer(self) -> None:
         now = time.monotonic()
-        if now - self._last_flush >= self.flush_period and self.writer.mcap.pending_messages:
+        if now - self._last_flush >= self.flush_period:
             self.writer.flush()
             self._last_flush = now
         # Learn the offered QoS while the publishers are alive (they may be gone at close).
@@ -247,17 +263,20 @@ class Recorder:
     def close(self) -> dict[str, Any]:
         """Register topics that never got a message, then close the bag; returns the metadata."""
         for t in self._topics.values():
-            if t.channel is None:
-                t.channel = self._open_channel(t)
+            if not t.registered:
+                self._register(t)
         self.closed = True
         return self.writer.close()
 
 
-def _params(node: Node) -> tuple[Path, list[str], int, float]:
+def _params(node: Node) -> tuple[Path, list[str], dict[str, Any]]:
     node.declare_parameter("bag_path", "")
     node.declare_parameter("topics", list(topic_table.TOPIC_TYPES))
-    node.declare_parameter("chunk_size", mcap_writer.DEFAULT_CHUNK_SIZE)
+    node.declare_parameter("chunk_size", DEFAULT_CHUNK_SIZE)
     node.declare_parameter("flush_period", 1.0)
+    node.declare_parameter("compression", "zstd")
+    node.declare_parameter("max_bag_size", 0)
+    node.declare_parameter("max_bag_duration", 0.0)
     bag = node.get_parameter("bag_path")
     if bag.type_ != Parameter.Type.STRING or not bag.value:
         raise ParameterError("bag_path", "must be set to a directory to create (string)")
@@ -270,7 +289,19 @@ def _params(node: Node) -> tuple[Path, list[str], int, float]:
     fp = node.get_parameter("flush_period")
     if fp.type_ not in (Parameter.Type.DOUBLE, Parameter.Type.INTEGER) or not 0.01 <= float(fp.value) <= 3600:
         raise ParameterError("flush_period", "must be a number in [0.01, 3600] s")
-    return Path(str(bag.value)), list(topics_p.value), int(chunk.value), float(fp.value)
+    comp = node.get_parameter("compression")
+    if comp.type_ != Parameter.Type.STRING or comp.value not in COMPRESSIONS:
+        raise ParameterError("compression", f"must be one of {', '.join(COMPRESSIONS)}")
+    size = node.get_parameter("max_bag_size")
+    if size.type_ != Parameter.Type.INTEGER or int(size.value) < 0:
+        raise ParameterError("max_bag_size", "must be an integer >= 0 bytes (0: no split by size)")
+    dur = node.get_parameter("max_bag_duration")
+    if dur.type_ not in (Parameter.Type.DOUBLE, Parameter.Type.INTEGER) or not 0 <= float(dur.value) < 1e9:
+        raise ParameterError("max_bag_duration", "must be a number >= 0 s (0: no split by duration)")
+    options = {"chunk_size": int(chunk.value), "flush_period": float(fp.value),
+               "compression": str(comp.value), "max_bag_size": int(size.value),
+               "max_bag_duration": float(dur.value)}
+    return Path(str(bag.value)), list(topics_p.value), options
 
 
 def print_stats(received: dict[str, int], bag: str) -> None:
@@ -316,8 +347,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     recorder: Recorder | None = None
     code = 0
     try:
-        bag_path, topics, chunk, flush_period = _params(node)
-        recorder = Recorder(node, bag_path, topics, chunk, flush_period)
+        bag_path, topics, options = _params(node)
+        recorder = Recorder(node, bag_path, topics, **options)
         node.get_logger().info(f"recording {len(recorder.received())} topics into {bag_path}")
         executor = SingleThreadedExecutor()
         executor.add_node(node)

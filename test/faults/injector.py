@@ -29,7 +29,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from auv_sync_ros.bag.harness import wait_for
+from test.harness import wait_for
 
 
 def dds_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:

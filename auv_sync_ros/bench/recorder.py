@@ -1,33 +1,104 @@
-"""Benchmarks of the bag side, as functions returning plain dicts (the bench command calls them).
+"""Benchmarks of the recorder and of ``auv-sync analyze``, as functions returning plain dicts.
 
 * :func:`recorder_max_rate` - the highest synthetic publisher rate the recorder records without
-  losing a message (each rate: a fresh recorder, N messages, counts compared with the bag).
+  losing a message (each rate: a fresh recorder with zstd chunks, N messages, counts compared with
+  the bag).
 * :func:`analyze_speed` - the time to analyse a 200-s bag (read + metrics + report, and with the
-  figure set), on a bag written from an offline simulation.
-* :func:`writer_speed` - raw throughput of the stdlib MCAP writer (no DDS).
+  figure set), on a zstd bag written from an offline simulation.
+* :func:`writer_speed` - raw throughput of :class:`~auv_sync_ros.bag.writer.Rosbag2Writer` (no DDS).
+
+The process helpers (:func:`start_recorder`, :func:`run_synthetic`, ...) start the recorder and the
+synthetic publisher (:mod:`auv_sync_ros.bench.synthetic`) on a private loopback-only domain; the
+recorder tests use them too.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import signal
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from auv_sync_ros.bag import harness as h
-from auv_sync_ros.bag.synthetic import DEFAULT_TOPICS
+from auv_sync_ros.bench.synthetic import DEFAULT_TOPICS
+from auv_sync_ros.ros.dds import graph_env
 
 NOMINAL_RATE_HZ = 100.0 * 10
 """Messages/s of the nominal graph: ~10 topics at the 100 Hz sample rate (diagnostics far less)."""
 
+STATS_PREFIX = "auv_sync_ros.stats "
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    """Environment of a loopback-only graph on ``domain_id`` (:func:`auv_sync_ros.ros.dds.graph_env`)."""
+    return graph_env(domain_id)
+
+
+def parse_stats(text: str) -> list[dict[str, Any]]:
+    """Every ``auv_sync_ros.stats {json}`` line in ``text``."""
+    out = []
+    for line in text.splitlines():
+        if line.startswith(STATS_PREFIX):
+            out.append(json.loads(line[len(STATS_PREFIX):]))
+    return out
+
+
+def _bin(name: str) -> str:
+    return str(Path(sys.executable).with_name(name))
+
+
+def start_recorder(bag: Path, env: dict[str, str], topics: Sequence[str] | None = None,
+                   params: dict[str, str] | None = None, use_sim_time: bool = False,
+                   params_file: Path | None = None) -> subprocess.Popen[str]:
+    """Start the ``recorder`` console script (stdout/stderr captured); ``-p`` overrides ``params_file``."""
+    cmd = [_bin("recorder"), "--ros-args"]
+    if params_file is not None:
+        cmd += ["--params-file", str(params_file)]
+    cmd += ["-p", f"bag_path:={bag}", "-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
+    if topics is not None:
+        cmd += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in topics) + "]"]
+    for k, v in (params or {}).items():
+        cmd += ["-p", f"{k}:={v}"]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def stop(proc: subprocess.Popen[str], sig: int = signal.SIGINT,
+         timeout: float = 30.0) -> tuple[int, str, str]:
+    """Send ``sig``, wait, return (exit code, stdout, stderr); kills the process if it hangs."""
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    return proc.returncode, out, err
+
+
+def run_synthetic(env: dict[str, str], count: int, rate: float, topics: Sequence[str] = (),
+                  clock_dt: float = 0.0, timeout: float = 300.0) -> dict[str, Any]:
+    """Run the synthetic publisher to completion; returns its stats mapping."""
+    cmd = [sys.executable, "-m", "auv_sync_ros.bench.synthetic", "--count", str(count), "--rate", str(rate)]
+    for t in topics:
+        cmd += ["--topic", t]
+    if clock_dt > 0:
+        cmd += ["--clock-dt", str(clock_dt)]
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, check=False)
+    stats = parse_stats(p.stdout)
+    if p.returncode != 0 or not stats:
+        raise RuntimeError(f"synthetic publisher failed (rc {p.returncode}): {p.stderr.strip()[-500:]}")
+    return stats[0]
+
 
 def _bag_counts(bag: Path) -> dict[str, int]:
-    from auv_sync_ros.bag.reader import read_raw
+    from auv_sync_ros.bag.reader import BagReader
 
-    bc = read_raw(bag)
-    return {t: len(v) for t, v in bc.raw.items()}
+    return BagReader(bag).counts
 
 
 def recorder_trial(rate: float, seconds: float = 3.0, domain_id: int = 65,
@@ -40,15 +111,15 @@ def recorder_trial(rate: float, seconds: float = 3.0, domain_id: int = 65,
         ``rate_hz`` asked, ``achieved_hz`` (publisher), ``published``/``recorded`` totals,
         ``lost`` (published - in bag) and ``recorder_cpu_s``.
     """
-    env = h.ros_env(domain_id)
+    env = ros_env(domain_id)
     per_topic = max(1, int(rate * seconds / len(topics))) if rate > 0 else int(5000 * seconds)
     with tempfile.TemporaryDirectory(prefix="auv_sync_bench_") as tmp:
         bag = Path(tmp) / "bag"
-        rec = h.start_recorder(bag, env, topics=list(topics))
+        rec = start_recorder(bag, env, topics=list(topics))
         try:
-            pub = h.run_synthetic(env, per_topic, rate, topics=topics)
+            pub = run_synthetic(env, per_topic, rate, topics=topics)
         finally:
-            rc, _, err = h.stop(rec)
+            rc, _, err = stop(rec)
         if rc != 0:
             raise RuntimeError(f"recorder failed (rc {rc}): {err.strip()[-300:]}")
         counts = _bag_counts(bag)
@@ -84,8 +155,8 @@ def recorder_max_rate(rates: Sequence[float] = (1000.0, 5000.0, 10000.0, 15000.0
 
 def analyze_speed(duration: float = 200.0, figures: bool = True) -> dict[str, Any]:
     """Time ``analyze_bag`` on a bag of a ``duration``-s offline run (the bag is written first, untimed)."""
-    from auv_sync_ros.bag.analyze import analyze_bag
-    from auv_sync_ros.bag.synthetic import trajectory_to_bag
+    from auv_sync_ros.analysis.compare import analyze_bag
+    from auv_sync_ros.bench.synthetic import trajectory_to_bag
     from auv_sync_ros.core import Scenario, simulate
 
     traj = simulate(dataclasses.replace(Scenario(), duration=duration))
@@ -108,15 +179,15 @@ def analyze_speed(duration: float = 200.0, figures: bool = True) -> dict[str, An
 
 def writer_speed(messages: int = 200_000, size: int = 700) -> dict[str, Any]:
     """Messages/s and MB/s of :class:`~auv_sync_ros.bag.rosbag2.Rosbag2Writer` alone."""
-    from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+    from auv_sync_ros.bag.writer import Rosbag2Writer
 
     payload = b"\x00\x01\x00\x00" + bytes(size - 4)
     with tempfile.TemporaryDirectory(prefix="auv_sync_bench_") as tmp:
         w = Rosbag2Writer(Path(tmp) / "bag")
-        cid = w.add_topic("/auv_m/odom", "nav_msgs/msg/Odometry")
+        w.add_topic("/auv_m/odom", "nav_msgs/msg/Odometry")
         t0 = time.perf_counter()
         for i in range(messages):
-            w.write(cid, i * 1000, payload)
+            w.write("/auv_m/odom", i * 1000, payload)
         w.close()
         dt = time.perf_counter() - t0
     return {"messages": messages, "msg_per_s": messages / dt, "mb_per_s": messages * size / dt / 1e6}

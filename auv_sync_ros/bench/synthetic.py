@@ -1,6 +1,6 @@
 """Synthetic publisher for the recorder's zero-loss tests and its throughput benchmark.
 
-``python -m auv_sync_ros.bag.synthetic --rate HZ --count N [--topic T ...] [--clock-dt DT]``
+``python -m auv_sync_ros.bench.synthetic --rate HZ --count N [--topic T ...] [--clock-dt DT]``
 waits until every topic has a subscriber, then publishes ``N`` messages on each topic, round
 robin, at ``HZ`` messages per second in total (0 = as fast as possible), with the graph's QoS
 profiles and types from the topic table. With ``--clock-dt`` it first publishes ``/clock`` =
@@ -9,7 +9,7 @@ k * DT before each round, like the lockstep clock. Message k carries k in its he
 for gaps and duplicates. It waits for every message to be acknowledged, then prints the stats
 line ``auv_sync_ros.stats {"node": "synthetic", "published": {...}, ...}`` and the achieved rate.
 
-Not a graph node: a test and benchmark tool (rclpy and message packages only).
+Not a graph node: a benchmark and test tool (rclpy and message packages only).
 """
 
 from __future__ import annotations
@@ -158,7 +158,7 @@ def _factory_cls(topic: str) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry (see the module docstring)."""
-    ap = argparse.ArgumentParser(prog="python -m auv_sync_ros.bag.synthetic")
+    ap = argparse.ArgumentParser(prog="python -m auv_sync_ros.bench.synthetic")
     ap.add_argument("--topic", action="append", choices=sorted(topic_table.TOPIC_TYPES))
     ap.add_argument("--count", type=int, default=1000, help="messages per topic")
     ap.add_argument("--rate", type=float, default=1000.0, help="total messages/s (0 = unpaced)")
@@ -182,13 +182,15 @@ if __name__ == "__main__":
 
 
 def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size: int = 1 << 20,
-                      drop: dict[str, set[int]] | None = None) -> dict[str, int]:
+                      drop: dict[str, set[int]] | None = None, compression: str = "zstd",
+                      max_bag_size: int = 0, max_bag_duration_ns: int = 0) -> dict[str, int]:
     """Write a core Trajectory as the graph would have published it into a new bag.
 
     One message per row k on each of ``/clock`` (optional), both odometry topics, the wrench and
     the controller status (layout of :func:`auv_sync_ros.ros.conversions.status_layout`); log time =
-    stamp = t_k. ``drop`` maps a topic to row indices to leave out (for gap tests). Returns the
-    message count per topic.
+    stamp = t_k. ``drop`` maps a topic to row indices to leave out (for gap tests); the other
+    keywords go to :class:`~auv_sync_ros.bag.writer.Rosbag2Writer`. Returns the message count per
+    topic.
     """
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
@@ -197,18 +199,19 @@ def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size
     from std_msgs.msg import Float64MultiArray
 
     from auv_sync_ros.bag.metadata import qos_dict
-    from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+    from auv_sync_ros.bag.writer import Rosbag2Writer
     from auv_sync_ros.ros import conversions as cv
 
     drop = drop or {}
     custom = {"controller": traj.controller, "source": "trajectory"}
-    w = Rosbag2Writer(bag_dir, chunk_size, custom_data=custom)
+    w = Rosbag2Writer(bag_dir, chunk_size, compression, max_bag_size, max_bag_duration_ns, custom_data=custom)
     q = [qos_dict(depth=1000, durability="transient_local")]
     names = [topic_table.ODOM_MASTER, topic_table.ODOM_SLAVE, topic_table.WRENCH_CMD,
              topic_table.CONTROLLER_STATUS]
     if clock:
         names.insert(0, topic_table.CLOCK)
-    ch = {n: w.add_topic(n, topic_table.TOPIC_TYPES[n], q) for n in names}
+    for n in names:
+        w.add_topic(n, topic_table.TOPIC_TYPES[n], q)
     nw = traj.weights.shape[1]
     layout = cv.status_layout(nw)
     om, os_, wm, sm, cm = Odometry(), Odometry(), WrenchStamped(), Float64MultiArray(), Clock()
@@ -235,6 +238,6 @@ def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size
         for name, m in msgs:
             if k in drop.get(name, ()):
                 continue
-            w.write(ch[name], ns, serialize_message(m))
+            w.write(name, ns, serialize_message(m))
     w.close()
     return w.counts()

@@ -1,0 +1,250 @@
+"""Any rosbag2 MCAP bag -> a core :class:`~auv_sync_ros.core.sim.Trajectory`, streamed.
+
+Rows are the header stamps present on all of ``/auv_m/odom``, ``/auv_s/odom``,
+``/auv_s/wrench_cmd`` and ``/auv_s/controller/status`` (the status carries its stamp in its
+``t`` field). Poses come from the odometry (pose in ``world_ned``, twist in the body frame; yaw
+from the quaternion, unwrapped), E1/E2 from the states (E2 from earth-frame rates, as the core
+computes them), the wrench from ``/auv_s/wrench_cmd`` and everything else from the controller
+status, sliced by its layout labels (never by position).
+
+The bag is read message by message (:class:`auv_sync_ros.bag.reader.BagReader`, i.e. rosbags
+and the ``mcap`` library) and each message is decoded at once with :mod:`auv_sync_ros.ros.cdr`
+(stdlib only; the same decoder the nodes use) into compact growing arrays of the few values the
+trajectory needs, so memory is of the order of the trajectory arrays whatever the bag's length,
+never the bag's bytes.
+"""
+
+from __future__ import annotations
+
+from array import array
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auv_sync_ros.bag.reader import BagReader
+from auv_sync_ros.errors import BagError
+from auv_sync_ros.ros import cdr
+from auv_sync_ros.ros import topics as T
+
+Array = NDArray[np.float64]
+
+REQUIRED_TOPICS = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS)
+STATUS_LABELS = ("t", "s", "rho", "S", "tau", "cost", "critic", "hjb", "guard", "weights")
+
+
+@dataclass
+class ReadInfo:
+    """Where a trajectory came from and what was found wrong on the way."""
+
+    path: Path
+    counts: dict[str, int]
+    custom_data: dict[str, str]
+    warnings: list[str] = field(default_factory=list)
+    truncated: bool = False
+
+
+class _Columns:
+    """Stamps and fixed-width float rows of one topic, appended message by message."""
+
+    def __init__(self) -> None:
+        self.stamps = array("q")
+        self.values = array("d")
+
+    def rows(self, width: int) -> tuple[NDArray[np.int64], Array]:
+        st = np.frombuffer(self.stamps, dtype=np.int64) if self.stamps else np.zeros(0, np.int64)
+        v = np.frombuffer(self.values, dtype=np.float64) if self.values else np.zeros(0)
+        return st, v.reshape(-1, width)
+
+
+class _Collector:
+    """Decode the four topics the trajectory needs as they stream past."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.odom = {T.ODOM_MASTER: _Columns(), T.ODOM_SLAVE: _Columns()}
+        self.wrench = _Columns()
+        self.status = _Columns()
+        self.status_reader = cdr.Float64ArrayReader()
+        self.layout: list[tuple[str, int, int]] | None = None
+        self.status_width = 0
+        self.seen = dict.fromkeys(REQUIRED_TOPICS, 0)
+
+    def add(self, topic: str, data: bytes) -> None:
+        try:
+            if topic in self.odom:
+                stamp, pose, twist = cdr.decode_odometry(data)
+                c = self.odom[topic]
+                c.stamps.append(stamp)
+                c.values.extend(pose)
+                c.values.extend(twist)
+            elif topic == T.WRENCH_CMD:
+                stamp, ft = cdr.decode_wrench(data)
+                self.wrench.stamps.append(stamp)
+                self.wrench.values.extend(ft)
+            elif topic == T.CONTROLLER_STATUS:
+                dims, values = self.status_reader.read(data)
+                if self.layout is None:
+                    self.layout, self.status_width = dims, len(values)
+                elif dims != self.layout or len(values) != self.status_width:
+                    raise BagError(f"{self.path}: {T.CONTROLLER_STATUS}: the status layout changes "
+                                   "during the bag")
+                self.status.values.extend(values)
+            else:
+                return
+        except (ValueError, IndexError, UnicodeDecodeError) as exc:  # struct.error is a ValueError
+            raise BagError(f"{self.path}: a {topic} message does not decode as "
+                           f"{T.TOPIC_TYPES.get(topic, '?')} ({exc})") from None
+        self.seen[topic] += 1
+
+
+def _odometry_states(values: Array) -> Array:
+    """10-states ``(x, y, z, theta, psi, u, v, w, q, r)`` (psi wrapped) from pose(7) + twist(6) rows."""
+    qx, qy, qz, qw = values[:, 3], values[:, 4], values[:, 5], values[:, 6]
+    # Same ZYX extraction as ros.conversions.quaternion_to_attitude (roll = 0 for Rz(psi) Ry(theta)).
+    theta = np.arcsin(np.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
+    psi = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return np.column_stack([values[:, 0], values[:, 1], values[:, 2], theta, psi,
+                            values[:, 7], values[:, 8], values[:, 9], values[:, 11], values[:, 12]])
+
+
+def earth_rates(x: Array) -> Array:
+    """``eta_dot = R(eta) nu`` for rows of 10-states (vectorised core.vehicle.body_to_earth)."""
+    th, ps = x[:, 3], x[:, 4]
+    u, v, w, q, r = x[:, 5], x[:, 6], x[:, 7], x[:, 8], x[:, 9]
+    ct, st, cp, sp = np.cos(th), np.sin(th), np.cos(ps), np.sin(ps)
+    return np.column_stack([cp * ct * u - sp * v + cp * st * w, sp * ct * u + cp * v + sp * st * w,
+                            -st * u + ct * w, q, r / ct])
+
+
+def _key(ns: NDArray[np.int64]) -> NDArray[np.int64]:
+    # Match stamps to the microsecond: the status carries its stamp as float seconds.
+    return np.asarray(np.rint(ns / 1000.0), dtype=np.int64)
+
+
+def _index_of(keys: NDArray[np.int64], want: NDArray[np.int64], topic: str,
+              warnings: list[str]) -> NDArray[np.intp]:
+    uniq, first = np.unique(keys, return_index=True)
+    if len(uniq) != len(keys):
+        warnings.append(f"{topic}: {len(keys) - len(uniq)} messages repeat a stamp; first kept")
+    pos = np.searchsorted(uniq, want)
+    return np.asarray(first[pos], dtype=np.intp)
+
+
+def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
+                             custom_data: dict[str, str] | None = None,
+                             warnings: list[str] | None = None) -> Any:
+    """Build the Trajectory from ``(topic, CDR bytes)`` pairs (see the module docstring).
+
+    Raises
+    ------
+    BagError
+        If a required topic is missing or empty, a message does not decode, the status lacks a
+        required label, or the topics share no stamp.
+    """
+    from auv_sync_ros.core.sim import Trajectory
+
+    warnings = [] if warnings is None else warnings
+    col = _Collector(path)
+    for topic, data in messages:
+        col.add(topic, data)
+    empty = [t for t in REQUIRED_TOPICS if not col.seen[t]]
+    if empty:
+        raise BagError(f"{path}: no messages on {', '.join(empty)} (needs {', '.join(REQUIRED_TOPICS)})")
+    assert col.layout is not None
+    layout = {label: (stride, size) for label, size, stride in col.layout}
+    lacking = [lab for lab in STATUS_LABELS if lab not in layout]
+    if lacking:
+        raise BagError(f"{T.CONTROLLER_STATUS}: layout has no field(s) {', '.join(lacking)} "
+                       f"(labels found: {', '.join(layout) or 'none'})")
+    sm, vm = col.odom[T.ODOM_MASTER].rows(13)
+    ss, vs = col.odom[T.ODOM_SLAVE].rows(13)
+    sw, wr = col.wrench.rows(6)
+    _, status = col.status.rows(col.status_width)
+    xm, xs = _odometry_states(vm), _odometry_states(vs)
+    wr = wr[:, [0, 1, 2, 4, 5]]
+
+    t_off = layout["t"][0]
+    st = np.asarray(np.rint(status[:, t_off] * 1e9), dtype=np.int64)
+    keys = {T.ODOM_MASTER: _key(sm), T.ODOM_SLAVE: _key(ss), T.WRENCH_CMD: _key(sw),
+            T.CONTROLLER_STATUS: _key(st)}
+    common = keys[T.ODOM_MASTER]
+    for k in keys.values():
+        common = np.intersect1d(common, k)
+    if len(common) < 2:
+        raise BagError(f"{path}: the topics {', '.join(REQUIRED_TOPICS)} share fewer than 2 stamps; "
+                       "nothing to align")
+    for topic, k in keys.items():
+        extra = len(np.unique(k)) - len(common)
+        if extra > 0:
+            warnings.append(f"{topic}: {extra} stamps have no match on the other topics and were dropped")
+    idx = {topic: _index_of(k, common, topic, warnings) for topic, k in keys.items()}
+    xm = xm[idx[T.ODOM_MASTER]]
+    xs = xs[idx[T.ODOM_SLAVE]]
+    xm[:, 4] = np.unwrap(xm[:, 4])
+    xs[:, 4] = np.unwrap(xs[:, 4])
+    stat = status[idx[T.CONTROLLER_STATUS]]
+    del status, vm, vs
+
+    def f(label: str) -> Array:
+        off, size = layout[label]
+        return np.ascontiguousarray(stat[:, off:off + size])
+
+    # t_k = k dt exactly as the simulator makes it (stamps are k dt rounded to the microsecond).
+    t_us = common
+    dt_us = int(np.median(np.diff(t_us)))
+    k = (t_us - t_us[0]) / dt_us
+    dt = dt_us / 1e6
+    t = np.rint(k) * dt + t_us[0] / 1e6
+    gaps = int(np.count_nonzero(np.diff(t_us) != dt_us))
+    if gaps:
+        warnings.append(f"{gaps} gaps in the aligned samples (dt = {dt:g} s)")
+    nw = layout["weights"][1]
+    controller = (custom_data or {}).get("controller") or ("adp" if nw == 10 else "osm_adp")
+    arrays = [xm, xs, f("s"), f("rho"), f("tau")]
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise BagError(f"{path}: non-finite values in the recorded states or controller status")
+    return Trajectory(
+        controller=controller,
+        dt=dt,
+        t=t,
+        eta_m=np.ascontiguousarray(xm[:, :5]),
+        nu_m=np.ascontiguousarray(xm[:, 5:]),
+        eta_s=np.ascontiguousarray(xs[:, :5]),
+        nu_s=np.ascontiguousarray(xs[:, 5:]),
+        e1=xs[:, :5] - xm[:, :5],
+        e2=earth_rates(xs) - earth_rates(xm),
+        tau=f("tau"),
+        wrench_s=np.ascontiguousarray(wr[idx[T.WRENCH_CMD]]),
+        s=f("s"),
+        rho=f("rho"),
+        S=f("S"),
+        weights=f("weights"),
+        cost=f("cost")[:, 0].copy(),
+        critic=f("critic")[:, 0].copy(),
+        hjb=f("hjb")[:, 0].copy(),
+        guard=f("guard")[:, 0] > 0.5,
+    )
+
+
+def read_trajectory(bag: str | Path) -> tuple[Any, ReadInfo]:
+    """Trajectory of a recorded run and what was read (counts, custom data, warnings).
+
+    Raises
+    ------
+    BagError
+        Not a bag, a bag missing a topic the trajectory needs (named), or bad contents.
+    """
+    path = Path(bag)
+    reader = BagReader(path)
+    counts = reader.counts
+    absent = [t for t in REQUIRED_TOPICS if t not in counts]
+    if absent:
+        raise BagError(f"{path}: missing topic(s) {', '.join(absent)} (needs {', '.join(REQUIRED_TOPICS)})")
+    info = ReadInfo(path, counts, reader.custom_data, list(reader.warnings), reader.truncated)
+    messages = ((topic, data) for topic, _, data in reader.messages(REQUIRED_TOPICS))
+    traj = trajectory_from_messages(messages, path, info.custom_data, info.warnings)
+    return traj, info
