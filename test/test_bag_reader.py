@@ -1,4 +1,4 @@
-"""Bag -> Trajectory -> metrics: a bag of a simulated run gives back the run and its metrics."""
+"""Bag -> Trajectory -> metrics (analysis.read): a bag of a simulated run gives back the run, metrics too."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ import pytest
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from auv_sync_ros.bag.analyze import analyze_bag
-from auv_sync_ros.bag.reader import read_raw, read_trajectory, trajectory_from_contents
-from auv_sync_ros.bag.synthetic import trajectory_to_bag
+from auv_sync_ros.analysis.compare import analyze_bag
+from auv_sync_ros.analysis.read import read_trajectory, trajectory_from_messages
+from auv_sync_ros.bag.reader import read_raw
+from auv_sync_ros.bench.synthetic import trajectory_to_bag
 from auv_sync_ros.cli import main
 from auv_sync_ros.core import Scenario, compute_metrics, simulate
 from auv_sync_ros.errors import BagError
@@ -96,7 +97,7 @@ def test_status_fields_are_found_by_label_not_position(bag: Path) -> None:
         msg.data = data
         out.append(serialize_message(msg))
     contents.raw[T.CONTROLLER_STATUS] = out
-    got = trajectory_from_contents(contents)
+    got = trajectory_from_messages(((t, d) for t, raws in contents.raw.items() for d in raws), bag)
     _close(reference, got)
 
 
@@ -182,10 +183,11 @@ def test_analyze_bad_input_is_one_line_exit_2(tmp_path: Path, capsys: pytest.Cap
         (b / "bag_0.mcap").write_bytes(b"\x89MCAX" * 10)
     elif setup == "wrong_topics":
         b.rmdir()
-        from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+        from auv_sync_ros.bag.writer import Rosbag2Writer
 
         w = Rosbag2Writer(b)
-        w.write(w.add_topic("/chatter", "std_msgs/msg/String"), 1, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00")
+        w.add_topic("/chatter", "std_msgs/msg/String")
+        w.write("/chatter", 1, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00")
         w.close()
     assert main(["analyze", str(b), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err

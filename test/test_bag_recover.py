@@ -1,4 +1,8 @@
-"""A bag cut short anywhere stays readable up to its last complete chunk; `bag recover` repairs it."""
+"""A bag cut short anywhere stays readable up to its last complete chunk; `bag recover` repairs it.
+
+The bags have zstd chunks (the recorder's default); where chunks end comes from the intact file's
+summary as the ``mcap`` library reads it.
+"""
 
 from __future__ import annotations
 
@@ -13,9 +17,9 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from auv_sync_ros.bag import mcap_writer
+from auv_sync_ros.bag.reader import BagReader
 from auv_sync_ros.bag.recover import bag_info, recover_bag
-from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+from auv_sync_ros.bag.writer import Rosbag2Writer
 from auv_sync_ros.cli import main
 from auv_sync_ros.errors import BagError
 
@@ -27,15 +31,19 @@ def _msg(i: int) -> bytes:
     return b"\x00\x01\x00\x00" + struct.pack("<I", len(b)) + b
 
 
-@pytest.fixture(scope="module")
-def intact(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    bag = tmp_path_factory.mktemp("src") / "run"
-    w = Rosbag2Writer(bag, chunk_size=1500)
-    cids = [w.add_topic(t, "std_msgs/msg/String") for t in ("/a", "/b")]
+def _write(bag: Path, compression: str = "zstd") -> Path:
+    w = Rosbag2Writer(bag, chunk_size=1500, compression=compression)
+    for t in ("/a", "/b"):
+        w.add_topic(t, "std_msgs/msg/String")
     for i in range(N):
-        w.write(cids[i % 2], 10 + i, _msg(i))
+        w.write(("/a", "/b")[i % 2], 10 + i, _msg(i))
     w.close()
     return bag
+
+
+@pytest.fixture(scope="module")
+def intact(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _write(tmp_path_factory.mktemp("src") / "run")
 
 
 def _cut(intact: Path, tmp: Path, size: int) -> Path:
@@ -47,16 +55,28 @@ def _cut(intact: Path, tmp: Path, size: int) -> Path:
     return bag
 
 
-def _chunk_ends(intact: Path) -> list[tuple[int, int]]:
-    """(byte offset where chunk i and its indexes end, messages in chunks 0..i)."""
-    sr = mcap_writer.scan(intact / "run_0.mcap")
-    data = (intact / "run_0.mcap").read_bytes()
-    out, total = [], 0
-    for c in sr.chunks:
-        body = data[c.offset + 9:c.offset + c.length]
-        total += sum(1 for op, _, _ in mcap_writer.iter_records(body[40:]) if op == mcap_writer.OP_MESSAGE)
-        out.append((c.offset + c.length + c.index_length, total))
-    return out
+def _expected(intact: Path, cut: int) -> int:
+    """Messages in the chunks that lie wholly before byte ``cut`` (their indexes may be lost)."""
+    with (intact / "run_0.mcap").open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 5
+    expected = 0
+    for c in summary.chunk_indexes:
+        if c.chunk_start_offset + c.chunk_length <= cut:
+            expected = c.message_end_time - 10 + 1  # message i is logged at 10 + i, in order
+    return expected
+
+
+def _check_recovered(bag: Path, expected: int) -> None:
+    with AnyReader([bag]) as r:
+        got = [bytes(d) for _, _, d in r.messages()]
+    assert got == [_msg(i) for i in range(expected)]
+    with (bag / "run_0.mcap").open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert sum(1 for _ in reader.iter_messages()) == expected
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["message_count"] == expected and meta["version"] == 9
+    assert not BagReader(bag).truncated
 
 
 @settings(max_examples=30, deadline=None)
@@ -65,14 +85,7 @@ def test_cut_anywhere_recovers_every_complete_chunk(intact: Path, tmp_path_facto
                                                     frac: float) -> None:
     size = (intact / "run_0.mcap").stat().st_size
     cut = int(size * frac)
-    ends = _chunk_ends(intact)
-    # Messages of the chunks that lie wholly before the cut (the chunk itself is enough; its
-    # indexes may be lost).
-    sr0 = mcap_writer.scan(intact / "run_0.mcap")
-    expected = 0
-    for c, (_, total) in zip(sr0.chunks, ends, strict=True):
-        if c.offset + c.length <= cut:
-            expected = total
+    expected = _expected(intact, cut)
     bag = _cut(intact, tmp_path_factory.mktemp("cut"), cut)
     info = bag_info(bag)
     assert not info["complete"] and info["message_count"] == expected
@@ -82,14 +95,21 @@ def test_cut_anywhere_recovers_every_complete_chunk(intact: Path, tmp_path_facto
         return
     result = recover_bag(bag)
     assert result["recovered"] and sum(result["messages"].values()) == expected
-    with AnyReader([bag]) as r:
-        got = [bytes(d) for _, _, d in r.messages()]
-    assert got == [_msg(i) for i in range(expected)]
+    _check_recovered(bag, expected)
+
+
+@pytest.mark.parametrize("compression", ["lz4", "none"])
+def test_cut_bags_of_other_compressions_recover(tmp_path: Path, compression: str) -> None:
+    src = _write(tmp_path / "src" / "run", compression)
+    cut = (src / "run_0.mcap").stat().st_size * 2 // 3
+    expected = _expected(src, cut)
+    bag = _cut(src, tmp_path / "cut", cut)
+    assert 0 < expected < N
+    assert recover_bag(bag)["recovered"]
+    _check_recovered(bag, expected)
     with (bag / "run_0.mcap").open("rb") as f:
-        reader = make_reader(f, validate_crcs=True)
-        assert sum(1 for _ in reader.iter_messages()) == expected
-    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert meta["message_count"] == expected and meta["version"] == 9
+        chunks = make_reader(f).get_summary().chunk_indexes  # type: ignore[union-attr]
+    assert {c.compression for c in chunks} == {"" if compression == "none" else compression}
 
 
 def test_intact_bag_is_left_alone(intact: Path, tmp_path: Path) -> None:
@@ -97,7 +117,7 @@ def test_intact_bag_is_left_alone(intact: Path, tmp_path: Path) -> None:
     shutil.copytree(intact, bag)
     before = (bag / "run_0.mcap").read_bytes()
     result = recover_bag(bag)
-    assert not result["recovered"] and not result["metadata_written"]
+    assert result["recovered"] == [] and not result["metadata_written"]
     assert (bag / "run_0.mcap").read_bytes() == before
 
 
@@ -127,6 +147,13 @@ def _bad(path: Path, kind: str) -> Path:
         (path / "x_0.mcap").write_bytes(b"")
     elif kind == "garbage":
         (path / "x_0.mcap").write_bytes(b"not an mcap file at all")
+    elif kind == "badmeta":
+        (path / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+    elif kind == "notrosbag":
+        (path / "metadata.yaml").write_text("just: a mapping\n")
+    elif kind == "missingfile":
+        (path / "metadata.yaml").write_text(
+            "rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths: [bag_0.mcap]\n")
     return path
 
 
@@ -135,6 +162,9 @@ def _bad(path: Path, kind: str) -> Path:
     ("dir", "neither metadata.yaml nor an .mcap"),
     ("empty", "empty"),
     ("garbage", "not an MCAP file"),
+    ("badmeta", "metadata.yaml cannot be read as YAML"),
+    ("notrosbag", "metadata.yaml is not a rosbag2 metadata.yaml"),
+    ("missingfile", "metadata.yaml lists bag_0.mcap, which is not in"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str], kind: str,
                                           needle: str) -> None:

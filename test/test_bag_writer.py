@@ -1,4 +1,4 @@
-"""The stdlib MCAP/rosbag2 writer, checked by the independent readers (rosbags, mcap + mcap-ros2-support)."""
+"""The rosbag2 writer (mcap library), checked by independent readers (rosbags, mcap + mcap-ros2-support)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,16 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import Channel
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
 
-from auv_sync_ros.bag import mcap_writer, msgdefs
+from auv_sync_ros.bag import msgdefs
 from auv_sync_ros.bag.metadata import qos_dict
-from auv_sync_ros.bag.rosbag2 import Rosbag2Writer
+from auv_sync_ros.bag.reader import BagReader
+from auv_sync_ros.bag.writer import Rosbag2Writer
 from auv_sync_ros.errors import BagError
 
 
@@ -26,14 +30,14 @@ def _string_msg(text: str) -> bytes:
     return b"\x00\x01\x00\x00" + struct.pack("<I", len(b)) + b + pad
 
 
-def _write(bag: Path, n: int, chunk_size: int) -> list[bytes]:
-    w = Rosbag2Writer(bag, chunk_size)
-    a = w.add_topic("/a", "std_msgs/msg/String", [qos_dict(depth=7, durability="transient_local")])
-    b = w.add_topic("/b", "std_msgs/msg/String")
+def _write(bag: Path, n: int, chunk_size: int, **kw: object) -> list[bytes]:
+    w = Rosbag2Writer(bag, chunk_size, **kw)  # type: ignore[arg-type]
+    w.add_topic("/a", "std_msgs/msg/String", [qos_dict(depth=7, durability="transient_local")])
+    w.add_topic("/b", "std_msgs/msg/String")
     sent = []
     for i in range(n):
         data = _string_msg(f"m{i}")
-        w.write(a if i % 3 else b, 1_000 + 10 * i, data, publish_time_ns=5 + i)
+        w.write("/a" if i % 3 else "/b", 1_000 + 10 * i, data, publish_time_ns=5 + i)
         sent.append(data)
     w.close()
     return sent
@@ -119,31 +123,70 @@ def test_existing_bag_path_is_refused(tmp_path: Path) -> None:
 
 
 @settings(max_examples=25, deadline=None)
-@given(sizes=st.lists(st.integers(0, 300), min_size=1, max_size=60), chunk=st.integers(64, 5000))
+@given(sizes=st.lists(st.integers(0, 300), min_size=1, max_size=60), chunk=st.integers(64, 5000),
+       compression=st.sampled_from(["zstd", "lz4", "none"]))
 def test_any_payloads_round_trip_through_both_readers(tmp_path_factory: pytest.TempPathFactory,
-                                                      sizes: list[int], chunk: int) -> None:
-    path = tmp_path_factory.mktemp("h") / "f.mcap"
-    w = mcap_writer.McapWriter(path, chunk)
-    sid = w.add_schema("std_msgs/msg/String", "ros2msg", b"string data")
-    cids = [w.add_channel(f"/t{i}", "cdr", sid, {"k": "v"}) for i in range(3)]
+                                                      sizes: list[int], chunk: int, compression: str) -> None:
+    bag = tmp_path_factory.mktemp("h") / "f"
+    w = Rosbag2Writer(bag, chunk, compression)
+    names = [f"/t{i}" for i in range(3)]
+    for n in names:
+        w.add_topic(n, "std_msgs/msg/String")
     payloads = [bytes([i % 251]) * n for i, n in enumerate(sizes)]
     for i, p in enumerate(payloads):
-        w.write_message(cids[i % 3], 100 + i, 50 + i, p, sequence=i)
+        w.write(names[i % 3], 100 + i, p, publish_time_ns=50 + i, sequence=i)
     w.close()
-    with path.open("rb") as f:
-        got = [(m.channel_id, m.log_time, m.publish_time, m.sequence, m.data)
-               for _, _, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)]
-    assert got == [(cids[i % 3], 100 + i, 50 + i, i, p) for i, p in enumerate(payloads)]
-    sr = mcap_writer.scan(path)
-    assert sr.complete and sr.message_count == len(payloads)
+    with (bag / "f_0.mcap").open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        got = [(c.topic, m.log_time, m.publish_time, m.sequence, m.data)
+               for _, c, m in reader.iter_messages(log_time_order=False)]
+        chunks = reader.get_summary().chunk_indexes  # type: ignore[union-attr]
+    assert got == [(names[i % 3], 100 + i, 50 + i, i, p) for i, p in enumerate(payloads)]
+    assert {c.compression for c in chunks} == {"" if compression == "none" else compression}
+    ours = BagReader(bag)
+    assert not ours.truncated and sum(ours.counts.values()) == len(payloads)
+    assert [d for _, _, d in ours.messages()] == payloads
+
+
+@pytest.mark.parametrize("split", [{"max_bag_size": 6000}, {"max_bag_duration_ns": 1_000}])
+def test_split_bag_lists_every_file_and_opens_in_both_readers(tmp_path: Path, split: dict[str, int]) -> None:
+    bag = tmp_path / "bag"
+    sent = _write(bag, 600, 1024, **split)
+    files = sorted(bag.glob("*.mcap"))
+    assert len(files) >= 3
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["relative_file_paths"] == [f"bag_{i}.mcap" for i in range(len(files))]
+    assert [f["path"] for f in info["files"]] == info["relative_file_paths"]
+    assert sum(f["message_count"] for f in info["files"]) == info["message_count"] == 600
+    starts = [f["starting_time"]["nanoseconds_since_epoch"] for f in info["files"]]
+    assert starts == sorted(starts) and starts[0] == info["starting_time"]["nanoseconds_since_epoch"] == 1000
+    last = info["files"][-1]
+    end = last["starting_time"]["nanoseconds_since_epoch"] + last["duration"]["nanoseconds"]
+    assert end == 1000 + 10 * 599
+    if "max_bag_duration_ns" in split:
+        assert all(f["duration"]["nanoseconds"] < 1_000 for f in info["files"])
+    for f, entry in zip(files, info["files"], strict=True):
+        with f.open("rb") as fh:
+            summary = make_reader(fh, validate_crcs=True).get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == entry["message_count"]
+        # Every file registers every topic, so each opens on its own.
+        assert {c.topic for c in summary.channels.values()} == {"/a", "/b"}
+    with AnyReader([bag]) as r:
+        assert [bytes(d) for _, _, d in r.messages()] == sent
+    with Reader(bag) as r:
+        assert r.message_count == 600
+    assert [d for _, _, d in BagReader(bag).messages()] == sent
 
 
 def test_topic_without_messages_is_still_a_channel(tmp_path: Path) -> None:
     w = Rosbag2Writer(tmp_path / "bag")
-    w.write(w.add_topic("/a", "std_msgs/msg/String"), 5, _string_msg("x"))
+    w.add_topic("/a", "std_msgs/msg/String")
+    w.write("/a", 5, _string_msg("x"))
     w.add_topic("/silent", "std_msgs/msg/String")
     w.close()
-    sr = mcap_writer.scan(tmp_path / "bag" / "bag_0.mcap")  # linear scan of the data section
-    assert {c.topic for c in sr.channels.values()} == {"/a", "/silent"}
+    with (tmp_path / "bag" / "bag_0.mcap").open("rb") as f:  # linear read of the data section
+        channels = {r.topic for r in StreamReader(f).records if isinstance(r, Channel)}
+    assert channels == {"/a", "/silent"}
     with AnyReader([tmp_path / "bag"]) as r:
         assert {c.topic: c.msgcount for c in r.connections} == {"/a": 1, "/silent": 0}

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
+from auv_sync_ros.analysis.compare import write_comparison
 from auv_sync_ros.analysis.figures import FIGURE_NAMES
 from auv_sync_ros.cli import main
-from auv_sync_ros.commands.compare import write_comparison
 from auv_sync_ros.config import load_scenario
 from auv_sync_ros.core import Scenario, compute_metrics, simulate
 from auv_sync_ros.errors import ConfigError
@@ -116,7 +116,7 @@ def test_unwritable_out_is_refused_before_simulating(tmp_path: Path) -> None:
 
 def test_compare_two_bags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # Bags written as the graph would have recorded the runs, read back by the bag reader.
-    from auv_sync_ros.bag.synthetic import trajectory_to_bag
+    from auv_sync_ros.bench.synthetic import trajectory_to_bag
 
     sc = Scenario(duration=2.0)
     runs = {name: simulate(sc, name) for name in ("adp", "osm_adp")}

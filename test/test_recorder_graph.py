@@ -16,10 +16,10 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from auv_sync_ros.bag import harness as h
 from auv_sync_ros.bag.recover import recover_bag
-from auv_sync_ros.bag.synthetic import DEFAULT_TOPICS, stamp_index
+from auv_sync_ros.bench.synthetic import DEFAULT_TOPICS, stamp_index
 from auv_sync_ros.ros import topics as T
+from test import harness as h
 
 pytestmark = pytest.mark.graph
 
@@ -127,7 +127,7 @@ def test_sigkill_mid_stream_keeps_a_gapless_prefix(tmp_path: Path) -> None:
     import subprocess
     import sys
 
-    pub = subprocess.Popen([sys.executable, "-m", "auv_sync_ros.bag.synthetic", "--topic", T.ODOM_MASTER,
+    pub = subprocess.Popen([sys.executable, "-m", "auv_sync_ros.bench.synthetic", "--topic", T.ODOM_MASTER,
                             "--count", "100000", "--rate", "2000"], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

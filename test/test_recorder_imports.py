@@ -1,30 +1,39 @@
-"""The recorder node imports nothing pip-only: it must start in a native ROS 2 install."""
+"""What the recorder node loads: rclpy, message packages, the mcap writer; no analysis stack.
+
+The node may import the ``mcap`` library (declared in package.xml; a native ROS 2 install gets it
+with pip, docs/bags.md), but nothing of the analysis side: numpy, scipy, matplotlib, rosbags or our
+analysis/core code would slow its start and tie a vehicle's recorder to the offline tools.
+"""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
-# PyYAML is not on the list: rclpy itself imports it (python3-yaml is a ROS 2 dependency).
-PIP_ONLY = ("numpy", "scipy", "rosbags", "mcap", "mcap_ros2", "matplotlib", "hypothesis", "ruamel")
+ANALYSIS_SIDE = ("numpy", "scipy", "matplotlib", "rosbags", "mcap_ros2", "auv_sync_ros.analysis",
+                 "auv_sync_ros.core")
 
 
-def test_recorder_imports_without_pip_only_packages() -> None:
-    # Block the packages (an import raises ImportError), import the node, and list what got loaded.
+def _loaded(code: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                          check=False)
+
+
+def test_recorder_imports_no_analysis_side_module() -> None:
     code = (
         "import sys\n"
-        f"for name in {PIP_ONLY!r}: sys.modules[name] = None\n"
         "import auv_sync_ros.nodes.recorder as r\n"
-        "import auv_sync_ros.bag.mcap_writer, auv_sync_ros.bag.rosbag2, auv_sync_ros.bag.synthetic\n"
-        "print(sorted(m for m in sys.modules if m.split('.')[0] in "
-        f"{PIP_ONLY!r} and sys.modules[m] is not None))\n"
+        f"bad = {ANALYSIS_SIDE!r}\n"
+        "print(sorted(m for m in sys.modules if any(m == b or m.startswith(b + '.') for b in bad)))\n"
+        "print('mcap.writer' in sys.modules)\n"
     )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
+    p = _loaded(code)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert p.stdout.strip() == "[]"
+    loaded, mcap = p.stdout.strip().splitlines()
+    assert loaded == "[]"
+    assert mcap == "True"  # the check sees the modules the node does load
 
 
-def test_the_blocking_works() -> None:
-    code = "import sys\nsys.modules['numpy'] = None\nimport auv_sync_ros.bag.reader\n"
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
-    assert p.returncode != 0 and "numpy" in p.stderr
+def test_the_reader_side_does_load_them() -> None:
+    p = _loaded("import sys\nimport auv_sync_ros.analysis.read\nprint('numpy' in sys.modules)\n")
+    assert p.returncode == 0 and p.stdout.strip() == "True", p.stderr[-2000:]

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_sync_ros.bag import harness as h
 from auv_sync_ros.bag.reader import read_raw
-from auv_sync_ros.bag.synthetic import trajectory_to_bag
+from auv_sync_ros.bench.synthetic import trajectory_to_bag
 from auv_sync_ros.core import Scenario, simulate
 from auv_sync_ros.ros import topics as T
+from test import harness as h
 
 pytestmark = pytest.mark.graph
 
@@ -143,7 +143,7 @@ def test_lockstep_graph_bag_has_every_published_message(live: tuple[Path, dict])
 
 
 def test_lockstep_bag_metrics_equal_the_offline_simulator(live: tuple[Path, dict]) -> None:
-    from auv_sync_ros.bag.reader import read_trajectory
+    from auv_sync_ros.analysis.read import read_trajectory
     from auv_sync_ros.core import compute_metrics
 
     bag, _ = live

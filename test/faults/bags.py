@@ -30,7 +30,7 @@ def check_bag(bag: Path) -> BagCheck:
     Parameters
     ----------
     bag : Path
-        rosbag2 directory (``metadata.yaml`` + one ``.mcap``).
+        rosbag2 directory (``metadata.yaml`` + one or more ``.mcap`` files).
     """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -52,16 +52,18 @@ def check_bag(bag: Path) -> BagCheck:
             elif conn.topic == "/clock":
                 out.clock_last_ns = max(out.clock_last_ns, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
         out.counts_rosbags = dict(counts)
-    (mcap_file,) = sorted(Path(bag).glob("*.mcap"))
-    with open(mcap_file, "rb") as fh:
-        # Every record walked; the commands also decoded (rosbags decoded everything already).
-        r = make_reader(fh, decoder_factories=[DecoderFactory()])
-        mc: Counter[str] = Counter()
-        for _schema, channel, _message in r.iter_messages():
-            mc[channel.topic] += 1
-        fh.seek(0)
-        r = make_reader(fh, decoder_factories=[DecoderFactory()])
-        decoded = sum(1 for _ in r.iter_decoded_messages(topics=["/auv_s/wrench_cmd"]))
-        assert decoded == mc["/auv_s/wrench_cmd"]
-        out.counts_mcap = dict(mc)
+    mc: Counter[str] = Counter()
+    for mcap_file in sorted(Path(bag).glob("*.mcap")):
+        with open(mcap_file, "rb") as fh:
+            # Every record walked; the commands also decoded (rosbags decoded everything already).
+            r = make_reader(fh, decoder_factories=[DecoderFactory()])
+            here: Counter[str] = Counter()
+            for _schema, channel, _message in r.iter_messages():
+                here[channel.topic] += 1
+            fh.seek(0)
+            r = make_reader(fh, decoder_factories=[DecoderFactory()])
+            decoded = sum(1 for _ in r.iter_decoded_messages(topics=["/auv_s/wrench_cmd"]))
+            assert decoded == here["/auv_s/wrench_cmd"]
+            mc.update(here)
+    out.counts_mcap = dict(mc)
     return out
