@@ -18,7 +18,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import rclpy
@@ -177,20 +177,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0 if stats["acked"] else 1
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+GRAPH_TOPICS = (topic_table.CLOCK, topic_table.ODOM_MASTER, topic_table.ODOM_SLAVE, topic_table.WRENCH_CMD,
+                topic_table.CONTROLLER_STATUS)
+"""Topics :func:`trajectory_messages` writes, in the order of each row."""
 
 
-def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size: int = 1 << 20,
-                      drop: dict[str, set[int]] | None = None, compression: str = "zstd",
-                      max_bag_size: int = 0, max_bag_duration_ns: int = 0) -> dict[str, int]:
-    """Write a core Trajectory as the graph would have published it into a new bag.
+def trajectory_messages(traj: Any, *, clock: bool = True,
+                        drop: dict[str, set[int]] | None = None) -> Iterator[tuple[str, int, bytes]]:
+    """A core Trajectory as the graph would have published it: ``(topic, t_k in ns, CDR bytes)``.
 
     One message per row k on each of ``/clock`` (optional), both odometry topics, the wrench and
-    the controller status (layout of :func:`auv_sync_ros.ros.conversions.status_layout`); log time =
-    stamp = t_k. ``drop`` maps a topic to row indices to leave out (for gap tests); the other
-    keywords go to :class:`~auv_sync_ros.bag.writer.Rosbag2Writer`. Returns the message count per
-    topic.
+    the controller status (layout of :func:`auv_sync_ros.ros.conversions.status_layout`).
+    ``drop`` maps a topic to row indices to leave out (for gap tests).
     """
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
@@ -198,24 +196,12 @@ def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
 
-    from auv_sync_ros.bag.metadata import qos_dict
-    from auv_sync_ros.bag.writer import Rosbag2Writer
     from auv_sync_ros.ros import conversions as cv
 
     drop = drop or {}
-    custom = {"controller": traj.controller, "source": "trajectory"}
-    w = Rosbag2Writer(bag_dir, chunk_size, compression, max_bag_size, max_bag_duration_ns, custom_data=custom)
-    q = [qos_dict(depth=1000, durability="transient_local")]
-    names = [topic_table.ODOM_MASTER, topic_table.ODOM_SLAVE, topic_table.WRENCH_CMD,
-             topic_table.CONTROLLER_STATUS]
-    if clock:
-        names.insert(0, topic_table.CLOCK)
-    for n in names:
-        w.add_topic(n, topic_table.TOPIC_TYPES[n], q)
     nw = traj.weights.shape[1]
-    layout = cv.status_layout(nw)
     om, os_, wm, sm, cm = Odometry(), Odometry(), WrenchStamped(), Float64MultiArray(), Clock()
-    sm.layout.dim = layout
+    sm.layout.dim = cv.status_layout(nw)
     for k in range(len(traj.t)):
         ns = cv.seconds_to_ns(float(traj.t[k]))
         stamp = cv.ns_to_stamp(ns)
@@ -236,8 +222,31 @@ def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size
                    1.0 if traj.guard[k] else 0.0, 0.0, 1.0, *traj.weights[k]]
         msgs.append((topic_table.CONTROLLER_STATUS, sm))
         for name, m in msgs:
-            if k in drop.get(name, ()):
-                continue
-            w.write(name, ns, serialize_message(m))
+            if k not in drop.get(name, ()):
+                yield name, ns, serialize_message(m)
+
+
+def trajectory_to_bag(traj: Any, bag_dir: Any, *, clock: bool = True, chunk_size: int = 1 << 20,
+                      drop: dict[str, set[int]] | None = None, compression: str = "zstd",
+                      max_bag_size: int = 0, max_bag_duration_ns: int = 0) -> dict[str, int]:
+    """Write :func:`trajectory_messages` into a new bag (log time = stamp = t_k).
+
+    The keywords but ``clock`` and ``drop`` go to :class:`~auv_sync_ros.bag.writer.Rosbag2Writer`.
+    Returns the message count per topic.
+    """
+    from auv_sync_ros.bag.metadata import qos_dict
+    from auv_sync_ros.bag.writer import Rosbag2Writer
+
+    custom = {"controller": traj.controller, "source": "trajectory"}
+    w = Rosbag2Writer(bag_dir, chunk_size, compression, max_bag_size, max_bag_duration_ns, custom_data=custom)
+    q = [qos_dict(depth=1000, durability="transient_local")]
+    for n in GRAPH_TOPICS[0 if clock else 1:]:
+        w.add_topic(n, topic_table.TOPIC_TYPES[n], q)
+    for name, ns, data in trajectory_messages(traj, clock=clock, drop=drop):
+        w.write(name, ns, data)
     w.close()
     return w.counts()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
