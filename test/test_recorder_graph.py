@@ -1,7 +1,7 @@
 """The recorder node on a real (loopback-only) graph: zero loss, clean stop, SIGKILL recovery, bad parameters.
 
 Publisher-side counts come from the synthetic publisher's stats line; the bag is read back with
-rosbags and the mcap reader (independent of our writer).
+rosbags and the mcap reader (the libraries, not our code).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from auv_sync_ros.bag.recover import recover_bag
@@ -29,9 +30,10 @@ def _bag_counts(bag: Path) -> dict[str, int]:
         counts = dict.fromkeys((c.topic for c in r.connections), 0)
         for c, _, _ in r.messages():
             counts[c.topic] += 1
-    with (next(bag.glob("*.mcap"))).open("rb") as f:
-        reader = make_reader(f, validate_crcs=True)
-        total = sum(1 for _ in reader.iter_messages())
+    total = 0
+    for path in bag.glob("*.mcap"):
+        with path.open("rb") as f:
+            total += sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages())
     assert total == sum(counts.values())
     return counts
 
@@ -214,6 +216,40 @@ def test_wildcard_records_discovered_topics(tmp_path: Path) -> None:
     assert types["/extra/chatter"] == "std_msgs/msg/String"
 
 
+@pytest.mark.parametrize("split, domain", [({"max_bag_size": "10000"}, 45),
+                                           ({"max_bag_duration": "0.5"}, 46)])
+def test_split_bag_is_loss_free_and_opens_in_every_reader(tmp_path: Path, split: dict[str, str],
+                                                          domain: int) -> None:
+    """Splitting like rosbag2: <name>_0.mcap, _1, ...; metadata.yaml lists each; zstd chunks."""
+    env = h.ros_env(domain)
+    bag = tmp_path / "bag"
+    rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER, T.ODOM_SLAVE],
+                           params={"chunk_size": "4096", **split})
+    pub = h.run_synthetic(env, 1500, 1000.0, topics=[T.ODOM_MASTER, T.ODOM_SLAVE])
+    rc, out, err = h.stop(rec)
+    assert rc == 0, err
+    files = sorted(bag.glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
+    assert len(files) >= 3, files
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == [f"bag_{i}.mcap" for i in range(len(files))]
+    per_file = []
+    for f in files:
+        with f.open("rb") as fh:
+            per_file.append(sum(1 for _ in make_reader(fh).iter_messages()))
+    assert [f["message_count"] for f in meta["files"]] == per_file
+    if "max_bag_duration" in split:
+        assert all(f["duration"]["nanoseconds"] < 0.5e9 for f in meta["files"])
+    for f in files:
+        with f.open("rb") as fh:
+            summary = make_reader(fh, validate_crcs=True).get_summary()
+        assert summary is not None and {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    with Reader(bag) as r:  # rosbags' rosbag2 reader, through metadata.yaml
+        assert r.message_count == 3000
+    counts = _bag_counts(bag)
+    assert counts == pub["published"] == h.parse_stats(out)[0]["received"]
+    assert _indices(bag, T.ODOM_SLAVE) == list(range(1500))
+
+
 @pytest.mark.slow
 def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path) -> None:
     """The nominal graph's traffic in realtime for 60 s of sim time: /clock + 4 topics at 100 Hz."""
@@ -231,6 +267,9 @@ def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path) -> None:
 @pytest.mark.parametrize("params, needle", [
     ({"topics": "['/not/a/graph/topic']"}, "topics: /not/a/graph/topic is not a graph topic"),
     ({"chunk_size": "10"}, "chunk_size: must be an integer in"),
+    ({"compression": "gzip"}, "compression: must be one of zstd, lz4, none"),
+    ({"max_bag_size": "-1"}, "max_bag_size: must be an integer >= 0"),
+    ({"max_bag_duration": "-2.0"}, "max_bag_duration: must be a number >= 0 s"),
 ])
 def test_bad_parameters_exit_2_with_one_line(tmp_path: Path, params: dict[str, str], needle: str) -> None:
     env = h.ros_env(56)

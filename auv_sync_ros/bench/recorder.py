@@ -153,6 +153,57 @@ def recorder_max_rate(rates: Sequence[float] = (1000.0, 5000.0, 10000.0, 15000.0
             "factor_over_nominal": best / NOMINAL_RATE_HZ}
 
 
+def sigkill_loss(runs: int = 5, rate: float = 1000.0, domain_id: int = 66,
+                 params: dict[str, str] | None = None) -> dict[str, Any]:
+    """What a SIGKILL of the recorder loses, with its default chunking (``flush_period`` 1 s).
+
+    Each run records a synthetic publisher on ``/auv_m/odom`` at ``rate`` msgs/s, kills the
+    recorder with SIGKILL after a random 2-4 s, recovers the bag with
+    :func:`auv_sync_ros.bag.recover.recover_bag` and compares: ``lost_s`` = wall time of the kill
+    minus the log time (wall clock: no sim time here) of the last recovered message, and
+    ``lost_messages`` = messages the recorder had been sent before the kill (by the stamps
+    k of the publisher, ``rate`` per second) that the recovered bag lacks. The recovered stamps must
+    be a gapless prefix 0..n-1.
+    """
+    import random
+
+    from auv_sync_ros.bag.reader import BagReader
+    from auv_sync_ros.bag.recover import recover_bag
+    from auv_sync_ros.ros import cdr
+    from auv_sync_ros.ros import topics as T
+
+    env = ros_env(domain_id)
+    out = []
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory(prefix="auv_sync_bench_") as tmp:
+            bag = Path(tmp) / "bag"
+            rec = start_recorder(bag, env, topics=[T.ODOM_MASTER], params=params)
+            pub = subprocess.Popen([sys.executable, "-m", "auv_sync_ros.bench.synthetic", "--topic",
+                                    T.ODOM_MASTER, "--count", "1000000", "--rate", str(rate)], env=env,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            try:
+                deadline = time.monotonic() + 30
+                while time.monotonic() < deadline and not any(bag.glob("*.mcap")):
+                    time.sleep(0.05)
+                time.sleep(2.0 + 2.0 * random.random())
+                rec.kill()
+                kill_ns = time.time_ns()
+                rec.communicate(timeout=10)
+            finally:
+                pub.kill()
+                pub.communicate(timeout=10)
+            recover_bag(bag)
+            reader = BagReader(bag)
+            last_log, stamps = 0, []
+            for _, log_time, data in reader.messages([T.ODOM_MASTER]):
+                last_log = max(last_log, log_time)
+                stamps.append(cdr.stamp_ns(data) // 1_000_000)  # the publisher's k, see synthetic
+            gapless = stamps == list(range(len(stamps)))
+            out.append({"lost_s": (kill_ns - last_log) / 1e9, "kept": len(stamps), "gapless": gapless})
+    worst = max(r["lost_s"] for r in out)
+    return {"runs": out, "max_lost_s": worst, "rate_hz": rate, "params": params or {}}
+
+
 def analyze_speed(duration: float = 200.0, figures: bool = True) -> dict[str, Any]:
     """Time ``analyze_bag`` on a bag of a ``duration``-s offline run (the bag is written first, untimed)."""
     from auv_sync_ros.analysis.compare import analyze_bag
@@ -196,5 +247,5 @@ def writer_speed(messages: int = 200_000, size: int = 700) -> dict[str, Any]:
 if __name__ == "__main__":
     import json
 
-    print(json.dumps({"writer": writer_speed(), "analyze": analyze_speed(), "recorder": recorder_max_rate()},
-                     indent=2))
+    print(json.dumps({"writer": writer_speed(), "analyze": analyze_speed(), "recorder": recorder_max_rate(),
+                      "sigkill": sigkill_loss()}, indent=2))

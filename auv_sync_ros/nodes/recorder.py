@@ -172,7 +172,9 @@ class Recorder:
                     f"use '*' to record discovered topics)"
                 )
             self._subscribe(name, type_name)
-        node.create_timer(min(flush_period, 0.5), self._on_timer)
+        # A tenth of the period: the open chunk is at most ~1.1 flush periods old when it is written.
+        node.create_timer(max(flush_period / 10.0, 0.01), self._flush_if_due)
+        node.create_timer(0.5, self._learn_qos)
         if self.wildcard:
             node.create_timer(discovery_period, self._discover)
 
@@ -242,11 +244,13 @@ class Recorder:
                 continue
             self._subscribe(name, types[0])
 
-    def _on_timer(self) -> None:
+    def _flush_if_due(self) -> None:
         now = time.monotonic()
         if now - self._last_flush >= self.flush_period:
             self.writer.flush()
             self._last_flush = now
+
+    def _learn_qos(self) -> None:
         # Learn the offered QoS while the publishers are alive (they may be gone at close).
         for t in self._topics.values():
             if t.qos is None or not t.qos:
