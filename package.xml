@@ -25,6 +25,12 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- Bags. The recorder writes with the `mcap` library (its zstd/lz4 chunks need the `zstandard`
+       and `lz4` modules, which `pip install mcap` brings); analysis and replay read with rosbags and
+       mcap. rosdep has pip keys for mcap-ros2-support (which depends on mcap) and rosbags, none for
+       mcap alone, zstandard or lz4: docs/bags.md says how a native install gets them. -->
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
