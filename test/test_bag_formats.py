@@ -16,9 +16,9 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from auv_sync_ros.bag.reader import BagReader, read_raw
-from auv_sync_ros.bag.replay import plan
 from auv_sync_ros.cli import main
 from auv_sync_ros.core import Scenario, compute_metrics, simulate
+from auv_sync_ros.nodes.replay import plan
 from test.bagfiles import write_library_bag
 
 LAYOUTS = {

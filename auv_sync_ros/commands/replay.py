@@ -51,7 +51,7 @@ def _graph_env(network: bool, domain_id: int | None) -> None:
 def run(args: argparse.Namespace) -> int:
     import math
 
-    from auv_sync_ros.bag import replay as rp
+    from auv_sync_ros.nodes import replay as rp
 
     if not (args.rate > 0 and math.isfinite(args.rate)):
         raise ConfigError("--rate", f"must be a positive number, got {args.rate}")

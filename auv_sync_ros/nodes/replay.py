@@ -8,8 +8,8 @@ Clock message carrying the log time is published before each new log time, so no
 offered when it was recorded (``metadata.yaml`` or the MCAP channel metadata), or the graph's
 profile for known topics.
 
-A CLI tool (rclpy + :mod:`auv_sync_ros.bag.reader`), not a graph node; rclpy is imported only
-when publishing.
+Run by ``auv-sync replay`` (not one of the graph's nodes): :func:`plan` reads the bag
+(:mod:`auv_sync_ros.bag.reader`), :func:`replay` publishes it with rclpy (imported only then).
 """
 
 from __future__ import annotations
