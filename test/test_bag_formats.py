@@ -133,3 +133,19 @@ def test_bad_bags_are_one_line_naming_the_file_exit_2(tmp_path: Path, capsys: py
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert needle in err and err.count("\n") == 1 and "Traceback" not in err, (argv, err)
+
+
+def test_an_mcap_file_rosbags_refuses_is_read_with_the_mcap_library(tmp_path: Path) -> None:
+    from mcap.writer import Writer
+
+    path = tmp_path / "plain.mcap"
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="not ros2")  # rosbags: "Profile is not ros2"
+        ch = w.register_channel("/a", "cdr", 0, {})
+        for i in range(10):
+            w.add_message(ch, i, b"\x00\x01\x00\x00" + bytes([i]) * 8, i)
+        w.finish()
+    reader = BagReader(path)
+    assert reader.counts == {"/a": 10} and not reader.truncated
+    assert [d[-1] for _, _, d in reader.messages()] == list(range(10))

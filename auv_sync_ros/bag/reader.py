@@ -356,12 +356,25 @@ class BagReader:
 def _rosbags_messages(path: Path, wanted: set[str] | None) -> Iterator[tuple[str, int, bytes]]:
     from rosbags.highlevel import AnyReader
 
-    with AnyReader([path]) as reader:
+    reader = AnyReader([path])
+    try:
+        reader.open()
+    except Exception:  # a valid MCAP file rosbags will not take (e.g. no ros2 schema): the library's reader
+        yield from _mcap_messages(path, wanted)
+        return
+    try:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        if not conns:
-            return
-        for con, log_time, data in reader.messages(connections=conns):
-            yield con.topic, log_time, bytes(data)
+        if conns:
+            for con, log_time, data in reader.messages(connections=conns):
+                yield con.topic, log_time, bytes(data)
+    finally:
+        reader.close()
+
+
+def _mcap_messages(path: Path, wanted: set[str] | None) -> Iterator[tuple[str, int, bytes]]:
+    with path.open("rb") as f:
+        for _, ch, m in SeekingReader(f).iter_messages(topics=wanted, log_time_order=False):
+            yield ch.topic, m.log_time, m.data
 
 
 @dataclass
