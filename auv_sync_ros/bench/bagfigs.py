@@ -56,6 +56,7 @@ def recorder_figures(budget: Budget, domain_id: int | None, log: Callable[[str],
         "achieved_hz": [round(t["achieved_hz"]) for t in trials],
         "lost": [t["lost"] for t in trials],
         "nominal_hz": res["nominal_hz"],
+        "compression": "zstd (the recorder's default)",
         "bound": LOWER_BOUND if all_clean else "the last rate tried lost messages",
     }
     best = float(res["max_loss_free_hz"])
@@ -81,7 +82,7 @@ def recorder_figures(budget: Budget, domain_id: int | None, log: Callable[[str],
 def analyze_figures(budget: Budget, log: Callable[[str], None]) -> list[Figure]:
     """``auv-sync analyze`` on a recorded mission: with the figure set (the default) and without."""
     cond: dict[str, Any] = {"mission_s": budget.analyze_mission_s, "runs": budget.analyze_runs,
-                            "bag": "written from an offline run (every topic of the graph at 100 Hz)",
+                            "bag": "from an offline run (every topic of the graph at 100 Hz), zstd chunks",
                             "statistic": "median over runs"}
     try:
         from auv_sync_ros.bench import recorder as bag_bench

@@ -228,6 +228,49 @@ def analyze_speed(duration: float = 200.0, figures: bool = True) -> dict[str, An
     return out
 
 
+_READ_PEAK = """
+import json, resource, sys, time
+import numpy as np
+from auv_sync_ros.analysis.read import read_trajectory
+from auv_sync_ros.core import compute_metrics
+def rss():
+    with open("/proc/self/status") as f:
+        return next(int(ln.split()[1]) * 1024 for ln in f if ln.startswith("VmRSS"))
+before = rss()
+t0 = time.perf_counter(); traj, _ = read_trajectory(sys.argv[1]); compute_metrics(traj)
+wall = time.perf_counter() - t0
+arrays = sum(v.nbytes for v in vars(traj).values() if isinstance(v, np.ndarray))
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"rows": len(traj.t), "read_and_metrics_s": wall, "arrays_bytes": arrays,
+                  "rss_before_bytes": before, "peak_rss_bytes": peak}))
+"""
+
+
+def analyze_memory(duration: float = 3600.0, bag: Path | None = None) -> dict[str, Any]:
+    """Peak memory of reading a ``duration``-s bag into a Trajectory (+ metrics), in a fresh process.
+
+    ``ratio`` = (peak RSS - RSS after the imports) / bytes of the trajectory's arrays: what the
+    streaming reader costs beyond the result itself. ``bag``: an existing bag to read instead of
+    one written from an offline run (untimed).
+    """
+    from auv_sync_ros.bench.synthetic import trajectory_to_bag
+    from auv_sync_ros.core import Scenario, simulate
+
+    with tempfile.TemporaryDirectory(prefix="auv_sync_bench_") as tmp:
+        if bag is None:
+            bag = Path(tmp) / "bag"
+            trajectory_to_bag(simulate(dataclasses.replace(Scenario(), duration=duration)), bag)
+        size = sum(p.stat().st_size for p in Path(bag).glob("*.mcap"))
+        p = subprocess.run([sys.executable, "-c", _READ_PEAK, str(bag)], capture_output=True, text=True,
+                           check=False)
+    if p.returncode != 0:
+        raise RuntimeError(f"reading the bag failed: {p.stderr.strip()[-300:]}")
+    res: dict[str, Any] = json.loads(p.stdout.strip().splitlines()[-1])
+    res["bag_bytes"] = size
+    res["ratio"] = (res["peak_rss_bytes"] - res["rss_before_bytes"]) / res["arrays_bytes"]
+    return res
+
+
 def writer_speed(messages: int = 200_000, size: int = 700) -> dict[str, Any]:
     """Messages/s and MB/s of :class:`~auv_sync_ros.bag.rosbag2.Rosbag2Writer` alone."""
     from auv_sync_ros.bag.writer import Rosbag2Writer

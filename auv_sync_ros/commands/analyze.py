@@ -18,7 +18,7 @@ HELP = "analyse a recorded bag: metrics.json, the paper's figure set and report.
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("bag", metavar="BAG", type=Path, help="rosbag2 directory (or its .mcap file)")
+    parser.add_argument("bag", metavar="BAG", type=Path, help="rosbag2 MCAP bag (directory or .mcap)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory (created)")
     parser.add_argument("--no-figures", action="store_true", help="write metrics.json and report.md only")
 

@@ -37,7 +37,7 @@ CONTROLLERS = ("osm_adp", "adp")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bags", nargs="*", metavar="BAG",
-                        help="two rosbag2 directories to compare instead of simulating")
+                        help="two rosbag2 MCAP bags (directories or .mcap) to compare instead of simulating")
     parser.add_argument("--config", metavar="FILE",
                         help="scenario YAML (default: the paper's scenario, config/paper_scenario.yaml)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

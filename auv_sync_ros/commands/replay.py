@@ -21,7 +21,7 @@ HELP = "republish a bag with its original timing and /clock (monitor, Foxglove, 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("bag", metavar="BAG", type=Path, help="rosbag2 directory (or its .mcap file)")
+    parser.add_argument("bag", metavar="BAG", type=Path, help="rosbag2 MCAP bag (directory or .mcap)")
     parser.add_argument("--rate", type=float, default=1.0, metavar="R", help="speed factor (default 1)")
     parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics (+ /clock)")
     parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
