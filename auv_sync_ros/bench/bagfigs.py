@@ -100,7 +100,8 @@ def analyze_figures(budget: Budget, log: Callable[[str], None]) -> list[Figure]:
         ]
     cond["messages"] = runs[-1]["messages"]
     cond["bag_mib"] = round(runs[-1]["bag_bytes"] / 2**20, 1)
-    cond["breakdown_s"] = {k: round(v, 3) for k, v in runs[-1]["breakdown_with_figures_s"].items()}
+    cond["breakdown_no_figures_s"] = {k: round(v, 3) for k, v in runs[-1]["breakdown_s"].items()}
+    cond["with_figures"] = "the command line in a fresh process (interpreter start and imports included)"
     full = spread(r["analyze_with_figures_s"] for r in runs)
     bare = spread(r["analyze_no_figures_s"] for r in runs)
     return [

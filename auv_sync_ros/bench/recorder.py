@@ -205,7 +205,15 @@ def sigkill_loss(runs: int = 5, rate: float = 1000.0, domain_id: int = 66,
 
 
 def analyze_speed(duration: float = 200.0, figures: bool = True) -> dict[str, Any]:
-    """Time ``analyze_bag`` on a bag of a ``duration``-s offline run (the bag is written first, untimed)."""
+    """Time ``auv-sync analyze`` on a zstd bag of a ``duration``-s offline run (written first, untimed).
+
+    ``analyze_no_figures_s`` (and its ``breakdown_s``: read, metrics, write) is
+    :func:`~auv_sync_ros.analysis.compare.analyze_bag` in this process; ``analyze_with_figures_s``
+    is the whole command line, ``auv-sync analyze BAG --out DIR``, in a fresh process as a user
+    runs it (interpreter start and imports included). A fresh process matters: this one has rclpy
+    loaded (the bag's messages are serialized with it), which makes the figure set render in
+    spawned rather than forked processes.
+    """
     from auv_sync_ros.analysis.compare import analyze_bag
     from auv_sync_ros.bench.synthetic import trajectory_to_bag
     from auv_sync_ros.core import Scenario, simulate
@@ -221,10 +229,13 @@ def analyze_speed(duration: float = 200.0, figures: bool = True) -> dict[str, An
         out: dict[str, Any] = {"duration_s": duration, "messages": sum(counts.values()), "bag_bytes": size,
                                "analyze_no_figures_s": t1 - t0, "breakdown_s": res["timings_s"]}
         if figures:
+            cmd = [str(Path(sys.executable).with_name("auv-sync")), "analyze", str(bag), "--out",
+                   str(Path(tmp) / "out2")]
             t2 = time.perf_counter()
-            res = analyze_bag(bag, Path(tmp) / "out2", figures=True)
+            p = subprocess.run(cmd, capture_output=True, text=True, check=False)
             out["analyze_with_figures_s"] = time.perf_counter() - t2
-            out["breakdown_with_figures_s"] = res["timings_s"]
+            if p.returncode != 0:
+                raise RuntimeError(f"auv-sync analyze failed (rc {p.returncode}): {p.stderr.strip()[-300:]}")
     return out
 
 
