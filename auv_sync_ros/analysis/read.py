@@ -9,14 +9,13 @@ status, sliced by its layout labels (never by position).
 
 The bag is read message by message (:class:`auv_sync_ros.bag.reader.BagReader`, i.e. rosbags
 and the ``mcap`` library) and each message is decoded at once with :mod:`auv_sync_ros.ros.cdr`
-(stdlib only; the same decoder the nodes use) into compact growing arrays of the few values the
-trajectory needs, so memory is of the order of the trajectory arrays whatever the bag's length,
-never the bag's bytes.
+(stdlib only; the same decoder the nodes use) into arrays of the few values the trajectory needs,
+preallocated from the message counts of the bag's summary, so memory is of the order of the
+trajectory arrays whatever the bag's length, never the bag's bytes.
 """
 
 from __future__ import annotations
 
-from array import array
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,26 +47,42 @@ class ReadInfo:
 
 
 class _Columns:
-    """Stamps and fixed-width float rows of one topic, appended message by message."""
+    """Stamps and fixed-width float rows of one topic, filled message by message.
 
-    def __init__(self) -> None:
-        self.stamps = array("q")
-        self.values = array("d")
+    Preallocated for the topic's message count when the bag's summary gives it (no copy, no
+    growth); doubled when a bag holds more than announced (or announced nothing).
+    """
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = max(int(capacity), 16)
+        self.n = 0
+        self.stamps = np.empty(self.capacity, np.int64)
+        self.values: Array | None = None
+
+    def add(self, stamp: int, values: tuple[float, ...]) -> None:
+        if self.values is None:
+            self.values = np.empty((self.capacity, len(values)))
+        if self.n == self.capacity:
+            self.capacity *= 2
+            self.stamps = np.resize(self.stamps, self.capacity)
+            self.values = np.resize(self.values, (self.capacity, self.values.shape[1]))
+        self.stamps[self.n] = stamp
+        self.values[self.n] = values
+        self.n += 1
 
     def rows(self, width: int) -> tuple[NDArray[np.int64], Array]:
-        st = np.frombuffer(self.stamps, dtype=np.int64) if self.stamps else np.zeros(0, np.int64)
-        v = np.frombuffer(self.values, dtype=np.float64) if self.values else np.zeros(0)
-        return st, v.reshape(-1, width)
+        v = self.values if self.values is not None else np.empty((0, width))
+        return self.stamps[:self.n], v[:self.n]
 
 
 class _Collector:
     """Decode the four topics the trajectory needs as they stream past."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, counts: dict[str, int]) -> None:
         self.path = path
-        self.odom = {T.ODOM_MASTER: _Columns(), T.ODOM_SLAVE: _Columns()}
-        self.wrench = _Columns()
-        self.status = _Columns()
+        self.odom = {t: _Columns(counts.get(t, 0)) for t in (T.ODOM_MASTER, T.ODOM_SLAVE)}
+        self.wrench = _Columns(counts.get(T.WRENCH_CMD, 0))
+        self.status = _Columns(counts.get(T.CONTROLLER_STATUS, 0))
         self.status_reader = cdr.Float64ArrayReader()
         self.layout: list[tuple[str, int, int]] | None = None
         self.status_width = 0
@@ -77,14 +92,10 @@ class _Collector:
         try:
             if topic in self.odom:
                 stamp, pose, twist = cdr.decode_odometry(data)
-                c = self.odom[topic]
-                c.stamps.append(stamp)
-                c.values.extend(pose)
-                c.values.extend(twist)
+                self.odom[topic].add(stamp, pose + twist)
             elif topic == T.WRENCH_CMD:
                 stamp, ft = cdr.decode_wrench(data)
-                self.wrench.stamps.append(stamp)
-                self.wrench.values.extend(ft)
+                self.wrench.add(stamp, ft)
             elif topic == T.CONTROLLER_STATUS:
                 dims, values = self.status_reader.read(data)
                 if self.layout is None:
@@ -92,7 +103,7 @@ class _Collector:
                 elif dims != self.layout or len(values) != self.status_width:
                     raise BagError(f"{self.path}: {T.CONTROLLER_STATUS}: the status layout changes "
                                    "during the bag")
-                self.status.values.extend(values)
+                self.status.add(0, values)
             else:
                 return
         except (ValueError, IndexError, UnicodeDecodeError) as exc:  # struct.error is a ValueError
@@ -134,10 +145,20 @@ def _index_of(keys: NDArray[np.int64], want: NDArray[np.int64], topic: str,
     return np.asarray(first[pos], dtype=np.intp)
 
 
+def _take(a: Array, idx: NDArray[np.intp]) -> Array:
+    # Every message aligned, in order (the normal case): no copy of the topic's rows.
+    if len(idx) == len(a) and np.array_equal(idx, np.arange(len(a))):
+        return a
+    return a[idx]
+
+
 def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
                              custom_data: dict[str, str] | None = None,
-                             warnings: list[str] | None = None) -> Any:
+                             warnings: list[str] | None = None,
+                             counts: dict[str, int] | None = None) -> Any:
     """Build the Trajectory from ``(topic, CDR bytes)`` pairs (see the module docstring).
+
+    ``counts`` (messages per topic, from the bag's summary) sizes the arrays up front.
 
     Raises
     ------
@@ -148,7 +169,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
     from auv_sync_ros.core.sim import Trajectory
 
     warnings = [] if warnings is None else warnings
-    col = _Collector(path)
+    col = _Collector(path, counts or {})
     for topic, data in messages:
         col.add(topic, data)
     empty = [t for t in REQUIRED_TOPICS if not col.seen[t]]
@@ -182,12 +203,12 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         if extra > 0:
             warnings.append(f"{topic}: {extra} stamps have no match on the other topics and were dropped")
     idx = {topic: _index_of(k, common, topic, warnings) for topic, k in keys.items()}
-    xm = xm[idx[T.ODOM_MASTER]]
-    xs = xs[idx[T.ODOM_SLAVE]]
+    xm = _take(xm, idx[T.ODOM_MASTER])
+    xs = _take(xs, idx[T.ODOM_SLAVE])
     xm[:, 4] = np.unwrap(xm[:, 4])
     xs[:, 4] = np.unwrap(xs[:, 4])
-    stat = status[idx[T.CONTROLLER_STATUS]]
-    del status, vm, vs
+    stat = _take(status, idx[T.CONTROLLER_STATUS])
+    del col, status, vm, vs
 
     def f(label: str) -> Array:
         off, size = layout[label]
@@ -218,7 +239,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         e1=xs[:, :5] - xm[:, :5],
         e2=earth_rates(xs) - earth_rates(xm),
         tau=f("tau"),
-        wrench_s=np.ascontiguousarray(wr[idx[T.WRENCH_CMD]]),
+        wrench_s=np.ascontiguousarray(_take(wr, idx[T.WRENCH_CMD])),
         s=f("s"),
         rho=f("rho"),
         S=f("S"),
@@ -246,5 +267,5 @@ def read_trajectory(bag: str | Path) -> tuple[Any, ReadInfo]:
         raise BagError(f"{path}: missing topic(s) {', '.join(absent)} (needs {', '.join(REQUIRED_TOPICS)})")
     info = ReadInfo(path, counts, reader.custom_data, list(reader.warnings), reader.truncated)
     messages = ((topic, data) for topic, _, data in reader.messages(REQUIRED_TOPICS))
-    traj = trajectory_from_messages(messages, path, info.custom_data, info.warnings)
+    traj = trajectory_from_messages(messages, path, info.custom_data, info.warnings, counts)
     return traj, info
