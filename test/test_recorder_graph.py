@@ -17,7 +17,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from auv_sync_ros.bag.recover import recover_bag
+from auv_sync_ros.bag.recover import bag_info, recover_bag
 from auv_sync_ros.bench.synthetic import DEFAULT_TOPICS, stamp_index
 from auv_sync_ros.ros import topics as T
 from test import harness as h
@@ -248,6 +248,9 @@ def test_split_bag_is_loss_free_and_opens_in_every_reader(tmp_path: Path, split:
     counts = _bag_counts(bag)
     assert counts == pub["published"] == h.parse_stats(out)[0]["received"]
     assert _indices(bag, T.ODOM_SLAVE) == list(range(1500))
+    info = bag_info(bag)
+    assert info["complete"] and info["message_count"] == 3000 and len(info["files"]) == len(files)
+    assert recover_bag(bag)["recovered"] == []
 
 
 @pytest.mark.slow

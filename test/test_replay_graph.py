@@ -93,6 +93,19 @@ def test_topics_filter_start_offset_and_derived_clock(tmp_path: Path, source_noc
     assert stats["published"][T.CLOCK] == n_keep == len(b.raw[T.CLOCK])
 
 
+def test_replay_of_a_split_lz4_bag_without_metadata(tmp_path: Path) -> None:
+    """A bare directory of 12 MCAP files written by the mcap library (lz4): replayed in order, whole."""
+    from test.bagfiles import write_library_bag
+
+    traj = simulate(dataclasses.replace(Scenario(), duration=1.0))
+    bag = write_library_bag(traj, tmp_path / "split", "lz4", files=12, metadata=False)[0].parent
+    out, stats, _ = _record_replay(tmp_path, bag, 61, "--rate", "4")
+    a, b = read_raw(bag), read_raw(out)
+    for topic in TOPICS:
+        assert stats["published"][topic] == len(a.raw[topic]) == len(traj.t)
+        assert b.raw[topic] == a.raw[topic], topic
+
+
 def test_replay_bad_input_exits_2(tmp_path: Path, source: Path) -> None:
     env = h.ros_env(64)
     for args, needle in ((["--topics", "/nope"], "--topics: /nope not in"),
