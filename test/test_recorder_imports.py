@@ -34,6 +34,8 @@ def test_recorder_imports_no_analysis_side_module() -> None:
     assert mcap == "True"  # the check sees the modules the node does load
 
 
-def test_the_reader_side_does_load_them() -> None:
-    p = _loaded("import sys\nimport auv_sync_ros.analysis.read\nprint('numpy' in sys.modules)\n")
-    assert p.returncode == 0 and p.stdout.strip() == "True", p.stderr[-2000:]
+def test_the_reader_side_loads_numpy_but_never_rclpy() -> None:
+    # Analysis runs without ROS (and its figure pool forks only while rclpy is not loaded).
+    p = _loaded("import sys\nimport auv_sync_ros.analysis.read, auv_sync_ros.analysis.compare\n"
+                "print('numpy' in sys.modules, 'rclpy' in sys.modules)\n")
+    assert p.returncode == 0 and p.stdout.strip() == "True False", p.stderr[-2000:]
