@@ -1,6 +1,6 @@
 """Figures of the bag tools: the recorder's highest loss-free rate and ``auv-sync analyze`` speed.
 
-The measurements live with the bag tools (:mod:`auv_sync_ros.bag.bench`); this module runs them
+The measurements are :mod:`auv_sync_ros.bench.recorder`'s; this module runs them
 under the suite's budget and domain and turns their dicts into figures.
 """
 
@@ -32,7 +32,7 @@ def _why(exc: BaseException) -> str:
 def recorder_figures(budget: Budget, domain_id: int | None, log: Callable[[str], None]) -> list[Figure]:
     """Highest loss-free recorder rate and its ratio to the nominal graph rate."""
     try:
-        from auv_sync_ros.bag import bench as bag_bench
+        from auv_sync_ros.bench import recorder as bag_bench
         from auv_sync_ros.ros.dds import DomainLease
 
         nominal = float(bag_bench.NOMINAL_RATE_HZ)
@@ -56,6 +56,7 @@ def recorder_figures(budget: Budget, domain_id: int | None, log: Callable[[str],
         "achieved_hz": [round(t["achieved_hz"]) for t in trials],
         "lost": [t["lost"] for t in trials],
         "nominal_hz": res["nominal_hz"],
+        "compression": "zstd (the recorder's default)",
         "bound": LOWER_BOUND if all_clean else "the last rate tried lost messages",
     }
     best = float(res["max_loss_free_hz"])
@@ -81,10 +82,10 @@ def recorder_figures(budget: Budget, domain_id: int | None, log: Callable[[str],
 def analyze_figures(budget: Budget, log: Callable[[str], None]) -> list[Figure]:
     """``auv-sync analyze`` on a recorded mission: with the figure set (the default) and without."""
     cond: dict[str, Any] = {"mission_s": budget.analyze_mission_s, "runs": budget.analyze_runs,
-                            "bag": "written from an offline run (every topic of the graph at 100 Hz)",
+                            "bag": "from an offline run (every topic of the graph at 100 Hz), zstd chunks",
                             "statistic": "median over runs"}
     try:
-        from auv_sync_ros.bag import bench as bag_bench
+        from auv_sync_ros.bench import recorder as bag_bench
 
         runs = []
         for i in range(budget.analyze_runs):
@@ -99,7 +100,8 @@ def analyze_figures(budget: Budget, log: Callable[[str], None]) -> list[Figure]:
         ]
     cond["messages"] = runs[-1]["messages"]
     cond["bag_mib"] = round(runs[-1]["bag_bytes"] / 2**20, 1)
-    cond["breakdown_s"] = {k: round(v, 3) for k, v in runs[-1]["breakdown_with_figures_s"].items()}
+    cond["breakdown_no_figures_s"] = {k: round(v, 3) for k, v in runs[-1]["breakdown_s"].items()}
+    cond["with_figures"] = "the command line in a fresh process (interpreter start and imports included)"
     full = spread(r["analyze_with_figures_s"] for r in runs)
     bare = spread(r["analyze_no_figures_s"] for r in runs)
     return [
