@@ -4,7 +4,7 @@
 recorder:
   ros__parameters:
     use_sim_time: true
-    # Every graph topic (auv_sync_ros.ros.topics.TOPIC_TYPES); add "*" to also record topics
+    # Every graph topic (auv_sync_ros.interface.topics.TOPIC_TYPES); add "*" to also record topics
     # discovered at run time (except /rosout and /parameter_events).
     topics:
       - /clock

@@ -17,7 +17,7 @@ from auv_sync_ros.bag import msgdefs
 from auv_sync_ros.bag.metadata import FileInfo, TopicInfo, metadata_dict
 from auv_sync_ros.bag.writer import write_metadata
 from auv_sync_ros.bench.synthetic import GRAPH_TOPICS, trajectory_messages
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 

@@ -19,8 +19,8 @@ import pytest
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import GraphError
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import dds
-from auv_sync_ros.ros import topics as T
 
 TEST_DOMAINS = range(10, 40)
 LOCKSTEP_DURATION = 20.0

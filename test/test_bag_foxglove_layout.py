@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from auv_sync_ros.ros.topics import TOPIC_TYPES
+from auv_sync_ros.interface.topics import TOPIC_TYPES
 
 LAYOUT = Path(__file__).resolve().parents[1] / "config" / "foxglove_layout.json"
 _PATH = re.compile(r"^(/[A-Za-z0-9_/]+?)\.((?:[A-Za-z_][A-Za-z0-9_]*(?:\[\d+\])?\.?)+?)(\.@[a-z]+)?$")

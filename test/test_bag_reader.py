@@ -19,7 +19,7 @@ from auv_sync_ros.bench.synthetic import trajectory_to_bag
 from auv_sync_ros.cli import main
 from auv_sync_ros.core import Scenario, compute_metrics, simulate
 from auv_sync_ros.errors import BagError
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 
 FIELDS = ("t", "eta_m", "nu_m", "eta_s", "nu_s", "e1", "e2", "tau", "wrench_s", "s", "rho", "S", "weights",
           "cost", "critic", "hjb", "guard")

@@ -28,7 +28,7 @@ from auv_sync_ros.bench.timing import (
     state_to_command_latency_ms,
 )
 from auv_sync_ros.cli import main
-from auv_sync_ros.ros import topics
+from auv_sync_ros.interface import topics
 
 BENCH_DOMAINS = range(100, 120)
 

@@ -85,6 +85,9 @@ def test_malformed_config_fails_before_any_process_with_exit_2(
         (["--set", "dt=0.5"], "dt"),
         (["--duration", "0.015"], "duration"),
         (["--config", "/nonexistent/scenario.yaml"], "cannot read the scenario file"),
+        (["--max-bag-size", "-1"], "--max-bag-size: must be >= 0 bytes"),
+        (["--max-bag-duration", "nan"], "--max-bag-duration: must be >= 0 s"),
+        (["--max-bag-duration", "-5"], "--max-bag-duration: must be >= 0 s"),
     ],
 )
 def test_bad_overrides_fail_before_any_process_with_exit_2(

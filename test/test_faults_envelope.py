@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from auv_sync_ros.core import ControllerState, Scenario, make_controller, simulate
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 from test.faults.graphs import assert_commands_sane, live_graph
 from test.faults.injector import ERROR, WARN, wait_for
 

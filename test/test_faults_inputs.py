@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from auv_sync_ros.core import Scenario, simulate
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.conversions import seconds_to_ns
 from test.faults.graphs import assert_commands_sane, live_graph
 from test.faults.injector import BAD_ODOMETRY_KINDS, WARN, bad_odometry, wait_for

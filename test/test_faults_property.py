@@ -2,7 +2,7 @@
 
 The controller node exposes no pure (Odometry, Odometry) -> command function (its callbacks live on
 an rclpy node), so this drives the exact chain its ``_on_state``/``_step`` run: the serialized
-message (``rclpy.serialization``, as it arrives with ``raw=True``) -> ``ros.cdr.decode_odometry`` ->
+message (``rclpy.serialization``, as it arrives with ``raw=True``) -> ``interface.cdr.decode_odometry`` ->
 ``ros.conversions.odometry_problem`` -> ``pose_twist_to_state`` (yaw unwrapped per topic) ->
 ``core.make_controller(...).step``. Whatever the two messages hold (NaN, Inf, huge or
 subnormal numbers, non-unit quaternions, pitch at or past 90 deg, envelope violations), either the
@@ -23,7 +23,7 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
 from auv_sync_ros.core import THETA_LIMIT, Scenario, make_controller
-from auv_sync_ros.ros import cdr
+from auv_sync_ros.interface import cdr
 from auv_sync_ros.ros.conversions import (
     MAX_POSITION,
     MAX_SPEED,

@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 from auv_sync_ros.core import Scenario
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 from test.faults.domains import fault_domains
 from test.faults.graphs import assert_commands_sane, live_graph
 from test.faults.injector import ERROR, FaultInjector, dds_env, odometry_msg, wait_for

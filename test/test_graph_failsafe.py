@@ -19,9 +19,9 @@ import time
 import pytest
 
 from auv_sync_ros.errors import GraphError
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import Graph
-from auv_sync_ros.ros import cdr
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import state_to_pose_twist, wrench_to_force_torque
 from test.faults.tap import Tap
 

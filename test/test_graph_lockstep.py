@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from auv_sync_ros.core import simulate
-from auv_sync_ros.ros import cdr
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import params as P
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import YawUnwrapper, force_torque_to_wrench, pose_twist_to_state
 
 pytestmark = pytest.mark.graph

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import Graph
-from auv_sync_ros.ros import cdr
-from auv_sync_ros.ros import topics as T
 from test.faults.tap import Tap
 
 pytestmark = pytest.mark.graph

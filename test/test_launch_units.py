@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from auv_sync_ros.errors import ConfigError
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import protocol
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.histogram import DurationHistogram
 
 GRAPH = (*T.NODES, T.RECORDER)

@@ -17,14 +17,15 @@ LEAVES = {"errors", "progress", "__main__", "__init__"}
 
 ALLOWED: dict[str, set[str]] = {
     "core": set(),
+    "interface": set(),
     "config": {"core"},
-    "ros": {"core"},
+    "ros": {"core", "interface"},
     "bag": set(),
-    "analysis": {"core", "bag"},
-    "nodes": {"ros", "core", "bag"},
-    "launch": {"ros", "core", "config"},
-    "bench": {"core", "config", "ros", "bag", "analysis", "launch", "nodes"},
-    "commands": {"core", "config", "ros", "bag", "analysis", "launch", "bench"},
+    "analysis": {"core", "interface", "bag"},
+    "nodes": {"ros", "interface", "core", "bag"},
+    "launch": {"ros", "interface", "core", "config"},
+    "bench": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "nodes"},
+    "commands": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "bench", "nodes"},
     "cli": {"commands"},
 }
 """Layer -> the layers it may import besides itself and the leaves."""

@@ -14,7 +14,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from auv_sync_ros.ros import cdr
+from auv_sync_ros.interface import cdr
 from auv_sync_ros.ros.conversions import (
     YawUnwrapper,
     attitude_to_quaternion,

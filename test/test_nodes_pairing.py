@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import random
 
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.pairing import StampPairer
 
 M, S = T.ODOM_MASTER, T.ODOM_SLAVE

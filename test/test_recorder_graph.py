@@ -19,7 +19,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from auv_sync_ros.bag.recover import bag_info, recover_bag
 from auv_sync_ros.bench.synthetic import DEFAULT_TOPICS, stamp_index
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 from test import harness as h
 
 pytestmark = pytest.mark.graph

@@ -14,7 +14,7 @@ import pytest
 from auv_sync_ros.bag.reader import read_raw
 from auv_sync_ros.bench.synthetic import trajectory_to_bag
 from auv_sync_ros.core import Scenario, simulate
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 from test import harness as h
 
 pytestmark = pytest.mark.graph

@@ -8,7 +8,7 @@ computes them), the wrench from ``/auv_s/wrench_cmd`` and everything else from t
 status, sliced by its layout labels (never by position).
 
 The bag is read message by message (:class:`auv_sync_ros.bag.reader.BagReader`, i.e. rosbags
-and the ``mcap`` library) and each message is decoded at once with :mod:`auv_sync_ros.ros.cdr`
+and the ``mcap`` library) and each message is decoded at once with :mod:`auv_sync_ros.interface.cdr`
 (stdlib only; the same decoder the nodes use) into arrays of the few values the trajectory needs,
 preallocated from the message counts of the bag's summary, so memory is of the order of the
 trajectory arrays whatever the bag's length, never the bag's bytes.
@@ -26,8 +26,8 @@ from numpy.typing import NDArray
 
 from auv_sync_ros.bag.reader import BagReader
 from auv_sync_ros.errors import BagError
-from auv_sync_ros.ros import cdr
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 
 Array = NDArray[np.float64]
 

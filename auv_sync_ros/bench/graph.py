@@ -25,7 +25,7 @@ from auv_sync_ros.bench.timing import (
 )
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import AuvSyncError
-from auv_sync_ros.ros import topics
+from auv_sync_ros.interface import topics
 
 if TYPE_CHECKING:
     from auv_sync_ros.bench.budget import Budget

@@ -41,7 +41,7 @@ def run(topics: Sequence[str], out: Path) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from auv_sync_ros.ros import topics as topic_table
+    from auv_sync_ros.interface import topics as topic_table
     from auv_sync_ros.ros.qos import qos_for
 
     stop = False
@@ -109,7 +109,7 @@ def _take_all(subs: Sequence[tuple[Any, Callable[[bytes, Any], None]]], limit: i
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from auv_sync_ros.ros import topics as topic_table
+    from auv_sync_ros.interface import topics as topic_table
 
     p = argparse.ArgumentParser(prog="auv_sync_ros.bench.probe")
     p.add_argument("--out", required=True, type=Path)

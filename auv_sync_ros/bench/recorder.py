@@ -26,13 +26,11 @@ from pathlib import Path
 from typing import Any
 
 from auv_sync_ros.bench.synthetic import DEFAULT_TOPICS
+from auv_sync_ros.ros import protocol
 from auv_sync_ros.ros.dds import graph_env
 
 NOMINAL_RATE_HZ = 100.0 * 10
 """Messages/s of the nominal graph: ~10 topics at the 100 Hz sample rate (diagnostics far less)."""
-
-STATS_PREFIX = "auv_sync_ros.stats "
-
 
 def ros_env(domain_id: int) -> dict[str, str]:
     """Environment of a loopback-only graph on ``domain_id`` (:func:`auv_sync_ros.ros.dds.graph_env`)."""
@@ -41,11 +39,7 @@ def ros_env(domain_id: int) -> dict[str, str]:
 
 def parse_stats(text: str) -> list[dict[str, Any]]:
     """Every ``auv_sync_ros.stats {json}`` line in ``text``."""
-    out = []
-    for line in text.splitlines():
-        if line.startswith(STATS_PREFIX):
-            out.append(json.loads(line[len(STATS_PREFIX):]))
-    return out
+    return protocol.parse(text, protocol.STATS_PREFIX)
 
 
 def _bin(name: str) -> str:
@@ -169,8 +163,8 @@ def sigkill_loss(runs: int = 5, rate: float = 1000.0, domain_id: int = 66,
 
     from auv_sync_ros.bag.reader import BagReader
     from auv_sync_ros.bag.recover import recover_bag
-    from auv_sync_ros.ros import cdr
-    from auv_sync_ros.ros import topics as T
+    from auv_sync_ros.interface import cdr
+    from auv_sync_ros.interface import topics as T
 
     env = ros_env(domain_id)
     out = []

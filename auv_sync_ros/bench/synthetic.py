@@ -15,7 +15,6 @@ Not a graph node: a benchmark and test tool (rclpy and message packages only).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -26,7 +25,8 @@ from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from auv_sync_ros.ros import topics as topic_table
+from auv_sync_ros.interface import topics as topic_table
+from auv_sync_ros.ros.protocol import stats_line
 
 DEFAULT_TOPICS = (topic_table.ODOM_MASTER, topic_table.ODOM_SLAVE, topic_table.WRENCH_CMD,
                   topic_table.CONTROLLER_STATUS)
@@ -47,8 +47,7 @@ def _stamp(k: int) -> TimeMsg:
 
 
 def _factory(type_name: str) -> Callable[[int], Any]:
-    pkg, ns, name = type_name.split("/")
-    cls = getattr(__import__(f"{pkg}.{ns}", fromlist=[name]), name)
+    cls = topic_table.message_class(type_name)
     if type_name == "std_msgs/msg/Float64MultiArray":
         def make_array(k: int) -> Any:
             m = cls()
@@ -105,7 +104,7 @@ def run(topics: Sequence[str], count: int, rate: float, clock_dt: float = 0.0,
     pubs = []
     for t in topics:
         type_name = topic_table.TOPIC_TYPES[t]
-        cls = getattr(__import__(".".join(type_name.split("/")[:2]), fromlist=["x"]), type_name.split("/")[2])
+        cls = topic_table.message_class(type_name)
         pubs.append((t, node.create_publisher(cls, t, _qos(t)), _fast(type_name)))
     clock_pub = None
     clock_make = None
@@ -152,8 +151,7 @@ def run(topics: Sequence[str], count: int, rate: float, clock_dt: float = 0.0,
 
 
 def _factory_cls(topic: str) -> Any:
-    pkg, ns, name = topic_table.TOPIC_TYPES[topic].split("/")
-    return getattr(__import__(f"{pkg}.{ns}", fromlist=[name]), name)
+    return topic_table.message_class(topic_table.TOPIC_TYPES[topic])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -173,7 +171,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if rclpy.ok():
             rclpy.shutdown()
-    print("auv_sync_ros.stats " + json.dumps(stats, sort_keys=True), flush=True)
+    print(stats_line(stats), flush=True)
     return 0 if stats["acked"] else 1
 
 

@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.ros import topics
+from auv_sync_ros.interface import topics
 
 Recording = Mapping[str, Mapping[str, Sequence[int]]]
 

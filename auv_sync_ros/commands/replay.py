@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     import math
 
     from auv_sync_ros.nodes import replay as rp
+    from auv_sync_ros.ros.protocol import stats_line
 
     if not (args.rate > 0 and math.isfinite(args.rate)):
         raise ConfigError("--rate", f"must be a positive number, got {args.rate}")
@@ -81,5 +82,5 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if rclpy.ok():
             rclpy.shutdown()
-    print(rp.stats_line(stats), flush=True)
+    print(stats_line(stats), flush=True)
     return 0

@@ -39,6 +39,7 @@ import yaml
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import ConfigError, GraphError
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import probe as readiness
 from auv_sync_ros.launch.probe import LauncherNode
 from auv_sync_ros.launch.process import (
@@ -53,7 +54,6 @@ from auv_sync_ros.launch.process import (
 )
 from auv_sync_ros.ros import dds, protocol
 from auv_sync_ros.ros import params as P
-from auv_sync_ros.ros import topics as T
 
 MODES = ("lockstep", "realtime")
 POLL_S = 0.05

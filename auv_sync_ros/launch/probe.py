@@ -16,9 +16,9 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch.process import NodeProcess
 from auv_sync_ros.ros import dds
-from auv_sync_ros.ros import topics as T
 
 DiagCallback = Callable[[list[tuple[str, int, str, dict[str, str]]]], None]
 

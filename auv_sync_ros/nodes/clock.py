@@ -41,9 +41,9 @@ from rosgraph_msgs.msg import Clock
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import ParameterError
-from auv_sync_ros.ros import cdr
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import params as P
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import seconds_to_ns
 from auv_sync_ros.ros.qos import qos_for
 from auv_sync_ros.ros.runtime import Stats, run_node
@@ -77,7 +77,7 @@ class ClockNode:
         self._last_progress = time.monotonic()
         if self.mode == "lockstep":
             # The latest t_k the monitor reports done: its outputs for t_k out and the
-            # controller's status stamped t_k in (raw: ros.cdr reads the stamp).
+            # controller's status stamped t_k in (raw: interface.cdr reads the stamp).
             self.progress_ns = -1
             self.node.create_subscription(Clock, T.SYNC_PROGRESS, self._on_progress,
                                           qos_for(T.SYNC_PROGRESS), raw=True)  # fmt: skip

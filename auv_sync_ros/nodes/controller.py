@@ -37,9 +37,9 @@ from std_msgs.msg import Float64MultiArray
 from auv_sync_ros.core import Scenario, make_controller
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.errors import AuvSyncError
-from auv_sync_ros.ros import cdr
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import params as P
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import (
     NS_PER_S,
     YawUnwrapper,
@@ -96,7 +96,7 @@ class ControllerNode:
         self._next_diag_ns = 0
         self.last_result: Any = None
 
-        # Hot path in raw CDR (ros.cdr): message objects cost more than the control law.
+        # Hot path in raw CDR (interface.cdr): message objects cost more than the control law.
         self.wrench_enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
         self.status_enc = cdr.Float64ArrayEncoder(status_dims(len(self.state.weights)))
         self.wrench_pub = self.node.create_publisher(WrenchStamped, T.WRENCH_CMD, qos_for(T.WRENCH_CMD))

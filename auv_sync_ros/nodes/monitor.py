@@ -50,9 +50,9 @@ from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, body_to_earth
 from auv_sync_ros.core.performance import rho
-from auv_sync_ros.ros import cdr
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import params as P
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import (
     DOF_LAYOUT,
     NS_PER_S,
@@ -120,7 +120,7 @@ class MonitorNode:
         self.periods = DurationHistogram()
         self.latencies = DurationHistogram()
 
-        # Hot path in raw CDR (ros.cdr), as in the controller.
+        # Hot path in raw CDR (interface.cdr), as in the controller.
         self.sync_enc = cdr.Float64ArrayEncoder(DOF_LAYOUT)
         self.status_reader = cdr.Float64ArrayReader()
         self._status_dims: list[tuple[str, int, int]] | None = None

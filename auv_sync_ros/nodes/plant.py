@@ -42,9 +42,9 @@ from rosgraph_msgs.msg import Clock
 
 from auv_sync_ros.core import Scenario, check_state, plant_step
 from auv_sync_ros.errors import ModelError
-from auv_sync_ros.ros import cdr
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import params as P
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.conversions import (
     force_torque_to_wrench,
     ns_to_stamp,
@@ -100,7 +100,7 @@ class PlantNode:
         self.encoder = cdr.OdometryEncoder(v["frame_id"], v["child_frame_id"])
         self.pub = self.node.create_publisher(Odometry, self.topic, qos_for(self.topic))
         self.diag_pub = self.node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, qos_for(T.DIAGNOSTICS))
-        # Raw subscriptions and publications (ros.cdr): message objects cost more than the physics.
+        # Raw subscriptions and publications (interface.cdr): message objects cost more than the physics.
         self.node.create_subscription(Clock, T.CLOCK, self._on_clock, qos_for(T.CLOCK), raw=True)
         if not self.master:
             self.node.create_subscription(

@@ -5,7 +5,7 @@ Parameters
 bag_path : string
     rosbag2 directory to create (must not exist).
 topics : string array
-    Topics to record; default every topic of :data:`auv_sync_ros.ros.topics.TOPIC_TYPES`. An entry
+    Topics to record; default every topic of :data:`auv_sync_ros.interface.topics.TOPIC_TYPES`. An entry
     ``"*"`` also records any other topic discovered on the graph (except ``/rosout`` and
     ``/parameter_events``), polled every ``discovery_period`` seconds.
 chunk_size : int
@@ -39,7 +39,6 @@ install gets it with ``pip install mcap`` (docs/bags.md).
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import time
@@ -59,18 +58,13 @@ from rclpy.signals import SignalHandlerOptions
 from auv_sync_ros.bag.metadata import INFINITE_NS, QosDict, qos_dict
 from auv_sync_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, Rosbag2Writer
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError, BagError, ParameterError
-from auv_sync_ros.ros import topics as topic_table
+from auv_sync_ros.interface import topics as topic_table
+from auv_sync_ros.ros.protocol import stats_line
 from auv_sync_ros.ros.runtime import Readiness
 
 NODE_NAME = "recorder"
 WILDCARD = "*"
 EXCLUDED_BY_WILDCARD = frozenset({"/rosout", "/parameter_events"})
-
-
-def _import_type(type_name: str) -> Any:
-    pkg, ns, name = type_name.split("/")
-    module = __import__(f"{pkg}.{ns}", fromlist=[name])
-    return getattr(module, name)
 
 
 def _duration_ns(d: Duration) -> int:
@@ -183,7 +177,7 @@ class Recorder:
 
     def _subscribe(self, name: str, type_name: str) -> None:
         try:
-            msg_type = _import_type(type_name)
+            msg_type = topic_table.message_class(type_name)
         except (ImportError, AttributeError, ValueError):
             self.node.get_logger().warning(f"not recording {name}: message type {type_name} is not installed")
             return
@@ -312,7 +306,7 @@ def _params(node: Node) -> tuple[Path, list[str], dict[str, Any]]:
 def print_stats(received: dict[str, int], bag: str) -> None:
     """The shutdown stats line of the ARCHITECTURE contract (stdout, one line)."""
     line = {"node": NODE_NAME, "published": {}, "received": received, "bag": bag}
-    print("auv_sync_ros.stats " + json.dumps(line, sort_keys=True), flush=True)
+    print(stats_line(line), flush=True)
 
 
 def spin_step(executor: Any, recorder: Recorder, timeout: float = 0.05) -> int:

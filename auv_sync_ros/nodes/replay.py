@@ -14,7 +14,6 @@ Run by ``auv-sync replay`` (not one of the graph's nodes): :func:`plan` reads th
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -25,7 +24,7 @@ import numpy as np
 
 from auv_sync_ros.bag.reader import RawMessages, read_raw
 from auv_sync_ros.errors import BagError
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 
@@ -111,9 +110,8 @@ def _profile(topic: str, recorded: list[dict[str, Any]]) -> Any:
 
 
 def _msg_class(type_name: str) -> Any:
-    pkg, ns, name = type_name.split("/")
     try:
-        return getattr(__import__(f"{pkg}.{ns}", fromlist=[name]), name)
+        return T.message_class(type_name)
     except (ImportError, AttributeError):
         raise BagError(f"cannot replay: message type {type_name} is not installed") from None
 
@@ -193,6 +191,3 @@ def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscriber
             "warnings": list(p.contents.warnings)}
 
 
-def stats_line(stats: dict[str, Any]) -> str:
-    """The ``auv_sync_ros.stats {json}`` line of a replay."""
-    return "auv_sync_ros.stats " + json.dumps(stats, sort_keys=True)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 
 State = tuple[float, ...]
 

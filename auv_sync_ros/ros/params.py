@@ -41,7 +41,7 @@ from auv_sync_ros.core import CONTROLLERS, OsmAdpParams, Scenario, VehicleParams
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
 from auv_sync_ros.errors import ConfigError, ParameterError
-from auv_sync_ros.ros import topics as T
+from auv_sync_ros.interface import topics as T
 
 LOCKSTEP_WINDOW = 40
 """How many samples a lockstep plant may run ahead of ``/clock``.

@@ -1,6 +1,6 @@
 """Named QoS profiles: the single place that fixes reliability, durability and depth.
 
-Which topic uses which profile is a column of the topic table (:data:`auv_sync_ros.ros.topics.TOPICS`).
+Which topic uses which profile is a column of the topic table (:data:`auv_sync_ros.interface.topics.TOPICS`).
 
 Why these choices
 -----------------
@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from auv_sync_ros.ros import topics
+from auv_sync_ros.interface import topics
 
 HISTORY_DEPTH = 10000
 """Writer and reader history of the 100 Hz topics (samples)."""
@@ -62,7 +62,7 @@ PROFILES: dict[str, QoSProfile] = {
     "STATUS_QOS": STATUS_QOS,
     "DIAGNOSTICS_QOS": DIAGNOSTICS_QOS,
 }
-"""The named profiles; each topic of :data:`auv_sync_ros.ros.topics.TOPICS` names one of them."""
+"""The named profiles; each topic of :data:`auv_sync_ros.interface.topics.TOPICS` names one of them."""
 
 QOS_BY_TOPIC: dict[str, QoSProfile] = {name: PROFILES[t.qos] for name, t in topics.TOPICS.items()}
 """The profile every publisher of a topic offers; readers (recorder included) should request it."""

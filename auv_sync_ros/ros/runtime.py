@@ -32,8 +32,8 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError
+from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import protocol
-from auv_sync_ros.ros import topics as T
 from auv_sync_ros.ros.protocol import STATS_PREFIX
 
 __all__ = ["STATS_PREFIX", "Readiness", "Stats", "default_sim_time", "flush_publishers", "run_node"]
@@ -76,7 +76,7 @@ def default_sim_time(node: Node) -> None:
 class Readiness:
     """Tells the launcher, once, that every endpoint of ``node`` has matched its peers.
 
-    What each endpoint needs comes from the topic table (:func:`auv_sync_ros.ros.topics.expected_peers`)
+    What each endpoint needs comes from the topic table (:func:`auv_sync_ros.interface.topics.expected_peers`)
     and the graph's composition the launcher puts in the environment; each writer counts its
     matched readers (``get_subscription_count``), each reader its matched writers
     (``get_publisher_count``): what DDS itself has matched, not what discovery has seen. A node

@@ -255,7 +255,7 @@ class FaultInjector:
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64MultiArray
 
-        from auv_sync_ros.ros import topics
+        from auv_sync_ros.interface import topics
         from auv_sync_ros.ros.qos import qos_for
 
         self.domain_id = domain_id

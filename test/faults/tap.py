@@ -35,7 +35,7 @@ class Tap:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
-        from auv_sync_ros.ros import topics as T
+        from auv_sync_ros.interface import topics as T
         from auv_sync_ros.ros.qos import qos_for
 
         self._rclpy = rclpy
