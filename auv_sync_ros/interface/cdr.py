@@ -1,10 +1,8 @@
 """Direct CDR encoding and decoding of the graph's hot messages (stdlib ``struct`` only).
 
 Why: in rclpy, turning a message into Python objects is the dominant cost of the lockstep loop
-(measured: 48 us to deserialize one ``nav_msgs/Odometry``, whose two 36-element covariances become
-numpy arrays; 20 us for a ``WrenchStamped``; 13-21 us to serialize either). The nodes therefore
-subscribe with ``raw=True`` and publish ``bytes``, and this module reads and writes the few fields
-they use in 1-3 us. The wire format is the one rmw_fastrtps uses for ROS 2 messages: XCDR1
+(numbers in docs/performance.md, "Measurement notes"). The nodes therefore subscribe with
+``raw=True`` and publish ``bytes``, and this module reads and writes the few fields they use. The wire format is the one rmw_fastrtps uses for ROS 2 messages: XCDR1
 little-endian (encapsulation ``00 01 00 00``), primitives aligned to their size relative to the
 first byte after the 4-byte encapsulation header, strings as ``uint32`` length (with the NUL) +
 bytes + NUL. ``test/test_nodes_cdr.py`` checks every function against rclpy's own

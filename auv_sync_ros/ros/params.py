@@ -62,13 +62,9 @@ LOCKSTEP_WINDOW_MAX = 1000
 LOCKSTEP_PUBLISH_EVERY = 20
 """The lockstep clock publishes every 20th sample (0.2 s of sim time at dt = 0.01 s).
 
-Every node reads ``/clock``, so in lockstep each clock message costs a wake-up of every process at
-the moment the loop needs the CPU. Measured on the 2-core machine (60-s mission, the loop from the
-first to the last step): every sample 9.3-9.5x real time, every 4th 14x, every 10th 16-18x; the
-CPU of the whole graph per step went from 2.1 ms to 1.35-1.5 ms. With the master publishing
-ahead (2026-12-15, 200-s missions, three each): every 10th sample (window 20) 18.8-19.3x, every
-20th (window 40) 18.5-21.1x. Simulators do the same: the ``publish_rate`` of gazebo_ros's /clock
-is 10 Hz by default.
+Every node reads ``/clock``, so each clock message wakes every process at the moment the loop needs
+the CPU; simulators do the same (gazebo_ros publishes /clock at 10 Hz by default). The measured
+trade-off is in docs/performance.md, "Measurement notes".
 """
 
 _MODES = ("lockstep", "realtime")
