@@ -2,7 +2,8 @@
 
 Why: in rclpy, turning a message into Python objects is the dominant cost of the lockstep loop
 (numbers in docs/performance.md, "Measurement notes"). The nodes therefore subscribe with
-``raw=True`` and publish ``bytes``, and this module reads and writes the few fields they use. The wire format is the one rmw_fastrtps uses for ROS 2 messages: XCDR1
+``raw=True`` and publish ``bytes``, and this module reads and writes the few fields they use.
+The wire format is the one rmw_fastrtps uses for ROS 2 messages: XCDR1
 little-endian (encapsulation ``00 01 00 00``), primitives aligned to their size relative to the
 first byte after the 4-byte encapsulation header, strings as ``uint32`` length (with the NUL) +
 bytes + NUL. ``test/test_nodes_cdr.py`` checks every function against rclpy's own
