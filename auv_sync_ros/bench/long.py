@@ -9,7 +9,10 @@ Not in the quick set: the hour takes about 7 minutes of wall time.
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -19,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_sync_ros.bench.procs import cpu_seconds
+from auv_sync_ros.bench.recorder import analyze_memory
 from auv_sync_ros.core import Scenario
 
 SAMPLE_S = 0.1
@@ -122,18 +126,50 @@ def long_mission(seconds: float, scenario: Scenario | None = None, domain_id: in
             g.stop()
         bag_mib = sum(f.stat().st_size for f in bag.glob("*")) / 2**20 if bag.is_dir() else 0.0
         stats = g.stats
+        log("long mission: analysing the bag (auv-sync analyze, figures included)")
+        analysis = analyze_figures(bag, Path(tmp) / "analysis")
+        reading = analyze_memory(bag=bag)
     rec = (stats.get("recorder") or {}).get("received", {})
     out = summarize(sampler.rows, sc.duration, sc.dt)
     out.update(mission_s=sc.duration, wall_s=round(wall, 2), rtf=round(sc.duration / wall, 3),
-               bag_mib=round(bag_mib, 1), recorded=rec,
-               exit_codes=g.exit_codes)  # fmt: skip
+               bag_mib=round(bag_mib, 1), recorded=rec, exit_codes=g.exit_codes,
+               analyze_s=round(analysis["wall_s"], 2),
+               analyze_peak_rss_mib=round(analysis["peak_rss_mib"], 1),
+               read_peak_over_arrays=round(reading["ratio"], 2),
+               arrays_mib=round(reading["arrays_bytes"] / 2**20, 1))  # fmt: skip
     return out
+
+
+_ANALYZE = """
+import json, resource, sys, time
+from auv_sync_ros.cli import main
+t0 = time.perf_counter()
+rc = main(["analyze", sys.argv[1], "--out", sys.argv[2]])
+wall = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps({"rc": rc, "wall_s": wall, "peak_rss_mib": peak}))
+"""
+
+
+def analyze_figures(bag: Path, out: Path) -> dict[str, Any]:
+    """Wall time and peak RSS of ``auv-sync analyze BAG --out OUT`` (figures included), in a fresh process."""
+    p = subprocess.run([sys.executable, "-c", _ANALYZE, str(bag), str(out)], capture_output=True, text=True,
+                       check=False)  # fmt: skip
+    if p.returncode != 0:
+        raise RuntimeError(f"auv-sync analyze failed: {p.stderr.strip()[-300:]}")
+    res: dict[str, Any] = json.loads(p.stdout.strip().splitlines()[-1])
+    if res["rc"] != 0:
+        raise RuntimeError(f"auv-sync analyze exited {res['rc']}: {p.stderr.strip()[-300:]}")
+    return res
 
 
 def render(result: dict[str, Any]) -> str:
     """The summary as a plain-text table."""
     lines = [f"long lockstep mission: {result['mission_s']:g} s of sim time in {result['wall_s']:.1f} s "
-             f"wall ({result['rtf']:.2f}x), bag {result['bag_mib']:.1f} MiB"]
+             f"wall ({result['rtf']:.2f}x), bag {result['bag_mib']:.1f} MiB",
+             f"auv-sync analyze of the bag (figures included): {result['analyze_s']:.1f} s, peak RSS "
+             f"{result['analyze_peak_rss_mib']:.0f} MiB; reading it into the trajectory peaks at "
+             f"{result['read_peak_over_arrays']:.2f}x the {result['arrays_mib']:.0f} MiB of its arrays"]
     nodes = sorted(result["rss_mib_100pct"])
     lines.append("RSS (MiB)       " + "".join(f"{n:>13}" for n in nodes))
     for label, key in (("at 10 %", "rss_mib_10pct"), ("at 100 %", "rss_mib_100pct")):
