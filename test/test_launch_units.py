@@ -165,4 +165,5 @@ def test_long_mission_summary_per_tenth() -> None:
     text = render({**out, "mission_s": 100.0, "wall_s": 15.0, "rtf": 6.7, "bag_mib": 1.0, "analyze_s": 2.5,
                    "analyze_peak_rss_mib": 300.0, "read_peak_over_arrays": 2.4, "arrays_mib": 5.0})
     assert "at 100 %" in text and "monitor" in text
-    assert "analyze of the bag (figures included): 2.5 s, peak RSS 300 MiB" in text and "2.40x the 5 MiB" in text
+    assert "analyze of the bag (figures included): 2.5 s, peak RSS 300 MiB" in text
+    assert "2.40x the 5 MiB" in text
