@@ -107,15 +107,6 @@ def pose_twist_to_state(
     return (pose[0], pose[1], pose[2], theta, psi, twist[0], twist[1], twist[2], twist[4], twist[5])
 
 
-def odometry_values(msg: Odometry) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Pose and twist values of an Odometry message, in the order of :func:`state_to_pose_twist`."""
-    p = msg.pose.pose.position
-    o = msg.pose.pose.orientation
-    tl = msg.twist.twist.linear
-    ta = msg.twist.twist.angular
-    return (p.x, p.y, p.z, o.x, o.y, o.z, o.w), (tl.x, tl.y, tl.z, ta.x, ta.y, ta.z)
-
-
 def state_to_odometry(
     msg: Odometry, x: Sequence[float], stamp: TimeMsg, frame_id: str, child_frame_id: str
 ) -> Odometry:
