@@ -43,6 +43,7 @@ from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import probe as readiness
 from auv_sync_ros.launch.probe import LauncherNode
 from auv_sync_ros.launch.process import (
+    ABORT_EXIT_TIMEOUT_S,
     ABORT_TIMEOUT_S,
     REALTIME_PRIORITY,
     RECORDER_STOP_TIMEOUT_S,
@@ -372,7 +373,7 @@ class Graph:
         terminate(first, ABORT_TIMEOUT_S if abort else STOP_TIMEOUT_S, abort=abort,
                   until=lambda n: n.stats() is not None)  # fmt: skip
         terminate(last, RECORDER_STOP_TIMEOUT_S)
-        reap(first + last)
+        reap(first + last, ABORT_EXIT_TIMEOUT_S if abort else STOP_TIMEOUT_S)
         if self._launcher is not None:
             self._launcher.close()
             self._launcher = None
