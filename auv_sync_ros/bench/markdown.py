@@ -27,10 +27,10 @@ METHODS = """\
   |period - dt| between the commands answering consecutive samples; latency is the command's
   source timestamp minus the later of the two states it answers. Stale-input zero wrenches of the
   controller's watchdog are counted (`other_commands`), not timed.
-- **recorder**: `auv_sync_ros.bag.bench.recorder_max_rate`, a synthetic publisher at increasing
+- **recorder**: `auv_sync_ros.bench.recorder.recorder_max_rate`, a synthetic publisher at increasing
   rates, counts in the bag compared with the counts published; a "≥" value means every rate tried
   was loss-free (the publisher, not the recorder, set the limit).
-- **auv-sync analyze**: `auv_sync_ros.bag.bench.analyze_speed` on a bag written from an offline
+- **auv-sync analyze**: `auv_sync_ros.bench.recorder.analyze_speed` on a bag written from an offline
   run: read + metrics + report (+ the figure set, the command's default).
 - **peak memory**: `VmHWM` of `/proc/<pid>/status` of every node process, sampled about once a
   second while each graph runs.
