@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -69,16 +70,25 @@ def test_runtime_gains_validated_and_applied_between_steps_plant_constants_refus
         (res,) = inj.set_parameters("controller", {"osm_adp.gamma": new_gamma})
         t_ack = time.monotonic()
         assert res.successful, res.reason
-        assert wait_for(lambda: len(inj.statuses(since=t_ack)) >= 30, 10.0)
+
+        def switched() -> tuple[list[Any], int]:
+            """Statuses in step order, and the index from which every step obeys the new gamma."""
+            steps = sorted(inj.statuses(), key=lambda s: s.fields["t"][0])
+            obeys = [all(abs(v) < g_ for v, g_ in zip(s.fields["tau"], new_gamma, strict=True))
+                     for s in steps]
+            i0 = len(obeys)
+            while i0 > 0 and obeys[i0 - 1]:
+                i0 -= 1
+            return steps, i0
+
         # In step order, the commands switch once, cleanly, from the old bound to the new one: every
-        # step after the switch obeys the new gamma, every step published before the request ran
-        # with the old one, and the switch is seen promptly after the acknowledgement.
-        steps = sorted(inj.statuses(), key=lambda s: s.fields["t"][0])
-        obeys = [all(abs(v) < g_ for v, g_ in zip(s.fields["tau"], new_gamma, strict=True)) for s in steps]
-        i0 = len(obeys)
-        while i0 > 0 and obeys[i0 - 1]:
-            i0 -= 1
-        assert len(steps) - i0 >= 30, "the new gamma did not hold for the steps after the change"
+        # step after the switch obeys the new gamma (waited for in step order: under load the
+        # injector receives statuses computed before the change after the acknowledgement), every
+        # step published before the request ran with the old one, and the switch is seen promptly
+        # after the acknowledgement.
+        holds = wait_for(lambda: len(switched()[0]) - switched()[1] >= 30, 10.0)
+        steps, i0 = switched()
+        assert holds, f"the new gamma did not hold for the steps after the change ({len(steps) - i0} did)"
         last_before = max(i for i, s in enumerate(steps) if s.wall < t_req)
         assert last_before < i0, "a step published before the request already obeys the new gamma"
         switch_after = steps[i0].wall - t_ack

@@ -58,11 +58,16 @@ def test_stopped_state_stream_gives_zero_wrench_error_frozen_weights_then_resume
     assert all(rc == 0 for rc in codes.values()), codes
 
     # Zero wrench, not silence: explicit zero commands at the watchdog rate while the master is frozen.
-    last_master_ns = max(o.stamp_ns for o in inj.odom(T.ODOM_MASTER) if o.wall < t_stop)
     paused = [w for w in inj.wrenches() if t_stop <= w.wall <= t_cont]
     zeros = [w for w in paused if w.is_zero]
     assert zeros, "no zero command while the master state was stale"
     first_zero = min(w.stamp_ns for w in zeros)
+    # The last master state the controller stepped on before the freeze, from its statuses
+    # (stamped with the pair they used), in ROS time: the injector's own receive times lag the
+    # graph under load, so "the last master state the injector had by t_stop" read a sample or two
+    # early. Statuses received after SIGCONT are the master's backlog, stepped after the outage.
+    last_master_ns = max(round(s.fields["t"][0] * 1e9) for s in inj.statuses()
+                         if s.wall < t_cont and s.fields["t"][0] * 1e9 < first_zero)  # fmt: skip
     late_ns = first_zero - last_master_ns
     print(f"stale: first zero wrench {late_ns / 1e6:.1f} ms of ROS time after the last master state; "
           f"{len(zeros)} zero commands in {pause_s:.1f} s")  # fmt: skip
