@@ -21,24 +21,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from auv_sync_ros.bench.procs import cpu_seconds
+from auv_sync_ros.bench.procs import cpu_seconds, status_mib
 from auv_sync_ros.bench.recorder import analyze_memory
 from auv_sync_ros.core import Scenario
 
 SAMPLE_S = 0.1
 """Sampling period of the progress and of /proc (s of wall time)."""
 TENTHS = 10
-
-
-def rss_mib(pid: int) -> float | None:
-    """Current resident set size (``VmRSS``) of a live process in MiB; None if it is gone."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
 
 
 class _Sampler:
@@ -59,7 +48,7 @@ class _Sampler:
         for name, n in self.graph.nodes.items():
             if n.proc is None or n.proc.poll() is not None:
                 continue
-            r = rss_mib(n.proc.pid)
+            r = status_mib(n.proc.pid, "VmRSS")
             c = cpu_seconds(n.proc.pid)
             if r is not None and c is not None:
                 rss[name], cpu[name] = r, c

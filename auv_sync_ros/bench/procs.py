@@ -17,15 +17,20 @@ from auv_sync_ros.bench.probe import READY
 from auv_sync_ros.errors import GraphError
 
 
-def peak_rss_mib(pid: int) -> float | None:
-    """Peak resident set size (``VmHWM``) of a live process in MiB; None if it is gone."""
+def status_mib(pid: int, field: str) -> float | None:
+    """A memory field of ``/proc/<pid>/status`` (``VmRSS``, ``VmHWM``, ...) in MiB; None if gone."""
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
+            if line.startswith(f"{field}:"):
                 return int(line.split()[1]) / 1024.0
     except (OSError, ValueError, IndexError):
         return None
     return None
+
+
+def peak_rss_mib(pid: int) -> float | None:
+    """Peak resident set size (``VmHWM``) of a live process in MiB; None if it is gone."""
+    return status_mib(pid, "VmHWM")
 
 
 def cpu_seconds(pid: int) -> float | None:

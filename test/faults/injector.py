@@ -25,11 +25,29 @@ import math
 import os
 import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from test.harness import wait_for
+
+
+def wait_until_quiet(count: Callable[[], int], quiet_s: float, max_s: float,
+                     alive: Callable[[], bool] = lambda: True) -> None:
+    """Return once ``count()`` has not changed for ``quiet_s`` (or after ``max_s``, or once not ``alive()``).
+
+    A reader's executor can be seconds behind the graph's writers when the graph stops: this lets
+    it dispatch what DDS already holds.
+    """
+    deadline = time.monotonic() + max_s
+    last, since = -1, time.monotonic()
+    while time.monotonic() < deadline and alive():
+        n = count()
+        if n != last:
+            last, since = n, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.05)
 
 
 def dds_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
@@ -317,15 +335,7 @@ class FaultInjector:
                 r = self.rec
                 return len(r.wrenches) + len(r.statuses) + len(r.diags) + sum(len(v) for v in r.odom.values())
 
-        deadline = time.monotonic() + max_s
-        last, since = -1, time.monotonic()
-        while time.monotonic() < deadline and self._ctx.ok():
-            n = total()
-            if n != last:
-                last, since = n, time.monotonic()
-            elif time.monotonic() - since >= quiet_s:
-                return
-            time.sleep(0.05)
+        wait_until_quiet(total, quiet_s, max_s, self._ctx.ok)
 
     def close(self) -> None:
         """Dispatch what is still queued, stop spinning, shut the private context down (idempotent)."""

@@ -13,7 +13,7 @@ import time
 from collections.abc import Iterable
 from typing import Any
 
-from test.faults.injector import prepare_process_env
+from test.faults.injector import prepare_process_env, wait_until_quiet
 
 
 class Tap:
@@ -100,16 +100,11 @@ class Tap:
         The writers count a sample as delivered once it is in this reader's history, so a graph
         can stop while the tap's executor (slower than a lockstep graph) is still behind.
         """
-        deadline = time.monotonic() + max_s
-        last, since = -1, time.monotonic()
-        while time.monotonic() < deadline:
+        def total() -> int:
             with self._lock:
-                total = sum(len(v) for v in self.captured.values())
-            if total != last:
-                last, since = total, time.monotonic()
-            elif time.monotonic() - since >= quiet_s:
-                return
-            time.sleep(0.05)
+                return sum(len(v) for v in self.captured.values())
+
+        wait_until_quiet(total, quiet_s, max_s)
 
     def close(self) -> None:
         """Dispatch what is still queued, stop spinning and shut the context down (idempotent)."""
