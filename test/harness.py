@@ -10,7 +10,8 @@ import subprocess
 import time
 from typing import Any
 
-from auv_sync_ros.bench.recorder import parse_stats, ros_env, run_synthetic, start_recorder, stop
+from auv_sync_ros.bench.recorder import parse_stats, run_synthetic, start_recorder, stop
+from auv_sync_ros.ros.dds import graph_env as ros_env
 
 __all__ = ["loopback_only", "parse_stats", "ros_env", "run_synthetic", "start_recorder", "stop", "wait_for"]
 

@@ -32,11 +32,6 @@ from auv_sync_ros.ros.dds import graph_env
 NOMINAL_RATE_HZ = 100.0 * 10
 """Messages/s of the nominal graph: ~10 topics at the 100 Hz sample rate (diagnostics far less)."""
 
-def ros_env(domain_id: int) -> dict[str, str]:
-    """Environment of a loopback-only graph on ``domain_id`` (:func:`auv_sync_ros.ros.dds.graph_env`)."""
-    return graph_env(domain_id)
-
-
 def parse_stats(text: str) -> list[dict[str, Any]]:
     """Every ``auv_sync_ros.stats {json}`` line in ``text``."""
     return protocol.parse(text, protocol.STATS_PREFIX)
@@ -105,7 +100,7 @@ def recorder_trial(rate: float, seconds: float = 3.0, domain_id: int = 65,
         ``rate_hz`` asked, ``achieved_hz`` (publisher), ``published``/``recorded`` totals,
         ``lost`` (published - in bag) and ``recorder_cpu_s``.
     """
-    env = ros_env(domain_id)
+    env = graph_env(domain_id)
     per_topic = max(1, int(rate * seconds / len(topics))) if rate > 0 else int(5000 * seconds)
     with tempfile.TemporaryDirectory(prefix="auv_sync_bench_") as tmp:
         bag = Path(tmp) / "bag"
@@ -166,7 +161,7 @@ def sigkill_loss(runs: int = 5, rate: float = 1000.0, domain_id: int = 66,
     from auv_sync_ros.interface import cdr
     from auv_sync_ros.interface import topics as T
 
-    env = ros_env(domain_id)
+    env = graph_env(domain_id)
     out = []
     for _ in range(runs):
         with tempfile.TemporaryDirectory(prefix="auv_sync_bench_") as tmp:

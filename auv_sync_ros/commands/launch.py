@@ -41,11 +41,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="rosbag2 directory to record into (default: runs/launch-<time>/bag)",
     )
     rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
-    parser.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+    parser.add_argument("--max-bag-size", type=int, metavar="BYTES",
                         help="start a new file of the bag when one reaches this size (0: never, the default)")
-    parser.add_argument("--max-bag-duration", type=float, default=0.0, metavar="S",
+    parser.add_argument("--max-bag-duration", type=float, metavar="S",
                         help="start a new file of the bag after this much ROS time (0: never, the default)")
-    parser.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
+    parser.add_argument("--compression", choices=("zstd", "lz4", "none"),
                         help="MCAP chunk compression of the bag (default: zstd, as rosbag2's MCAP plugin)")
     parser.add_argument("--domain-id", type=int, metavar="N", help="ROS_DOMAIN_ID (default: a free one)")
     parser.add_argument(
@@ -104,22 +104,19 @@ def validated_scenario(args: argparse.Namespace) -> Scenario:
     sc = scenario_from_args(args)
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError("--domain-id", f"must be in [0, 232], got {args.domain_id}")
-    size = getattr(args, "max_bag_size", 0)
-    if size < 0:
+    size = getattr(args, "max_bag_size", None)
+    if size is not None and size < 0:
         raise ConfigError("--max-bag-size", f"must be >= 0 bytes (0: no split by size), got {size}")
-    duration = getattr(args, "max_bag_duration", 0.0)
-    if not (math.isfinite(duration) and duration >= 0.0):
+    duration = getattr(args, "max_bag_duration", None)
+    if duration is not None and not (math.isfinite(duration) and duration >= 0.0):
         raise ConfigError("--max-bag-duration", f"must be >= 0 s (0: no split by duration), got {duration}")
     return sc
 
 
 def recorder_params(args: argparse.Namespace) -> dict[str, Any]:
-    """The recorder's bag options of ``args`` (``auv-sync run`` has none: the recorder's defaults)."""
-    return {
-        "compression": getattr(args, "compression", "zstd"),
-        "max_bag_size": getattr(args, "max_bag_size", 0),
-        "max_bag_duration": float(getattr(args, "max_bag_duration", 0.0)),
-    }
+    """The recorder parameters given in ``args``; the others keep the recorder's own defaults."""
+    given = {k: getattr(args, k, None) for k in ("compression", "max_bag_size", "max_bag_duration")}
+    return {k: float(v) if k == "max_bag_duration" else v for k, v in given.items() if v is not None}
 
 
 def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path | None) -> tuple[dict, float]:
