@@ -86,6 +86,10 @@ class OsmAdpParams:
         1.0e4, "critic weights beyond +-limit are refused (update skipped, flagged)", unit="1",
         lo=0.0, lo_open=True, hi=1e12,
     )  # fmt: skip
+    gain_bound: Vec5 = param(
+        (0.19,) * 5, "osm_adp_sampled only: a rho_inf looser than this keeps its small-signal gain "
+        "W/(r gain_bound^2) (docs/sampled-osm-adp.md)", unit=_RATE, **_GAIN,
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         p = "osm_adp"
@@ -418,6 +422,16 @@ the root is exact to ~1e-16 (quadratic convergence)."""
 _NEWTON_MAX = 60
 
 
+def _gain_factor(p: OsmAdpParams, i: int) -> float:
+    """``kappa_i = max(1, (rho_inf_i / gain_bound_i)^2)``: the sampled policy's gain multiplier.
+
+    Near s = 0 the loop gain is ``kappa W / (r rho^2)``; at ``rho = rho_inf`` this is never below
+    ``W / (r gain_bound^2)``, so a looser envelope does not loosen steady-state tracking. The
+    implicit policy is stable for every gain, which is what makes the floor safe at 100 Hz.
+    """
+    return max(1.0, (p.rho_inf[i] / p.gain_bound[i]) ** 2)
+
+
 @dataclass(frozen=True)
 class OsmAdpSampled:
     """OSM-ADP made stable under zero-order hold: the paper's policy, evaluated implicitly.
@@ -458,7 +472,7 @@ class OsmAdpSampled:
         p, dt = self.params, self.dt
         dof = tuple(
             (p.K[i], p.gamma[i], p.Q1[i], p.rho0[i] - p.rho_inf[i], p.rho_inf[i], p.mu[i],
-             p.gamma[i] ** 2 * p.R1[i], 1.0 / (p.gamma[i] * p.R1[i]),
+             p.gamma[i] ** 2 * p.R1[i], _gain_factor(p, i) / (p.gamma[i] * p.R1[i]),
              dt * (1.0 + 0.5 * p.K[i] * dt), 0.5 * p.K[i] * dt * dt, math.exp(-p.mu[i] * dt))
             for i in range(5)
         )  # fmt: skip
