@@ -36,6 +36,9 @@ def _implicit_residual(sc: Scenario, t: float, xm, xs, w, tau) -> np.ndarray:
     rho1 = np.array([rho(t + dt, a, b, c) for a, b, c in zip(p.rho0, p.rho_inf, p.mu, strict=True)])
     z = s_next / rho1
     theta = np.array(w) * np.arctanh(z) / (g * r * rho1 * (1.0 - z**2))
+    # The gain floor: the small-signal gain of rho - rho_inf + min(rho_inf, gain_bound).
+    ri = np.array(p.rho_inf)
+    theta *= (rho1 / (rho1 - ri + np.minimum(ri, p.gain_bound))) ** 2
     return np.asarray(tau) + g * np.tanh(theta)
 
 
@@ -75,7 +78,9 @@ def test_hjb_is_the_hamiltonian_of_the_applied_input_and_omega_its_gradient(xm, 
 
 
 def test_tends_to_the_paper_law_as_dt_goes_to_zero():
-    fine = dataclasses.replace(SC, dt=1e-6, duration=1.0)
+    # Without the gain floor (gain_bound = rho_inf), which departs from the paper's gain on purpose.
+    osm = dataclasses.replace(SC.osm_adp, gain_bound=SC.osm_adp.rho_inf)
+    fine = dataclasses.replace(SC, dt=1e-6, duration=1.0, osm_adp=osm)
     xm, xs = (0.2, 0.1, 0.0, 0.0, 0.1, 0.1, 0.0, 0.0, 0.0, 0.0), SC.x0_slave
     a = make_controller("osm_adp_sampled", fine).step(30.0, xm, xs, SAMPLED.initial_state())
     b = make_controller("osm_adp", fine).step(30.0, xm, xs, SAMPLED.initial_state())
@@ -102,3 +107,19 @@ def test_tight_bound_smooth_where_the_paper_law_chatters():
     assert mine["envelope_violations"] == 0
     nominal = compute_metrics(simulate(dataclasses.replace(SC, duration=8.0), "osm_adp"))
     assert sum(mine["total_variation_tau"]) < 2.0 * sum(nominal["total_variation_tau"])
+
+
+def test_a_looser_bound_keeps_the_steady_state_gain_of_gain_bound():
+    """rho_inf = 0.3 (above gain_bound): steady-state |E1| no worse than the paper's law at its own 0.2
+    on every DOF (issue 13); with gain_bound >= rho_inf the floor is off and the error is larger."""
+    short = dataclasses.replace(SC, duration=40.0)
+
+    def steady(name: str, **gains) -> np.ndarray:
+        sc = dataclasses.replace(short, osm_adp=dataclasses.replace(SC.osm_adp, **gains))
+        return np.array(compute_metrics(simulate(sc, name))["steady_state_abs_error"])
+
+    ref = steady("osm_adp")
+    floored = steady("osm_adp_sampled", rho_inf=(0.3,) * 5)
+    unfloored = steady("osm_adp_sampled", rho_inf=(0.3,) * 5, gain_bound=(0.3,) * 5)
+    assert np.all(floored <= ref)
+    assert unfloored[0] > 1.5 * ref[0]

@@ -87,8 +87,9 @@ class OsmAdpParams:
         lo=0.0, lo_open=True, hi=1e12,
     )  # fmt: skip
     gain_bound: Vec5 = param(
-        (0.19,) * 5, "osm_adp_sampled only: a rho_inf looser than this keeps its small-signal gain "
-        "W/(r gain_bound^2) (docs/sampled-osm-adp.md)", unit=_RATE, **_GAIN,
+        (0.19,) * 5, "osm_adp_sampled only: a looser rho_inf keeps the steady-state gain of this bound "
+        "(the policy's gain uses rho - rho_inf + min(rho_inf, gain_bound); docs/sampled-osm-adp.md)",
+        unit=_RATE, **_GAIN,
     )  # fmt: skip
 
     def __post_init__(self) -> None:
@@ -422,16 +423,6 @@ the root is exact to ~1e-16 (quadratic convergence)."""
 _NEWTON_MAX = 60
 
 
-def _gain_factor(p: OsmAdpParams, i: int) -> float:
-    """``kappa_i = max(1, (rho_inf_i / gain_bound_i)^2)``: the sampled policy's gain multiplier.
-
-    Near s = 0 the loop gain is ``kappa W / (r rho^2)``; at ``rho = rho_inf`` this is never below
-    ``W / (r gain_bound^2)``, so a looser envelope does not loosen steady-state tracking. The
-    implicit policy is stable for every gain, which is what makes the floor safe at 100 Hz.
-    """
-    return max(1.0, (p.rho_inf[i] / p.gain_bound[i]) ** 2)
-
-
 @dataclass(frozen=True)
 class OsmAdpSampled:
     """OSM-ADP made stable under zero-order hold: the paper's policy, evaluated implicitly.
@@ -447,7 +438,11 @@ class OsmAdpSampled:
         z+ = s+ / rho(t_k + dt),  Theta+ = W artanh(z+) / (gamma r rho(t_k + dt) (1 - z+^2))
         tau = -gamma tanh(Theta+)                                         (28) at s+
 
-    a scalar equation in z+ solved by safeguarded Newton. Near s = 0 it gives
+    a scalar equation in z+ solved by safeguarded Newton. Where ``rho_inf > gain_bound``, Theta+ is
+    multiplied by ``(rho+ / rho_g+)^2`` with ``rho_g = rho - rho_inf + gain_bound``: the small-signal gain
+    becomes that of the bound rho_g, so a looser envelope does not loosen steady-state tracking (the
+    implicit law is stable for every gain), while in the transient rho_g ~ rho changes nothing.
+    Near s = 0 it gives
     ``s_{k+1} = (s_k + dt h) / (1 + lambda dt)`` with ``lambda = W / (r rho^2)``: one real pole in
     (0, 1) for every lambda > 0, where the explicit law's pole ``1 - lambda dt`` leaves the unit
     circle at ``lambda dt = 2`` (note §8). If even ``tau = -+gamma`` cannot bring s+ inside
@@ -472,8 +467,9 @@ class OsmAdpSampled:
         p, dt = self.params, self.dt
         dof = tuple(
             (p.K[i], p.gamma[i], p.Q1[i], p.rho0[i] - p.rho_inf[i], p.rho_inf[i], p.mu[i],
-             p.gamma[i] ** 2 * p.R1[i], _gain_factor(p, i) / (p.gamma[i] * p.R1[i]),
-             dt * (1.0 + 0.5 * p.K[i] * dt), 0.5 * p.K[i] * dt * dt, math.exp(-p.mu[i] * dt))
+             p.gamma[i] ** 2 * p.R1[i], 1.0 / (p.gamma[i] * p.R1[i]),
+             dt * (1.0 + 0.5 * p.K[i] * dt), 0.5 * p.K[i] * dt * dt, math.exp(-p.mu[i] * dt),
+             min(p.rho_inf[i], p.gain_bound[i]))
             for i in range(5)
         )  # fmt: skip
         object.__setattr__(self, "_dof", dof)
@@ -496,7 +492,7 @@ class OsmAdpSampled:
         cost = critic = hjb = 0.0
         guard = False
         exp, atanh, tanh, log1p = math.exp, math.atanh, math.tanh, math.log1p
-        for a, b, d, wi, (k, g, q, drho, rinf, mu, g2r, inv_gr, beta, half_k_dt2, decay_dt) in zip(
+        for a, b, d, wi, (k, g, q, drho, rinf, mu, g2r, inv_gr, beta, half_k_dt2, decay_dt, rfloor) in zip(
             e1, e2, da, w, self._dof, strict=True
         ):
             si = k * a + b
@@ -514,6 +510,12 @@ class OsmAdpSampled:
             rh1 = decay * decay_dt + rinf
             c = si + dt * hi + half_k_dt2 * d
             aa = wi * inv_gr / rh1
+            if rfloor < rinf:
+                # Gain floor: the small-signal gain W/(r rho^2) of the bound rho - rho_inf + rfloor,
+                # so a looser final bound keeps the steady-state gain of gain_bound; the transient,
+                # where the two bounds are nearly equal, is unchanged (docs/sampled-osm-adp.md).
+                rg1 = rh1 - rinf + rfloor
+                aa *= (rh1 / rg1) * (rh1 / rg1)
             bg = beta * g
             zp = c / (rh1 + bg * aa)  # the root of the linearised F: exact near s = 0
             if zp >= Z_MAX or zp <= -Z_MAX:
