@@ -29,7 +29,6 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
@@ -44,19 +43,17 @@ from auv_sync_ros.errors import AuvSyncError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.interface.link import LinkDecoder
+from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
     NS_PER_S,
-    FrameCheck,
+    OdometryInput,
     YawUnwrapper,
-    ns_to_stamp,
-    odometry_problem,
     pose_twist_to_state,
     seconds_to_ns,
     status_dims,
     swap_force_torque,
-    swap_pose_twist,
     wrench_to_force_torque,
 )
 from auv_sync_ros.ros.pairing import StampPairer
@@ -106,16 +103,14 @@ class ControllerNode:
 
         # Hot path in raw CDR (interface.cdr): message objects cost more than the control law.
         v = self.values
-        self.frames = {T.ODOM_MASTER: FrameCheck(v["master_frame_id"], v["master_child_frame_id"]),
-                       T.ODOM_SLAVE: FrameCheck(v["slave_frame_id"], v["slave_child_frame_id"])}  # fmt: skip
-        self.enu = {T.ODOM_MASTER: v["master_convention"] == "enu_flu",
-                    T.ODOM_SLAVE: v["slave_convention"] == "enu_flu"}  # fmt: skip
+        self.inputs = {T.ODOM_MASTER: OdometryInput.of(v, "master"),
+                       T.ODOM_SLAVE: OdometryInput.of(v, "slave")}  # fmt: skip
         self.wrench_flu = v["wrench_convention"] == "enu_flu"
         self.wrench_enc = cdr.WrenchEncoder(v["wrench_frame_id"])
         self.status_enc = cdr.Float64ArrayEncoder(status_dims(len(self.state.weights)))
         self.wrench_pub = qos.create_publisher(self.node, WrenchStamped, T.WRENCH_CMD)
         self.status_pub = qos.create_publisher(self.node, Float64MultiArray, T.CONTROLLER_STATUS)
-        self.diag_pub = qos.create_publisher(self.node, DiagnosticArray, T.DIAGNOSTICS)
+        self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
         # AUV-M over the link node (core/link.py) unless the controller has its odometry and model;
         # the link node then checks AUV-M's frames and convention in the controller's place.
         self.link = LinkDecoder() if needs_channel(self.config) else None
@@ -183,24 +178,9 @@ class ControllerNode:
 
     def _on_state(self, topic: str, data: bytes) -> None:
         self.stats.received[topic] += 1
-        ns, pose, twist = cdr.decode_odometry(data)
-        frames = self.frames[topic]
-        if not frames.ok(data):
-            # Never mixed silently: a state in another frame would steer the slave wrongly.
-            self.stats.rejected[topic] += 1
-            self.node.get_logger().warning(
-                f"refused {topic} stamped {ns * 1e-9:.3f} s: {frames.problem(data)}",
-                throttle_duration_sec=1.0,
-            )
-            return
-        if self.enu[topic]:
-            pose, twist = swap_pose_twist(pose, twist)
-        problem = odometry_problem(pose, twist)
+        ns, pose, twist, problem = self.inputs[topic].read(data)
         if problem is not None:
-            self.stats.rejected[topic] += 1
-            self.node.get_logger().warning(
-                f"refused {topic} stamped {ns * 1e-9:.3f} s: {problem}", throttle_duration_sec=1.0
-            )
+            self.stats.refuse(self.node, topic, ns, problem)
             return
         if ns <= self.last_step_ns:
             return  # a repeat or an old sample: already used
@@ -298,26 +278,18 @@ class ControllerNode:
         if not force and ns < self._next_diag_ns:
             return
         self._next_diag_ns = (ns // NS_PER_S + 1) * NS_PER_S
-        st = DiagnosticStatus()
-        st.name = f"{self.node.get_name()}: inputs"
-        st.hardware_id = self.name
         if self.stale:
-            st.level = DiagnosticStatus.ERROR
-            st.message = f"stale input ({self.stale_reason}): zero wrench, adaptation frozen"
+            level, message = D.ERROR, f"stale input ({self.stale_reason}): zero wrench, adaptation frozen"
         else:
-            st.level = DiagnosticStatus.OK
-            st.message = "running"
+            level, message = D.OK, "running"
         rejected = sum(self.stats.rejected.values())
         if rejected and not self.stale:
-            st.level = DiagnosticStatus.WARN
-            st.message = f"{rejected} state(s) refused"
+            level, message = D.WARN, f"{rejected} state(s) refused"
         refused = self.weights_refused - self.weights_refused_reported
         self.weights_refused_reported = self.weights_refused
         if refused and not self.stale:
-            st.level = DiagnosticStatus.ERROR
-            st.message = (
-                f"{refused} weight update(s) refused (non-finite or beyond ±weight_limit): weights held"
-            )
+            level = D.ERROR
+            message = f"{refused} weight update(s) refused (non-finite or beyond ±weight_limit): weights held"
         res = self.last_result
         values: dict[str, str] = {
             "t": f"{ns * 1e-9:.6f}",
@@ -330,12 +302,7 @@ class ControllerNode:
             values["saturated"] = str(bool(res.saturated))
             values["guard"] = str(bool(res.guard))
             values["hjb"] = f"{res.hjb:.6g}"
-        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        arr = DiagnosticArray()
-        arr.header.stamp = ns_to_stamp(ns)
-        arr.status = [st]
-        self.diag_pub.publish(arr)
-        self.stats.published[T.DIAGNOSTICS] += 1
+        self.diagnostics.publish(ns, [D.status(self.node, "inputs", self.name, level, message, values)])
 
     def close(self) -> None:
         """Add the fail-safe counters to the stats line."""

@@ -16,27 +16,23 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.core.link import MasterChannel
-from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.interface.link import LinkEncoder
+from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
     NS_PER_S,
-    FrameCheck,
+    OdometryInput,
     YawUnwrapper,
-    ns_to_stamp,
-    odometry_problem,
     pose_twist_to_state,
     seconds_to_ns,
-    swap_pose_twist,
 )
 from auv_sync_ros.ros.runtime import Stats, run_node
 
@@ -59,33 +55,19 @@ class LinkNode:
         self._next_diag_ns = 0
         self.enc = LinkEncoder()
         # AUV-M's frames and axes are checked here, in the controller's place (same parameters).
-        self.frames = FrameCheck(values["master_frame_id"], values["master_child_frame_id"])
-        self.enu = values["master_convention"] == "enu_flu"
+        self.input = OdometryInput.of(values, "master")
         self.pub = qos.create_publisher(self.node, Float64MultiArray, T.MASTER_LINK)
-        self.diag_pub = qos.create_publisher(self.node, DiagnosticArray, T.DIAGNOSTICS)
+        self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
         qos.create_subscription(self.node, Odometry, T.ODOM_MASTER, self._on_master)
 
     def _on_master(self, data: bytes) -> None:
         self.stats.received[T.ODOM_MASTER] += 1
-        ns, pose, twist = cdr.decode_odometry(data)
-        if not self.frames.ok(data):
-            self.stats.rejected[T.ODOM_MASTER] += 1
-            self.node.get_logger().warning(
-                f"refused {T.ODOM_MASTER} stamped {ns * 1e-9:.3f} s: {self.frames.problem(data)}",
-                throttle_duration_sec=1.0,
-            )
-            return
-        if self.enu:
-            pose, twist = swap_pose_twist(pose, twist)
+        ns, pose, twist, problem = self.input.read(data)
         k, rem = divmod(ns, self.dt_ns)
-        problem = odometry_problem(pose, twist)
         if problem is None and rem:
             problem = f"stamp not a multiple of dt ({rem} ns off)"
         if problem is not None:
-            self.stats.rejected[T.ODOM_MASTER] += 1
-            self.node.get_logger().warning(
-                f"refused {T.ODOM_MASTER} stamped {ns * 1e-9:.3f} s: {problem}", throttle_duration_sec=1.0
-            )
+            self.stats.refuse(self.node, T.ODOM_MASTER, ns, problem)
             return
         if k <= self.last_k:
             return  # a repeat: the channel has stepped on this sample
@@ -102,12 +84,8 @@ class LinkNode:
         self._next_diag_ns = (ns // NS_PER_S + 1) * NS_PER_S
         ch = self.channel
         sent = ch.received + ch.lost
-        st = DiagnosticStatus()
-        st.name = f"{self.node.get_name()}: acoustic link"
-        st.hardware_id = "link"
         refused = sum(self.stats.rejected.values())
-        st.level = DiagnosticStatus.WARN if refused else DiagnosticStatus.OK
-        st.message = f"{refused} state(s) refused" if refused else "running"
+        level, message = (D.WARN, f"{refused} state(s) refused") if refused else (D.OK, "running")
         values = {
             "t": f"{ns * 1e-9:.6f}",
             "received": str(ch.received),
@@ -115,12 +93,7 @@ class LinkNode:
             "loss_ratio": f"{ch.lost / sent:.3f}" if sent else "0",
             "age_s": f"{self.last_age:.3f}",
         }
-        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        arr = DiagnosticArray()
-        arr.header.stamp = ns_to_stamp(ns)
-        arr.status = [st]
-        self.diag_pub.publish(arr)
-        self.stats.published[T.DIAGNOSTICS] += 1
+        self.diagnostics.publish(ns, [D.status(self.node, "acoustic link", "link", level, message, values)])
 
     def close(self) -> None:
         """Add the packet counts to the stats line."""

@@ -40,7 +40,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
@@ -52,17 +52,15 @@ from auv_sync_ros.core import Scenario, body_to_earth
 from auv_sync_ros.core.performance import rho
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
+from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
     DOF_LAYOUT,
     NS_PER_S,
-    FrameCheck,
+    OdometryInput,
     YawUnwrapper,
-    ns_to_stamp,
-    odometry_problem,
     pose_twist_to_state,
-    swap_pose_twist,
 )
 from auv_sync_ros.ros.histogram import DurationHistogram
 from auv_sync_ros.ros.pairing import StampPairer
@@ -100,10 +98,8 @@ class MonitorNode:
         self.limit = tuple(v["wrench_limit"])
         self.warn = float(v["envelope_warn"])
         self.timeout_ns = round(v["state_timeout"] * NS_PER_S)
-        self.frames = {T.ODOM_MASTER: FrameCheck(v["master_frame_id"], v["master_child_frame_id"]),
-                       T.ODOM_SLAVE: FrameCheck(v["slave_frame_id"], v["slave_child_frame_id"])}  # fmt: skip
-        self.enu = {T.ODOM_MASTER: v["master_convention"] == "enu_flu",
-                    T.ODOM_SLAVE: v["slave_convention"] == "enu_flu"}  # fmt: skip
+        self.inputs = {T.ODOM_MASTER: OdometryInput.of(v, "master"),
+                       T.ODOM_SLAVE: OdometryInput.of(v, "slave")}  # fmt: skip
 
         self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
         self.pairer = StampPairer(PAIRING_WINDOW)
@@ -136,7 +132,7 @@ class MonitorNode:
             topic: qos.create_publisher(self.node, Float64MultiArray, topic)
             for topic in (T.SYNC_E1, T.SYNC_E2, T.SYNC_S, T.SYNC_RHO)
         }
-        self.diag_pub = qos.create_publisher(self.node, DiagnosticArray, T.DIAGNOSTICS)
+        self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
         self.progress_pub = qos.create_publisher(self.node, Clock, T.SYNC_PROGRESS)
         self.node.create_timer(PROGRESS_FLUSH_S, lambda: self._progress(force=True),
                                clock=RosClock(clock_type=ClockType.STEADY_TIME))  # fmt: skip
@@ -156,18 +152,9 @@ class MonitorNode:
     def _on_state(self, topic: str, data: bytes) -> None:
         rx = time.monotonic_ns()
         self.stats.received[topic] += 1
-        ns, pose, twist = cdr.decode_odometry(data)
-        if not self.frames[topic].ok(data):
-            self.stats.rejected[topic] += 1
-            self.node.get_logger().warning(
-                f"refused {topic} stamped {ns * 1e-9:.3f} s: {self.frames[topic].problem(data)}",
-                throttle_duration_sec=1.0,
-            )
-            return
-        if self.enu[topic]:
-            pose, twist = swap_pose_twist(pose, twist)
-        if odometry_problem(pose, twist) is not None:
-            self.stats.rejected[topic] += 1
+        ns, pose, twist, problem = self.inputs[topic].read(data)
+        if problem is not None:
+            self.stats.refuse(self.node, topic, ns, problem)
             return
         self.last_ns[topic] = max(self.last_ns[topic], ns)
         if ns <= self.last_pair_ns:
@@ -265,24 +252,12 @@ class MonitorNode:
         if self.ref_ns is None:
             self.ref_ns = now
         statuses = [self._envelope(), self._saturation(), self._inputs(now), self._sync(now)]
-        arr = DiagnosticArray()
-        arr.header.stamp = ns_to_stamp(now)
-        arr.status = statuses
-        self.diag_pub.publish(arr)
-        self.stats.published[T.DIAGNOSTICS] += 1
+        self.diagnostics.publish(now, statuses)
         self.ratio_max = self.ratio_now
         self.saturated_in_period = 0
 
     def _status(self, what: str, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticStatus:
-        st = DiagnosticStatus()
-        st.name = f"{self.node.get_name()}: {what}"
-        st.hardware_id = "auv_sync"
-        st.level = level
-        st.message = message
-        st.values = [
-            KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()
-        ]
-        return st
+        return D.status(self.node, what, "auv_sync", level, message, values)
 
     def _envelope(self) -> DiagnosticStatus:
         r = self.ratio_max

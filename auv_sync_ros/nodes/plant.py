@@ -39,7 +39,6 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -50,11 +49,11 @@ from auv_sync_ros.core.conditions import make_sea
 from auv_sync_ros.errors import ModelError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
+from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
     force_torque_to_wrench,
-    ns_to_stamp,
     seconds_to_ns,
     state_to_pose_twist,
     swap_force_torque,
@@ -122,7 +121,7 @@ class PlantNode:
         self.pub = qos.create_publisher(self.node, Odometry, self.topic)
         # Always created (one graph shape); published on only while the odometry is noisy.
         self.truth_pub = qos.create_publisher(self.node, Odometry, self.truth_topic)
-        self.diag_pub = qos.create_publisher(self.node, DiagnosticArray, T.DIAGNOSTICS)
+        self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
         # Raw subscriptions and publications (interface.cdr): message objects cost more than the physics.
         qos.create_subscription(self.node, Clock, T.CLOCK, self._on_clock)
         if not self.master:
@@ -235,29 +234,17 @@ class PlantNode:
         t_ns = self.k * self.dt_ns
         if not force:
             self._next_diag_ns = (t_ns // DIAG_PERIOD_NS + 1) * DIAG_PERIOD_NS
-        st = DiagnosticStatus()
-        st.name = f"{self.node.get_name()}: command"
-        st.hardware_id = self.role
         if self.master:
-            st.level = DiagnosticStatus.OK
-            st.message = "fixed body input"
+            level, message = D.OK, "fixed body input"
         elif self.rejected:
-            st.level = DiagnosticStatus.WARN
-            st.message = (
+            level = D.WARN
+            message = (
                 f"{self.rejected} command(s) refused, last: {self.last_reject}; holding the last valid one"
             )
         else:
-            st.level = DiagnosticStatus.OK
-            st.message = "commands valid"
+            level, message = D.OK, "commands valid"
         values: dict[str, Any] = {"t": t_ns * 1e-9, "rejected": self.rejected, "theta": self.x[3]}
-        st.values = [
-            KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()
-        ]
-        arr = DiagnosticArray()
-        arr.header.stamp = ns_to_stamp(t_ns)
-        arr.status = [st]
-        self.diag_pub.publish(arr)
-        self.stats.published[T.DIAGNOSTICS] += 1
+        self.diagnostics.publish(t_ns, [D.status(self.node, "command", self.role, level, message, values)])
 
 
 def _given_role() -> str:

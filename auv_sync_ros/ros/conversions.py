@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Literal
+from typing import Any, Literal
 
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import MultiArrayDimension
+
+from auv_sync_ros.interface import cdr
 
 NS_PER_S = 1_000_000_000
 TWO_PI = 2.0 * math.pi
@@ -304,6 +306,35 @@ class FrameCheck:
         frame, child = self.frames(data)
         return (f"frames {frame!r} -> {child!r}, expected {self.frame_id!r} -> {self.child_frame_id!r} "
                 "(parameters *frame_id, *child_frame_id)")
+
+
+class OdometryInput:
+    """One odometry input of a node: the frames it must carry and its axes (``ned_frd`` / ``enu_flu``).
+
+    Built from a node's ``<role>_frame_id``, ``<role>_child_frame_id`` and ``<role>_convention``
+    parameters (:meth:`of`); :meth:`read` is the one place where a serialized Odometry becomes a
+    NED/FRD pose and twist or a refusal, for the controller, the monitor and the link alike.
+    """
+
+    def __init__(self, frame_id: str, child_frame_id: str, convention: str) -> None:
+        self.frames = FrameCheck(frame_id, child_frame_id)
+        self.enu = convention == "enu_flu"
+
+    @classmethod
+    def of(cls, values: dict[str, Any], role: str) -> OdometryInput:
+        """The input of ``role`` (``master`` or ``slave``) from the node's parameter values."""
+        return cls(values[f"{role}_frame_id"], values[f"{role}_child_frame_id"], values[f"{role}_convention"])
+
+    def read(self, data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...], str | None]:
+        """``(stamp_ns, pose, twist, problem)`` of serialized ``data``, pose and twist in NED/FRD;
+        ``problem`` says why the message cannot be used (wrong frames, not a state), None if it can."""
+        ns, pose, twist = cdr.decode_odometry(data)
+        if not self.frames.ok(data):
+            # Never mixed silently: a state in another frame would steer the slave wrongly.
+            return ns, pose, twist, self.frames.problem(data)
+        if self.enu:
+            pose, twist = swap_pose_twist(pose, twist)
+        return ns, pose, twist, odometry_problem(pose, twist)
 
 
 def _cdr_str(s: str) -> bytes:

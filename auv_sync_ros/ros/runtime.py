@@ -60,6 +60,13 @@ class Stats:
         body.update(self.extra)
         return protocol.stats_line(body)
 
+    def refuse(self, node: Node, topic: str, stamp_ns: int, problem: str) -> None:
+        """Count a refused message on ``topic`` and say why (a WARN at most once a second)."""
+        self.rejected[topic] += 1
+        node.get_logger().warning(
+            f"refused {topic} stamped {stamp_ns * 1e-9:.3f} s: {problem}", throttle_duration_sec=1.0
+        )
+
 
 class Readiness:
     """Tells the launcher, once, that every endpoint of ``node`` has matched its peers.
