@@ -15,10 +15,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import GraphError
+from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import dds
 
@@ -55,24 +57,24 @@ class GraphRun:
     graph: Any
     wall: float
     startup: float
-    bag: Path
+    bag: Path | None
     error: str | None
     captured: dict[str, list[tuple[int, bytes]]]
     """What the test tap captured: ``{topic: [(monotonic ns, serialized bytes)]}``."""
 
 
-@pytest.fixture(scope="session")
-def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GraphRun]:
-    """The default scenario, 20 s, lockstep, recorded, with the states and commands captured."""
+def run_lockstep(sc: Scenario, capture: tuple[str, ...], bag: Path | None = None) -> GraphRun:
+    """Run ``sc`` through the lockstep graph in a leased domain, the test tap capturing ``capture``
+    (and counted among the graph's observers, so nothing is published before it listens).
+
+    ``error`` is the launcher's GraphError, or the nodes that exited non-zero; None if all went well.
+    """
     from auv_sync_ros.launch import Graph
     from test.faults.tap import Tap
 
-    base = tmp_path_factory.mktemp("lockstep")
-    sc = replace(Scenario(), duration=LOCKSTEP_DURATION)
     lease = lease_test_domain()
-    tap = Tap(lease.domain_id, capture=(T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS))
-    graph = Graph(sc, mode="lockstep", record_dir=base / "bag", domain_id=lease.domain_id,
-                  observers=tap.observers)
+    tap = Tap(lease.domain_id, capture=capture)
+    graph = Graph(sc, mode="lockstep", record_dir=bag, domain_id=lease.domain_id, observers=tap.observers)
     error = None
     wall = startup = 0.0
     try:
@@ -85,4 +87,24 @@ def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GraphRun]
         graph.stop()
         tap.close()
         lease.release()
-    yield GraphRun(sc, graph, wall, startup, base / "bag", error, tap.captured)
+    bad = {n: rc for n, rc in graph.exit_codes.items() if rc != 0}
+    if bad and error is None:
+        error = f"exit codes {bad}; logs in {graph.work_dir}"
+    return GraphRun(sc, graph, wall, startup, bag, error, tap.captured)
+
+
+def tapped_states(run: GraphRun, topic: str) -> np.ndarray:
+    """The (N, 10) states ``(eta, nu)`` of the Odometry the tap captured on ``topic``, yaw unwrapped."""
+    from auv_sync_ros.ros.conversions import YawUnwrapper, pose_twist_to_state
+
+    unwrap = YawUnwrapper()
+    rows = [pose_twist_to_state(*cdr.decode_odometry(d)[1:], unwrap) for _, d in run.captured[topic]]
+    return np.array(rows)
+
+
+@pytest.fixture(scope="session")
+def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GraphRun]:
+    """The default scenario, 20 s, lockstep, recorded, with the states and commands captured."""
+    sc = replace(Scenario(), duration=LOCKSTEP_DURATION)
+    capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS)
+    yield run_lockstep(sc, capture, tmp_path_factory.mktemp("lockstep") / "bag")

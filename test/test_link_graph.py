@@ -8,21 +8,16 @@ the controller (pose, age, packet counts) sample by sample.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
 import pytest
 
 from auv_sync_ros.config import load_scenario
-from auv_sync_ros.core import Scenario, simulate
-from auv_sync_ros.errors import GraphError
+from auv_sync_ros.core import simulate
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.interface.link import LinkDecoder
-from auv_sync_ros.ros.conversions import YawUnwrapper, force_torque_to_wrench, pose_twist_to_state
-from test.conftest import lease_test_domain
+from auv_sync_ros.ros.conversions import force_torque_to_wrench
+from test.conftest import GraphRun, run_lockstep, tapped_states
 
 pytestmark = pytest.mark.graph
 
@@ -30,53 +25,19 @@ LINK_ON = ["duration=10.0", "link.enabled=true", "link.rate=2.0", "link.latency=
            "link.seed=7", "link.between=predict", "master_knowledge=measured"]  # fmt: skip
 
 
-@dataclass
-class Run:
-    scenario: Scenario
-    graph: Any
-    error: str | None
-    captured: dict[str, list[tuple[int, bytes]]]
-
-
 @pytest.fixture(scope="module")
-def link_run() -> Iterator[Run]:
-    from auv_sync_ros.launch import Graph
-    from test.faults.tap import Tap
-
-    sc = load_scenario(None, LINK_ON)
-    lease = lease_test_domain()
-    graph = Graph(sc, mode="lockstep", domain_id=lease.domain_id)
-    tap = Tap(lease.domain_id, capture=(T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.MASTER_LINK))
-    error = None
-    try:
-        graph.start()
-        graph.wait_ready(90.0)
-        graph.wait(300.0)
-    except GraphError as exc:
-        error = str(exc)
-    finally:
-        graph.stop()
-        tap.close()
-        lease.release()
-    yield Run(sc, graph, error, tap.captured)
+def link_run() -> GraphRun:
+    capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.MASTER_LINK)
+    return run_lockstep(load_scenario(None, LINK_ON), capture)
 
 
-def _states(run: Run, topic: str) -> np.ndarray:
-    unwrap = YawUnwrapper()
-    rows = []
-    for _, data in run.captured[topic]:
-        _, pose, twist = cdr.decode_odometry(data)
-        rows.append(pose_twist_to_state(pose, twist, unwrap))
-    return np.array(rows)
-
-
-def test_the_graph_has_the_link_node_and_ran(link_run: Run) -> None:
+def test_the_graph_has_the_link_node_and_ran(link_run: GraphRun) -> None:
     assert link_run.error is None, link_run.error
     assert "link" in link_run.graph.nodes
     assert all(rc == 0 for rc in link_run.graph.exit_codes.values()), link_run.graph.exit_codes
 
 
-def test_one_link_message_per_sample_and_zero_loss(link_run: Run) -> None:
+def test_one_link_message_per_sample_and_zero_loss(link_run: GraphRun) -> None:
     n = link_run.scenario.steps + 1
     dec = LinkDecoder()
     stamps = [dec.decode(d).ns for _, d in link_run.captured[T.MASTER_LINK]]
@@ -88,10 +49,10 @@ def test_one_link_message_per_sample_and_zero_loss(link_run: Run) -> None:
     assert stats["controller"]["published"][T.WRENCH_CMD] == n
 
 
-def test_link_graph_equals_offline(link_run: Run) -> None:
+def test_link_graph_equals_offline(link_run: GraphRun) -> None:
     traj = simulate(link_run.scenario, "osm_adp")
     for topic, eta, nu in ((T.ODOM_MASTER, traj.eta_m, traj.nu_m), (T.ODOM_SLAVE, traj.eta_s, traj.nu_s)):
-        x = _states(link_run, topic)
+        x = tapped_states(link_run, topic)
         ref = np.hstack([eta, nu])
         assert x.shape == ref.shape
         diff = float(np.abs(x - ref).max())

@@ -9,17 +9,15 @@ states (analysis uses the ground truth).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
 
 from auv_sync_ros.config import load_scenario
 from auv_sync_ros.core import Scenario, Trajectory, simulate
-from auv_sync_ros.errors import GraphError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
-from auv_sync_ros.ros.conversions import YawUnwrapper, force_torque_to_wrench, pose_twist_to_state
+from auv_sync_ros.ros.conversions import force_torque_to_wrench
+from test.conftest import GraphRun, run_lockstep, tapped_states
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -37,47 +35,13 @@ SEA = [
 ]  # fmt: skip
 
 
-class SeaRun:
-    def __init__(self, sc: Scenario, captured: dict, bag, error: str | None) -> None:
-        self.scenario, self.captured, self.bag, self.error = sc, captured, bag, error
-
-
 @pytest.fixture(scope="module")
-def sea_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SeaRun]:
-    from auv_sync_ros.launch import Graph
-    from test.conftest import lease_test_domain
-    from test.faults.tap import Tap
-
-    sc = load_scenario(None, SEA)
-    base = tmp_path_factory.mktemp("sea")
-    lease = lease_test_domain()
-    graph = Graph(sc, mode="lockstep", record_dir=base / "bag", domain_id=lease.domain_id)
+def sea_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
     topics = (T.ODOM_MASTER, T.ODOM_SLAVE, T.ODOM_MASTER_TRUTH, T.ODOM_SLAVE_TRUTH, T.WRENCH_CMD)
-    tap = Tap(lease.domain_id, capture=topics)
-    error = None
-    try:
-        graph.start()
-        graph.wait_ready(90.0)
-        graph.wait(300.0)
-    except GraphError as exc:
-        error = str(exc)
-    finally:
-        graph.stop()
-        tap.close()
-        lease.release()
-    bad = {n: rc for n, rc in graph.exit_codes.items() if rc != 0}
-    if bad and error is None:
-        error = f"exit codes {bad}; logs in {graph.work_dir}"
-    yield SeaRun(sc, tap.captured, base / "bag", error)
+    return run_lockstep(load_scenario(None, SEA), topics, tmp_path_factory.mktemp("sea") / "bag")
 
 
-def _states(run: SeaRun, topic: str) -> np.ndarray:
-    unwrap = YawUnwrapper()
-    rows = [pose_twist_to_state(*cdr.decode_odometry(d)[1:], unwrap) for _, d in run.captured[topic]]
-    return np.array(rows)
-
-
-def test_sea_lockstep_equals_offline(sea_run: SeaRun) -> None:
+def test_sea_lockstep_equals_offline(sea_run: GraphRun) -> None:
     assert sea_run.error is None, sea_run.error
     traj = simulate(sea_run.scenario, "osm_adp")
     assert traj.eta_m_meas is not None and traj.eta_s_meas is not None
@@ -88,7 +52,7 @@ def test_sea_lockstep_equals_offline(sea_run: SeaRun) -> None:
         (T.ODOM_MASTER, np.hstack([traj.eta_m_meas, traj.nu_m_meas])),
         (T.ODOM_SLAVE, np.hstack([traj.eta_s_meas, traj.nu_s_meas])),
     ):
-        x = _states(sea_run, topic)
+        x = tapped_states(sea_run, topic)
         assert x.shape == ref.shape, topic
         diff = float(np.abs(x - ref).max())
         print(f"{topic}: max |graph - offline| = {diff:.3g}")
@@ -102,7 +66,7 @@ def test_sea_lockstep_equals_offline(sea_run: SeaRun) -> None:
     assert np.abs(traj.eta_m - calm.eta_m).max() > 1.0
 
 
-def test_sea_noisy_odometry_carries_covariance(sea_run: SeaRun) -> None:
+def test_sea_noisy_odometry_carries_covariance(sea_run: GraphRun) -> None:
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message
 
@@ -114,7 +78,7 @@ def test_sea_noisy_odometry_carries_covariance(sea_run: SeaRun) -> None:
     assert np.count_nonzero(pose - np.diag(np.diag(pose))) == 0
 
 
-def test_sea_bag_reads_the_ground_truth(sea_run: SeaRun) -> None:
+def test_sea_bag_reads_the_ground_truth(sea_run: GraphRun) -> None:
     from auv_sync_ros.analysis.read import read_trajectory
 
     assert sea_run.error is None, sea_run.error
