@@ -86,7 +86,6 @@ class ControllerNode:
 
         self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
         self.pairer = StampPairer(PENDING_MAX)
-        self.latest_ns = {T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1}
         self.last_step_ns = -1
         self.t0_ns: int | None = None  # stamp of the first pair: mission time 0
         self.stale = False
@@ -118,6 +117,8 @@ class ControllerNode:
             qos.create_subscription(self.node, Float64MultiArray, T.MASTER_LINK, self._on_link)
         else:
             qos.create_subscription(self.node, Odometry, T.ODOM_MASTER, self._on_master)
+        # Newest stamp per input actually read, so a stale message names the topic that went quiet.
+        self.latest_ns = {T.MASTER_LINK if self.link is not None else T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1}
         qos.create_subscription(self.node, Odometry, T.ODOM_SLAVE, self._on_slave)
         rate = float(self.values["watchdog_rate"])
         self.node.create_timer(1.0 / rate, self._watchdog, clock=self.node.get_clock())
@@ -171,7 +172,7 @@ class ControllerNode:
             return
         if m.ns <= self.last_step_ns:
             return
-        self.latest_ns[T.ODOM_MASTER] = max(self.latest_ns[T.ODOM_MASTER], m.ns)
+        self.latest_ns[T.MASTER_LINK] = max(self.latest_ns[T.MASTER_LINK], m.ns)
         pair = self.pairer.add(T.ODOM_MASTER, m.ns, m.x + (m.accel or ()))
         if pair is not None:
             self._step(m.ns, *pair)
