@@ -26,9 +26,9 @@ LINK_ON = ["duration=10.0", "link.enabled=true", "link.rate=2.0", "link.latency=
 
 
 @pytest.fixture(scope="module")
-def link_run() -> GraphRun:
+def link_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
     capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.MASTER_LINK)
-    return run_lockstep(load_scenario(None, LINK_ON), capture)
+    return run_lockstep(load_scenario(None, LINK_ON), capture, tmp_path_factory.mktemp("link") / "bag")
 
 
 def test_the_graph_has_the_link_node_and_ran(link_run: GraphRun) -> None:
@@ -80,3 +80,19 @@ def test_link_graph_equals_offline(link_run: GraphRun) -> None:
     assert len(fresh_ages) == last.received and np.allclose(fresh_ages, 0.3, atol=1e-12)
     assert 0.5 + 0.3 < traj.master_age.max() <= 0.3 + 0.5 * (1 + last.lost) + 1e-9
     assert link_run.graph.stats["link"]["link_lost"] == last.lost
+
+
+def test_the_bag_reads_back_what_the_controller_was_given(link_run: GraphRun) -> None:
+    """analysis.read: a bag with ``auv_s/master_link`` gives eta_m_seen, age and estimate as offline."""
+    from auv_sync_ros.analysis.read import read_trajectory
+
+    assert link_run.error is None and link_run.bag is not None, link_run.error
+    traj = simulate(link_run.scenario, "osm_adp")
+    got, _ = read_trajectory(link_run.bag)
+    assert got.eta_m_seen is not None and got.master_age is not None and got.master_accel_est is not None
+    assert traj.eta_m_seen is not None and traj.master_age is not None and traj.master_accel_est is not None
+    assert got.eta_m_seen.shape == traj.eta_m_seen.shape
+    assert float(np.abs(got.eta_m_seen - traj.eta_m_seen).max()) <= 1e-9
+    assert float(np.abs(got.master_age - traj.master_age).max()) <= 1e-12
+    assert float(np.abs(got.master_accel_est - traj.master_accel_est).max()) <= 1e-9
+    assert float(np.abs(got.master_accel_est).max()) > 0.0  # the estimate is there, not zeros

@@ -5,7 +5,9 @@ Rows are the header stamps present on all of ``/auv_m/odom``, ``/auv_s/odom``,
 ``t`` field). Poses come from the odometry (pose in ``world_ned``, twist in the body frame; yaw
 from the quaternion, unwrapped), E1/E2 from the states (E2 from earth-frame rates, as the core
 computes them), the wrench from ``/auv_s/wrench_cmd`` and everything else from the controller
-status, sliced by its layout labels (never by position).
+status, sliced by its layout labels (never by position). A bag of a run with the link node
+(``/auv_s/master_link``) also gives what the controller was given of AUV-M (``eta_m_seen``,
+``master_age``, ``master_accel_est``), as ``simulate()`` does.
 
 The bag is read message by message (:class:`auv_sync_ros.bag.reader.BagReader`, i.e. rosbags
 and the ``mcap`` library) and each message is decoded at once with :mod:`auv_sync_ros.interface.cdr`
@@ -29,6 +31,7 @@ from auv_sync_ros.core.sim import earth_rates
 from auv_sync_ros.errors import BagError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
+from auv_sync_ros.interface.link import LinkDecoder
 
 Array = NDArray[np.float64]
 
@@ -88,9 +91,11 @@ class _Collector:
         self.wrench = _Columns(counts.get(T.WRENCH_CMD, 0))
         self.status = _Columns(counts.get(T.CONTROLLER_STATUS, 0))
         self.status_reader = cdr.Float64ArrayReader()
+        self.link = _Columns(counts.get(T.MASTER_LINK, 0))
+        self.link_decoder = LinkDecoder()
         self.layout: list[tuple[str, int, int]] | None = None
         self.status_width = 0
-        self.seen = dict.fromkeys(REQUIRED_TOPICS + TRUTH_TOPICS, 0)
+        self.seen = dict.fromkeys(REQUIRED_TOPICS + TRUTH_TOPICS + (T.MASTER_LINK,), 0)
 
     def add(self, topic: str, data: bytes) -> None:
         try:
@@ -108,6 +113,9 @@ class _Collector:
                     raise BagError(f"{self.path}: {T.CONTROLLER_STATUS}: the status layout changes "
                                    "during the bag")
                 self.status.add(0, values)
+            elif topic == T.MASTER_LINK:
+                m = self.link_decoder.decode(data)
+                self.link.add(m.ns, (*m.x[:5], m.age, *(m.accel or (0.0,) * 5)))
             else:
                 return
         except (ValueError, IndexError, UnicodeDecodeError) as exc:  # struct.error is a ValueError
@@ -188,6 +196,10 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
     st = np.asarray(np.rint(status[:, t_off] * 1e9), dtype=np.int64)
     keys = {T.ODOM_MASTER: _key(sm), T.ODOM_SLAVE: _key(ss), T.WRENCH_CMD: _key(sw),
             T.CONTROLLER_STATUS: _key(st)}
+    link = col.seen[T.MASTER_LINK] > 0
+    if link:  # what the controller was given of AUV-M (the link node's output), aligned like the rest
+        s_link, v_link = col.link.rows(11)
+        keys[T.MASTER_LINK] = _key(s_link)
     measured: dict[str, Array] = {}
     if truth:  # the odometry the controller received, aligned like the rest
         for topic in (T.ODOM_MASTER, T.ODOM_SLAVE):
@@ -217,6 +229,11 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
             y[:, 4] = np.unwrap(y[:, 4])
             meas[f"eta_{v}_meas"] = np.ascontiguousarray(y[:, :5])
             meas[f"nu_{v}_meas"] = np.ascontiguousarray(y[:, 5:])
+    seen: dict[str, Array | None] = dict.fromkeys(("eta_m_seen", "master_age", "master_accel_est"))
+    if link:
+        y = _take(v_link, idx[T.MASTER_LINK])
+        seen.update(eta_m_seen=np.ascontiguousarray(y[:, :5]), master_age=y[:, 5].copy(),
+                    master_accel_est=np.ascontiguousarray(y[:, 6:]))
     del col, status, vm, vs
 
     def f(label: str) -> Array:
@@ -258,6 +275,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         hjb=f("hjb")[:, 0].copy(),
         guard=f("guard")[:, 0] > 0.5,
         **meas,
+        **seen,
     )
 
 
@@ -276,7 +294,7 @@ def read_trajectory(bag: str | Path) -> tuple[Any, ReadInfo]:
     if absent:
         raise BagError(f"{path}: missing topic(s) {', '.join(absent)} (needs {', '.join(REQUIRED_TOPICS)})")
     info = ReadInfo(path, counts, reader.custom_data, list(reader.warnings), reader.truncated)
-    wanted = REQUIRED_TOPICS + tuple(t for t in TRUTH_TOPICS if counts.get(t))
+    wanted = REQUIRED_TOPICS + tuple(t for t in (*TRUTH_TOPICS, T.MASTER_LINK) if counts.get(t))
     messages = ((topic, data) for topic, _, data in reader.messages(wanted))
     traj = trajectory_from_messages(messages, path, info.custom_data, info.warnings, counts)
     return traj, info
