@@ -42,12 +42,13 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -276,53 +277,59 @@ class Recorder:
         return self.writer.close()
 
 
-def _params(node: Node) -> tuple[Path, list[str], dict[str, Any]]:
-    node.declare_parameter("bag_path", "")
-    node.declare_parameter("topics", list(topic_table.TOPIC_TYPES))
-    node.declare_parameter("chunk_size", DEFAULT_CHUNK_SIZE)
-    node.declare_parameter("flush_period", 1.0)
-    node.declare_parameter("compression", "zstd")
-    node.declare_parameter("max_bag_size", 0)
-    node.declare_parameter("max_bag_duration", 0.0)
+def _number(p: Parameter, lo: float, hi: float) -> bool:
+    return p.type_ in (Parameter.Type.DOUBLE, Parameter.Type.INTEGER) and lo <= float(p.value) <= hi
+
+
+# The recorder's parameters, each once: (name, default, what it is, the rule, its check). The
+# rule text is the ParameterDescriptor's constraint and the error message of a bad value.
+_PARAMS: tuple[tuple[str, Any, str, str, Callable[[Parameter], bool]], ...] = (
+    ("bag_path", "", "rosbag2 directory to create (an existing path exits 2)",
+     "must be set to a directory to create (string)",
+     lambda p: p.type_ == Parameter.Type.STRING and bool(p.value)),
+    ("topics", list(topic_table.TOPIC_TYPES),
+     "topics to record; \"*\" also records topics discovered at run time", "must be a non-empty string array",
+     lambda p: p.type_ == Parameter.Type.STRING_ARRAY and bool(p.value)),
+    ("chunk_size", DEFAULT_CHUNK_SIZE, "MCAP chunk size in uncompressed bytes",
+     "must be an integer in [1024, 2^30] bytes",
+     lambda p: p.type_ == Parameter.Type.INTEGER and 1024 <= int(p.value) <= 1 << 30),
+    ("flush_period", 1.0, "wall seconds after which an open chunk is written anyway",
+     "must be a number in [0.01, 3600] s", lambda p: _number(p, 0.01, 3600.0)),
+    ("compression", "zstd", "chunk compression", f"must be one of {', '.join(COMPRESSIONS)}",
+     lambda p: p.type_ == Parameter.Type.STRING and p.value in COMPRESSIONS),
+    ("max_bag_size", 0, "split the bag into a new file past this many bytes (0: never)",
+     "must be an integer >= 0 bytes (0: no split by size)",
+     lambda p: p.type_ == Parameter.Type.INTEGER and int(p.value) >= 0),
+    ("max_bag_duration", 0.0, "split the bag into a new file past this many seconds of log time (0: never)",
+     "must be a number >= 0 s (0: no split by duration)",
+     lambda p: _number(p, 0.0, 1e9) and float(p.value) < 1e9),
     # As `ros2 bag record --custom-data KEY=VALUE`: the launcher stores the controller's name there,
     # which analysis reads back (a PID run is not told from OSM-ADP by its weights).
     # ([""]: rclpy needs a typed default; empty entries are none.)
-    node.declare_parameter("custom_data", [""])
-    bag = node.get_parameter("bag_path")
-    if bag.type_ != Parameter.Type.STRING or not bag.value:
-        raise ParameterError("bag_path", "must be set to a directory to create (string)")
-    topics_p = node.get_parameter("topics")
-    if topics_p.type_ != Parameter.Type.STRING_ARRAY or not topics_p.value:
-        raise ParameterError("topics", "must be a non-empty string array")
-    chunk = node.get_parameter("chunk_size")
-    if chunk.type_ != Parameter.Type.INTEGER or not 1024 <= int(chunk.value) <= 1 << 30:
-        raise ParameterError("chunk_size", "must be an integer in [1024, 2^30] bytes")
-    fp = node.get_parameter("flush_period")
-    if fp.type_ not in (Parameter.Type.DOUBLE, Parameter.Type.INTEGER) or not 0.01 <= float(fp.value) <= 3600:
-        raise ParameterError("flush_period", "must be a number in [0.01, 3600] s")
-    comp = node.get_parameter("compression")
-    if comp.type_ != Parameter.Type.STRING or comp.value not in COMPRESSIONS:
-        raise ParameterError("compression", f"must be one of {', '.join(COMPRESSIONS)}")
-    size = node.get_parameter("max_bag_size")
-    if size.type_ != Parameter.Type.INTEGER or int(size.value) < 0:
-        raise ParameterError("max_bag_size", "must be an integer >= 0 bytes (0: no split by size)")
-    dur = node.get_parameter("max_bag_duration")
-    if dur.type_ not in (Parameter.Type.DOUBLE, Parameter.Type.INTEGER) or not 0 <= float(dur.value) < 1e9:
-        raise ParameterError("max_bag_duration", "must be a number >= 0 s (0: no split by duration)")
-    cd = node.get_parameter("custom_data")
+    ("custom_data", [""], "KEY=VALUE entries stored in metadata.yaml's custom_data",
+     "must be a string array of KEY=VALUE entries", lambda p: p.type_ == Parameter.Type.STRING_ARRAY),
+)
+
+
+def _params(node: Node) -> tuple[Path, list[str], dict[str, Any]]:
+    got: dict[str, Any] = {}
+    for name, default, meaning, rule, ok in _PARAMS:
+        descriptor = ParameterDescriptor(description=meaning, additional_constraints=rule, read_only=True)
+        node.declare_parameter(name, default, descriptor)
+        p = node.get_parameter(name)
+        if not ok(p):
+            raise ParameterError(name, rule)
+        got[name] = p.value
     custom: dict[str, str] = {}
-    if cd.type_ == Parameter.Type.STRING_ARRAY:
-        for item in (i for i in cd.value if i):
-            key, eq, value = str(item).partition("=")
-            if not eq or not key:
-                raise ParameterError("custom_data", f"entries are KEY=VALUE strings, got {item!r}")
-            custom[key] = value
-    else:
-        raise ParameterError("custom_data", "must be a string array of KEY=VALUE entries")
-    options = {"chunk_size": int(chunk.value), "flush_period": float(fp.value),
-               "compression": str(comp.value), "max_bag_size": int(size.value),
-               "max_bag_duration": float(dur.value), "custom_data": custom}
-    return Path(str(bag.value)), list(topics_p.value), options
+    for item in (i for i in got["custom_data"] if i):
+        key, eq, value = str(item).partition("=")
+        if not eq or not key:
+            raise ParameterError("custom_data", f"entries are KEY=VALUE strings, got {item!r}")
+        custom[key] = value
+    options = {"chunk_size": int(got["chunk_size"]), "flush_period": float(got["flush_period"]),
+               "compression": str(got["compression"]), "max_bag_size": int(got["max_bag_size"]),
+               "max_bag_duration": float(got["max_bag_duration"]), "custom_data": custom}
+    return Path(str(got["bag_path"])), list(got["topics"]), options
 
 
 def print_stats(received: dict[str, int], bag: str) -> None:
