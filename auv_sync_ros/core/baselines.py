@@ -12,8 +12,8 @@ procedure of ``docs/tuning.md`` (``python -m auv_sync_ros.analysis.tune`` reruns
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
+from math import atanh, exp
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -139,24 +139,83 @@ def check_sampling(pid: PidParams, smc: SmcParams, dt: float) -> None:
             )
 
 
-def _surface(
-    e1: Vec5, e2: Vec5, t: float, surface: OsmAdpParams
-) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], bool]:
-    """OSM-ADP's s, rho, artanh(s / rho) (diagnostics only, so every run is drawn against one envelope)."""
-    s_out, r_out, S_out = [], [], []
-    reached = False
+def _envelope_rows(surface: OsmAdpParams) -> tuple[tuple[float, ...], ...]:
+    """Per DOF ``(K, rho0, rho_inf, mu)`` of OSM-ADP's surface and bound, for :func:`envelope`."""
     sp = surface
-    for a, b, k, r0, ri, mu in zip(e1, e2, sp.K, sp.rho0, sp.rho_inf, sp.mu, strict=True):
-        si = k * a + b
-        rh = (r0 - ri) * math.exp(-mu * t) + ri
-        z = si / rh
-        if z >= Z_MAX or z <= -Z_MAX:
-            z = Z_MAX if z > 0.0 else -Z_MAX
-            reached = True
-        s_out.append(si)
-        r_out.append(rh)
-        S_out.append(math.atanh(z))
-    return tuple(s_out), tuple(r_out), tuple(S_out), reached
+    return tuple((sp.K[i], sp.rho0[i], sp.rho_inf[i], sp.mu[i]) for i in range(5))
+
+
+def envelope(
+    t: float, e1: Vec5, e2: Vec5, env: tuple[tuple[float, ...], ...]
+) -> tuple[Vec5, Vec5, Vec5, bool]:
+    """OSM-ADP's s, rho, artanh(s / rho) (diagnostics only, so every run is drawn against one envelope)."""
+    s0, r0, S0, g0 = envelope_dof(t, e1[0], e2[0], env[0])
+    s1, r1, S1, g1 = envelope_dof(t, e1[1], e2[1], env[1])
+    s2, r2, S2, g2 = envelope_dof(t, e1[2], e2[2], env[2])
+    s3, r3, S3, g3 = envelope_dof(t, e1[3], e2[3], env[3])
+    s4, r4, S4, g4 = envelope_dof(t, e1[4], e2[4], env[4])
+    return (s0, s1, s2, s3, s4), (r0, r1, r2, r3, r4), (S0, S1, S2, S3, S4), g0 or g1 or g2 or g3 or g4
+
+
+def envelope_dof(t: float, a: float, b: float, row: tuple[float, ...]) -> tuple[float, float, float, bool]:
+    """One DOF of :func:`envelope`: ``(s, rho, S, reached)``; ``row`` from :func:`_envelope_rows`."""
+    k, r0, ri, mu = row
+    si = k * a + b
+    rh = (r0 - ri) * exp(-mu * t) + ri
+    z = si / rh
+    reached = False
+    if z >= Z_MAX or z <= -Z_MAX:
+        z = Z_MAX if z > 0.0 else -Z_MAX
+        reached = True
+    return si, rh, atanh(z), reached
+
+
+def pid_law(
+    dt: float, e1: Vec5, e2: Vec5, da: Vec5, memory: Sequence[float], dof: tuple[tuple[float, ...], ...],
+    adapt: bool,
+) -> tuple[Vec5, Vec5, float]:  # fmt: skip
+    """The law of :class:`Pid` at one sample (its docstring): ``(tau, I_{k+1}, U)``."""
+    t0, i0, u0 = pid_dof(dt, e1[0], e2[0], da[0], memory[0], dof[0], adapt)
+    t1, i1, u1 = pid_dof(dt, e1[1], e2[1], da[1], memory[1], dof[1], adapt)
+    t2, i2, u2 = pid_dof(dt, e1[2], e2[2], da[2], memory[2], dof[2], adapt)
+    t3, i3, u3 = pid_dof(dt, e1[3], e2[3], da[3], memory[3], dof[3], adapt)
+    t4, i4, u4 = pid_dof(dt, e1[4], e2[4], da[4], memory[4], dof[4], adapt)
+    return (t0, t1, t2, t3, t4), (i0, i1, i2, i3, i4), 0.0 + u0 + u1 + u2 + u3 + u4
+
+
+def pid_dof(
+    dt: float, a: float, b: float, d: float, i_k: float, row: tuple[float, ...], adapt: bool
+) -> tuple[float, float, float]:
+    """One DOF of :class:`Pid`: ``(tau_i, I_i at k+1, U_i)``; ``row`` is ``Pid._dof[i]``."""
+    kp, ki, kd, lim, g = row
+    raw = -(kp * a + ki * i_k + kd * b) - d
+    taui = g if raw > g else (-g if raw < -g else raw)
+    i_next = i_k
+    if adapt and not ((raw > g and a < 0.0) or (raw < -g and a > 0.0)):
+        i_next = i_k + dt * a
+        i_next = lim if i_next > lim else (-lim if i_next < -lim else i_next)
+    return taui, i_next, a * a + b * b + taui * taui
+
+
+def smc_law(e1: Vec5, e2: Vec5, da: Vec5, dof: tuple[tuple[float, ...], ...]) -> tuple[Vec5, float]:
+    """The law of :class:`Smc` at one sample (its docstring): ``(tau, U)``."""
+    t0, u0 = smc_dof(e1[0], e2[0], da[0], dof[0])
+    t1, u1 = smc_dof(e1[1], e2[1], da[1], dof[1])
+    t2, u2 = smc_dof(e1[2], e2[2], da[2], dof[2])
+    t3, u3 = smc_dof(e1[3], e2[3], da[3], dof[3])
+    t4, u4 = smc_dof(e1[4], e2[4], da[4], dof[4])
+    return (t0, t1, t2, t3, t4), 0.0 + u0 + u1 + u2 + u3 + u4
+
+
+def smc_dof(a: float, b: float, d: float, row: tuple[float, ...]) -> tuple[float, float]:
+    """One DOF of :class:`Smc`: ``(tau_i, U_i)``; ``row`` is ``Smc._dof[i]``."""
+    K, k, inv_phi, g = row
+    si = K * a + b
+    y = si * inv_phi
+    y = 1.0 if y > 1.0 else (-1.0 if y < -1.0 else y)
+    raw = -(K * b + d) - k * y
+    taui = g if raw > g else (-g if raw < -g else raw)
+    return taui, si * si + taui * taui
 
 
 _EMPTY: tuple[float, ...] = ()
@@ -184,6 +243,7 @@ class Pid:
     surface: OsmAdpParams
     name: str = field(default="pid")
     _dof: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
+    _env: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
 
     def initial_state(self) -> ControllerState:
         return ControllerState((), (0.0,) * 5)
@@ -192,6 +252,7 @@ class Pid:
         p = self.params
         dof = tuple((p.kp[i], p.ki[i], p.kd[i], p.integral_limit[i], p.gamma[i]) for i in range(5))
         object.__setattr__(self, "_dof", dof)
+        object.__setattr__(self, "_env", _envelope_rows(self.surface))
 
     def step(
         self,
@@ -205,23 +266,11 @@ class Pid:
     ) -> StepResult:
         e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
         dt = self.dt
-        tau_l, mem = [], []
-        cost = 0.0
-        for a, b, d, i_k, (kp, ki, kd, lim, g) in zip(e1, e2, da, state.memory, self._dof, strict=True):
-            raw = -(kp * a + ki * i_k + kd * b) - d
-            taui = g if raw > g else (-g if raw < -g else raw)
-            i_next = i_k
-            if adapt and not ((raw > g and a < 0.0) or (raw < -g and a > 0.0)):
-                i_next = i_k + dt * a
-                i_next = lim if i_next > lim else (-lim if i_next < -lim else i_next)
-            tau_l.append(taui)
-            mem.append(i_next)
-            cost += a * a + b * b + taui * taui
-        tau: Vec5 = (tau_l[0], tau_l[1], tau_l[2], tau_l[3], tau_l[4])
-        s, r, S, reached = _surface(e1, e2, t, self.surface)
+        tau, mem, cost = pid_law(dt, e1, e2, da, state.memory, self._dof, adapt)
+        s, r, S, reached = envelope(t, e1, e2, self._env)
         return _finish(
             self.plants, 0.0, 1.0, dt, False, x_slave, _EMPTY, f_m,
-            (tau, e1, e2, s, r, S), cost, 0.0, 0.0, reached, _EMPTY, tuple(mem),  # type: ignore[arg-type]
+            (tau, e1, e2, s, r, S), cost, 0.0, 0.0, reached, _EMPTY, mem,
         )  # fmt: skip
 
 
@@ -244,6 +293,7 @@ class Smc:
     surface: OsmAdpParams
     name: str = field(default="smc")
     _dof: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
+    _env: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
 
     def initial_state(self) -> ControllerState:
         return ControllerState(())
@@ -252,6 +302,7 @@ class Smc:
         p = self.params
         dof = tuple((p.K[i], p.k[i], 1.0 / p.boundary_layer[i], p.gamma[i]) for i in range(5))
         object.__setattr__(self, "_dof", dof)
+        object.__setattr__(self, "_env", _envelope_rows(self.surface))
 
     def step(
         self,
@@ -264,19 +315,9 @@ class Smc:
         master_accel: Sequence[float] | None = None,
     ) -> StepResult:
         e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
-        tau_l = []
-        cost = 0.0
-        for a, b, d, (K, k, inv_phi, g) in zip(e1, e2, da, self._dof, strict=True):
-            si = K * a + b
-            y = si * inv_phi
-            y = 1.0 if y > 1.0 else (-1.0 if y < -1.0 else y)
-            raw = -(K * b + d) - k * y
-            taui = g if raw > g else (-g if raw < -g else raw)
-            tau_l.append(taui)
-            cost += si * si + taui * taui
-        tau: Vec5 = (tau_l[0], tau_l[1], tau_l[2], tau_l[3], tau_l[4])
-        s, r, S, reached = _surface(e1, e2, t, self.surface)
+        tau, cost = smc_law(e1, e2, da, self._dof)
+        s, r, S, reached = envelope(t, e1, e2, self._env)
         return _finish(
             self.plants, 0.0, 1.0, self.dt, False, x_slave, _EMPTY, f_m,
-            (tau, e1, e2, s, r, S), cost, 0.0, 0.0, reached, _EMPTY,  # type: ignore[arg-type]
+            (tau, e1, e2, s, r, S), cost, 0.0, 0.0, reached, _EMPTY,
         )  # fmt: skip

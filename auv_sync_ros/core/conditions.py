@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -413,6 +413,25 @@ class _WaveSeries(_BlockSeries):
         return table.tolist()  # lists of 5: indexed only
 
 
+class SeaTables(NamedTuple):
+    """One plant's conditions over a whole mission (:meth:`Sea.tables`), as arrays and tuples."""
+
+    current_on: bool
+    current: np.ndarray
+    """(n, 3) ``v_c[k]`` (NED, m/s)."""
+    waves_on: bool
+    waves: np.ndarray
+    """(n, 5) body wave wrench at k."""
+    noisy: bool
+    normals: np.ndarray
+    """(n+1, 10) the standard normals of the odometry at k."""
+    bias: tuple[float, ...]
+    std: tuple[float, ...]
+    lagged: bool
+    lag_e: tuple[float, ...]
+    lag_f: tuple[float, ...]
+
+
 class Sea:
     """The conditions of one plant, sample by sample: the one implementation of them that
     :func:`~auv_sync_ros.core.sim.simulate` and the plant node both call.
@@ -467,30 +486,33 @@ class Sea:
         if self.lagged:
             if k != self.lag_k:
                 raise ValueError(f"thruster lag stepped at k = {k}, expected {self.lag_k}")
-            u0, u1, u2, u3, u4 = u
-            a0, a1, a2, a3, a4 = self.tau_a
-            e0, e1, e2, e3, e4 = self._lag_e
-            f0, f1, f2, f3, f4 = self._lag_f
-            u = (u0 + (a0 - u0) * f0, u1 + (a1 - u1) * f1, u2 + (a2 - u2) * f2, u3 + (a3 - u3) * f3,
-                 u4 + (a4 - u4) * f4)  # fmt: skip
-            self.tau_a = (u0 + (a0 - u0) * e0, u1 + (a1 - u1) * e1, u2 + (a2 - u2) * e2,
-                          u3 + (a3 - u3) * e3, u4 + (a4 - u4) * e4)  # fmt: skip
+            u, self.tau_a = lag_step(u, self.tau_a, self._lag_e, self._lag_f)
             self.lag_k += 1
         if self.waves is not None:
-            w = self.waves.at(k)
-            u = (u[0] + w[0], u[1] + w[1], u[2] + w[2], u[3] + w[3], u[4] + w[4])
+            u = add_wrench(u, self.waves.at(k))
         return plant_step(k * self.dt, x, u, params, self.dt, substeps, self.current_at(k))
 
     def measure(self, k: int, x: Sequence[float]) -> State:
         """The odometry at ``t_k`` of the true state ``x``: ``x + bias + std n[k]``."""
         if not self.noisy:
             return tuple(x)
-        n0, n1, n2, n3, n4, n5, n6, n7, n8, n9 = self._noise.row(k)
-        b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = self._bias
-        s0, s1, s2, s3, s4, s5, s6, s7, s8, s9 = self._std
-        return (x[0] + b0 + s0 * n0, x[1] + b1 + s1 * n1, x[2] + b2 + s2 * n2, x[3] + b3 + s3 * n3,
-                x[4] + b4 + s4 * n4, x[5] + b5 + s5 * n5, x[6] + b6 + s6 * n6, x[7] + b7 + s7 * n7,
-                x[8] + b8 + s8 * n8, x[9] + b9 + s9 * n9)  # fmt: skip
+        return measured(x, self._bias, self._std, self._noise.row(k))
+
+    def tables(self, n: int) -> SeaTables:
+        """The whole mission's series of this plant, samples 0..n-1 (n..n for the odometry noise),
+        tabulated from the same series objects :meth:`step` and :meth:`measure` read (for
+        :mod:`auv_sync_ros.core.fast`; the lag state of :meth:`step` is not touched)."""
+        empty = np.zeros((0, 5))
+        cur = np.array([self.current.at(k) for k in range(n)]) if self.current is not None else empty
+        wav = np.array([self.waves.at(k) for k in range(n)]) if self.waves is not None else empty
+        nrm = empty
+        if self.noisy:
+            nb = n // BLOCK + 1
+            nrm = np.concatenate([self._noise.array(b) for b in range(nb)])[: n + 1]
+        return SeaTables(
+            self.current is not None, cur.reshape(-1, 3), self.waves is not None, wav, self.noisy, nrm,
+            self._bias, self._std, self.lagged, self._lag_e, self._lag_f,
+        )  # fmt: skip
 
     def covariance(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Diagonal 6x6 pose and twist covariances (row-major, 36 floats each) of the odometry.
@@ -506,6 +528,41 @@ class Sea:
         for i, s in zip((0, 1, 2, 4, 5), ts, strict=True):
             twist[7 * i] = s * s
         return tuple(pose), tuple(twist)
+
+
+def lag_step(
+    u: Sequence[float], tau_a: Sequence[float], e: Sequence[float], f: Sequence[float]
+) -> tuple[Vec5, Vec5]:
+    """Thruster lag over one sample under the held command ``u``: ``(mean of tau_a, tau_a[k+1])``.
+
+    ``tau_a[k+1] = u + (tau_a[k] - u) e`` and the mean ``u + (tau_a[k] - u) f`` per DOF, with
+    ``e = exp(-dt/T)`` and ``f = T/dt (1 - exp(-dt/T))`` (both 0 where T = 0: no lag).
+    """
+    u0, u1, u2, u3, u4 = u
+    a0, a1, a2, a3, a4 = tau_a
+    e0, e1, e2, e3, e4 = e
+    f0, f1, f2, f3, f4 = f
+    return (
+        (u0 + (a0 - u0) * f0, u1 + (a1 - u1) * f1, u2 + (a2 - u2) * f2, u3 + (a3 - u3) * f3,
+         u4 + (a4 - u4) * f4),
+        (u0 + (a0 - u0) * e0, u1 + (a1 - u1) * e1, u2 + (a2 - u2) * e2, u3 + (a3 - u3) * e3,
+         u4 + (a4 - u4) * e4),
+    )  # fmt: skip
+
+
+def add_wrench(u: Sequence[float], w: Sequence[float]) -> Vec5:
+    """``u + w``: the wave wrench added to the body input, held over the sample."""
+    return (u[0] + w[0], u[1] + w[1], u[2] + w[2], u[3] + w[3], u[4] + w[4])
+
+
+def measured(x: Sequence[float], bias: Sequence[float], std: Sequence[float], n: Sequence[float]) -> State:
+    """The odometry ``x + bias + std n`` of the true state ``x`` (n: 10 standard normals)."""
+    n0, n1, n2, n3, n4, n5, n6, n7, n8, n9 = n
+    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = bias
+    s0, s1, s2, s3, s4, s5, s6, s7, s8, s9 = std
+    return (x[0] + b0 + s0 * n0, x[1] + b1 + s1 * n1, x[2] + b2 + s2 * n2, x[3] + b3 + s3 * n3,
+            x[4] + b4 + s4 * n4, x[5] + b5 + s5 * n5, x[6] + b6 + s6 * n6, x[7] + b7 + s7 * n7,
+            x[8] + b8 + s8 * n8, x[9] + b9 + s9 * n9)  # fmt: skip
 
 
 def make_sea(cond: PlantConditions, dt: float) -> Sea | None:

@@ -24,7 +24,8 @@ command of the same sample). Exactly as the ROS graph runs it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import MutableSequence, Sequence
+from math import atanh, copysign, exp, log1p, tanh
 from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple, Protocol
 
@@ -234,58 +235,92 @@ def _errors(
     With ``master_accel`` (AUV-M's estimated earth acceleration), the difference is
     ``a_S - master_accel`` and the input acceleration is zero: nothing of AUV-M's model is used.
     """
-    vs, as_ = earth_terms(x_s, plants.slave)
     if master_accel is not None:
-        vm = body_to_earth(x_m)[5:]  # kinematics only: no model
-        am = master_accel
-        return (
-            (x_s[0] - x_m[0], x_s[1] - x_m[1], x_s[2] - x_m[2], x_s[3] - x_m[3], x_s[4] - x_m[4]),
-            (vs[0] - vm[0], vs[1] - vm[1], vs[2] - vm[2], vs[3] - vm[3], vs[4] - vm[4]),
-            (as_[0] - am[0], as_[1] - am[1], as_[2] - am[2], as_[3] - am[3], as_[4] - am[4]),
-            _ZERO5,
-        )
-    vm, am = earth_terms(x_m, plants.master)
+        return errors_measured(x_m, x_s, plants.slave, master_accel)
+    return errors_model(x_m, x_s, plants.master, plants.slave, plants.master_input)
+
+
+# The kernels below (module-level functions of floats, tuples and parameter objects) are the
+# equations; the classes wrap them. core/fast.py compiles these very functions with numba.
+
+
+def errors_model(
+    x_m: Sequence[float], x_s: Sequence[float], pm: VehicleParams, ps: VehicleParams, u_m: Sequence[float]
+) -> tuple[Vec5, Vec5, Vec5, Vec5]:
+    """:func:`_errors` with AUV-M's model ``pm`` and body input ``u_m`` known (the paper)."""
+    vs, as_ = earth_terms(x_s, ps)
+    vm, am = earth_terms(x_m, pm)
     return (
         (x_s[0] - x_m[0], x_s[1] - x_m[1], x_s[2] - x_m[2], x_s[3] - x_m[3], x_s[4] - x_m[4]),
         (vs[0] - vm[0], vs[1] - vm[1], vs[2] - vm[2], vs[3] - vm[3], vs[4] - vm[4]),
         (as_[0] - am[0], as_[1] - am[1], as_[2] - am[2], as_[3] - am[3], as_[4] - am[4]),
-        input_gain(x_m, plants.master, plants.master_input),
+        input_gain(x_m, pm, u_m),
     )
 
 
-def _body_wrench(plants: Plants, x_s: Sequence[float], tau: Sequence[float], f_m: Vec5) -> tuple[Vec5, bool]:
+def errors_measured(
+    x_m: Sequence[float], x_s: Sequence[float], ps: VehicleParams, am: Sequence[float]
+) -> tuple[Vec5, Vec5, Vec5, Vec5]:
+    """:func:`_errors` with AUV-M's estimated earth acceleration ``am``: nothing of its model used."""
+    vs, as_ = earth_terms(x_s, ps)
+    vm = body_to_earth(x_m)[5:]  # kinematics only: no model
+    return (
+        (x_s[0] - x_m[0], x_s[1] - x_m[1], x_s[2] - x_m[2], x_s[3] - x_m[3], x_s[4] - x_m[4]),
+        (vs[0] - vm[0], vs[1] - vm[1], vs[2] - vm[2], vs[3] - vm[3], vs[4] - vm[4]),
+        (as_[0] - am[0], as_[1] - am[1], as_[2] - am[2], as_[3] - am[3], as_[4] - am[4]),
+        _ZERO5,
+    )
+
+
+def body_wrench(
+    ps: VehicleParams, lim: Sequence[float], x_s: Sequence[float], tau: Sequence[float], f_m: Sequence[float]
+) -> tuple[Vec5, bool]:
     """The slave's body command ``M_S R_S^-1 (tau + f_m)``, clipped to the wrench limit (flagged)."""
     raw = body_input_for(
-        x_s,
-        plants.slave,
-        (tau[0] + f_m[0], tau[1] + f_m[1], tau[2] + f_m[2], tau[3] + f_m[3], tau[4] + f_m[4]),
+        x_s, ps, (tau[0] + f_m[0], tau[1] + f_m[1], tau[2] + f_m[2], tau[3] + f_m[3], tau[4] + f_m[4])
     )
-    lim = plants.wrench_limit
-    for v, m in zip(raw, lim, strict=True):
-        if not -m < v < m:
-            break
-    else:
+    r0, r1, r2, r3, r4 = raw
+    m0, m1, m2, m3, m4 = lim
+    if -m0 < r0 < m0 and -m1 < r1 < m1 and -m2 < r2 < m2 and -m3 < r3 < m3 and -m4 < r4 < m4:
         return raw, False
-    clipped = tuple(min(max(v, -m), m) for v, m in zip(raw, lim, strict=True))
-    return (clipped[0], clipped[1], clipped[2], clipped[3], clipped[4]), True
+    return (min(max(r0, -m0), m0), min(max(r1, -m1), m1), min(max(r2, -m2), m2), min(max(r3, -m3), m3),
+            min(max(r4, -m4), m4)), True  # fmt: skip
 
 
-def _update(
-    w: Sequence[float], k1: float, hjb: float, omega: Sequence[float], dt: float, limit: float
-) -> tuple[tuple[float, ...], bool]:
-    """Normalized gradient step ``W + dt * (-k1 H omega / (1 + omega^T omega)^2)``, Eq. (31).
+def weight_step(
+    w: Sequence[float],
+    k1: float,
+    hjb: float,
+    omega: Sequence[float],
+    dt: float,
+    limit: float,
+    out: MutableSequence[float],
+) -> bool:
+    """Normalized gradient step ``W + dt * (-k1 H omega / (1 + omega^T omega)^2)``, Eq. (31), into ``out``.
 
-    A step that would leave a weight non-finite or beyond ``±limit`` is refused (W held, flagged):
-    adaptation freezes for that sample instead of poisoning every later command.
+    Returns True if the step is refused: it would leave a weight non-finite or beyond ``±limit``
+    (``out`` is then partly written and must not be used). Adaptation freezes for that sample
+    instead of poisoning every later command.
     """
     oo = 1.0
     for o in omega:
         oo += o * o
     g = -k1 * hjb / (oo * oo) * dt
-    new = [wi + g * oi for wi, oi in zip(w, omega, strict=True)]
-    for v in new:
+    for i in range(len(w)):
+        v = w[i] + g * omega[i]
         if not -limit <= v <= limit:  # also catches NaN
-            return tuple(w), True
+            return True
+        out[i] = v
+    return False
+
+
+def _update(
+    w: Sequence[float], k1: float, hjb: float, omega: Sequence[float], dt: float, limit: float
+) -> tuple[tuple[float, ...], bool]:
+    """:func:`weight_step` on tuples: the next weights (``w`` if refused) and whether it was refused."""
+    new = [0.0] * len(w)
+    if weight_step(w, k1, hjb, omega, dt, limit, new):
+        return tuple(w), True
     return tuple(new), False
 
 
@@ -312,7 +347,7 @@ def _finish(
         w_next, rejected = _update(w, k1, hjb, omega, dt, limit)
     else:
         w_next, rejected = tuple(w), False
-    wrench, sat = _body_wrench(plants, x_slave, tau, f_m)
+    wrench, sat = body_wrench(plants.slave, plants.wrench_limit, x_slave, tau, f_m)
     state = ControllerState(w_next, memory)
     return StepResult(
         wrench, tau, e1, e2, s, r, S, cost, critic, hjb, state, guard, sat, rejected, tuple(omega),
@@ -373,47 +408,79 @@ class OsmAdp:
     ) -> StepResult:
         e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
         w = state.weights
-        mapping = self.mapping
-        exact = self.params.sdot == "exact" and mapping
-        rows = []
-        cost = critic = hjb = 0.0
-        guard = False
-        exp, atanh, tanh, log1p = math.exp, math.atanh, math.tanh, math.log1p
-        for a, b, d, wi, (k, g, q, drho, rinf, mu, g2r, inv_gr) in zip(e1, e2, da, w, self._dof, strict=True):
-            si = k * a + b
-            decay = drho * exp(-mu * t)
-            rh = decay + rinf
-            if mapping:
-                z = si / rh
-                if z >= Z_MAX or z <= -Z_MAX:
-                    # Envelope guard (note §6): clamp z so artanh stays finite and the command bounded.
-                    z = Z_MAX if z > 0.0 else -Z_MAX
-                    guard = True
-                Si = atanh(z)
-                mi = 1.0 / (rh * (1.0 - z * z))
-            else:
-                Si, mi = si, 1.0
-            th = mi * Si * wi * inv_gr
-            # tanh rounds to exactly 1 past |x| ~ 19; capping keeps |tau| < gamma true in floating point.
-            tt = tanh(th if -_THETA_CAP < th < _THETA_CAP else math.copysign(_THETA_CAP, th))
-            ax = abs(th)
-            ls = -2.0 * (ax + log1p(exp(-2.0 * ax)) - _LN2)  # ln sech^2, stable for large |th|
-            taui = -g * tt
-            hi = k * b + d
-            if exact:
-                hi += si * mu * decay / rh  # -s rho_dot / rho
-            mbar = 2.0 * Si * mi
-            qs = q * Si * Si
-            cost += qs + g2r * (2.0 * th * tt + ls)
-            critic += wi * Si * Si
-            hjb += qs + wi * mbar * hi + g2r * ls
-            rows.append((si, rh, Si, taui, mbar * (hi + taui)))
-        s_out, r_out, S_out, tau, omega = zip(*rows, strict=True)
+        tau, s_out, r_out, S_out, omega, cost, critic, hjb, guard = osm_adp_law(
+            t, e1, e2, da, w, self._dof, self.mapping, self.params.sdot == "exact" and self.mapping
+        )
         k1 = self.params.k1 if self.learn else 0.0
         return _finish(
             self.plants, k1, self.params.weight_limit, self.dt, adapt, x_slave, w, f_m,
             (tau, e1, e2, s_out, r_out, S_out), cost, critic, hjb, guard, omega,
         )  # fmt: skip
+
+
+Law = tuple[Vec5, Vec5, Vec5, Vec5, Vec5, float, float, float, bool]
+"""What a law kernel returns: ``tau, s, rho, S, omega`` (5 floats each), ``U, J, H``, guard."""
+
+
+def osm_adp_law(
+    t: float,
+    e1: Vec5,
+    e2: Vec5,
+    da: Vec5,
+    w: Sequence[float],
+    dof: tuple[tuple[float, ...], ...],
+    mapping: bool,
+    exact: bool,
+) -> Law:
+    """The law of :class:`OsmAdp` at one sample (its docstring), DOF by DOF (:func:`osm_adp_dof`).
+
+    ``dof`` is :attr:`OsmAdp._dof`; U, J and H are summed over the DOFs in order x .. psi.
+    """
+    s0, r0, S0, t0, o0, u0, j0, h0, g0 = osm_adp_dof(t, e1[0], e2[0], da[0], w[0], dof[0], mapping, exact)
+    s1, r1, S1, t1, o1, u1, j1, h1, g1 = osm_adp_dof(t, e1[1], e2[1], da[1], w[1], dof[1], mapping, exact)
+    s2, r2, S2, t2, o2, u2, j2, h2, g2 = osm_adp_dof(t, e1[2], e2[2], da[2], w[2], dof[2], mapping, exact)
+    s3, r3, S3, t3, o3, u3, j3, h3, g3 = osm_adp_dof(t, e1[3], e2[3], da[3], w[3], dof[3], mapping, exact)
+    s4, r4, S4, t4, o4, u4, j4, h4, g4 = osm_adp_dof(t, e1[4], e2[4], da[4], w[4], dof[4], mapping, exact)
+    return ((t0, t1, t2, t3, t4), (s0, s1, s2, s3, s4), (r0, r1, r2, r3, r4), (S0, S1, S2, S3, S4),
+            (o0, o1, o2, o3, o4), 0.0 + u0 + u1 + u2 + u3 + u4, 0.0 + j0 + j1 + j2 + j3 + j4,
+            0.0 + h0 + h1 + h2 + h3 + h4, g0 or g1 or g2 or g3 or g4)  # fmt: skip
+
+
+def osm_adp_dof(
+    t: float, a: float, b: float, d: float, wi: float, row: tuple[float, ...], mapping: bool, exact: bool
+) -> tuple[float, float, float, float, float, float, float, float, bool]:
+    """One DOF of :class:`OsmAdp`: ``(s, rho, S, tau, omega, U_i, J_i, H_i, guard_i)``.
+
+    ``a, b, d``: E1, E2 and a_S - a_M of the DOF; ``wi`` its weight; ``row`` its row of ``_dof``.
+    """
+    k, g, q, drho, rinf, mu, g2r, inv_gr = row
+    si = k * a + b
+    decay = drho * exp(-mu * t)
+    rh = decay + rinf
+    guard = False
+    if mapping:
+        z = si / rh
+        if z >= Z_MAX or z <= -Z_MAX:
+            # Envelope guard (note §6): clamp z so artanh stays finite and the command bounded.
+            z = Z_MAX if z > 0.0 else -Z_MAX
+            guard = True
+        Si = atanh(z)
+        mi = 1.0 / (rh * (1.0 - z * z))
+    else:
+        Si, mi = si, 1.0
+    th = mi * Si * wi * inv_gr
+    # tanh rounds to exactly 1 past |x| ~ 19; capping keeps |tau| < gamma true in floating point.
+    tt = tanh(th if -_THETA_CAP < th < _THETA_CAP else copysign(_THETA_CAP, th))
+    ax = abs(th)
+    ls = -2.0 * (ax + log1p(exp(-2.0 * ax)) - _LN2)  # ln sech^2, stable for large |th|
+    taui = -g * tt
+    hi = k * b + d
+    if exact:
+        hi += si * mu * decay / rh  # -s rho_dot / rho
+    mbar = 2.0 * Si * mi
+    qs = q * Si * Si
+    return (si, rh, Si, taui, mbar * (hi + taui), qs + g2r * (2.0 * th * tt + ls), wi * Si * Si,
+            qs + wi * mbar * hi + g2r * ls, guard)  # fmt: skip
 
 
 _NEWTON_TOL = 1e-9
@@ -430,6 +497,95 @@ def _gain_factor(p: OsmAdpParams, i: int) -> float:
     implicit policy is stable for every gain, which is what makes the floor safe at 100 Hz.
     """
     return max(1.0, (p.rho_inf[i] / p.gain_bound[i]) ** 2)
+
+
+def sampled_law(
+    t: float,
+    dt: float,
+    e1: Vec5,
+    e2: Vec5,
+    da: Vec5,
+    w: Sequence[float],
+    dof: tuple[tuple[float, ...], ...],
+    exact: bool,
+) -> Law:
+    """The law of :class:`OsmAdpSampled` at one sample (its docstring), DOF by DOF (:func:`sampled_dof`)."""
+    s0, r0, S0, t0, o0, u0, j0, h0, g0 = sampled_dof(t, dt, e1[0], e2[0], da[0], w[0], dof[0], exact)
+    s1, r1, S1, t1, o1, u1, j1, h1, g1 = sampled_dof(t, dt, e1[1], e2[1], da[1], w[1], dof[1], exact)
+    s2, r2, S2, t2, o2, u2, j2, h2, g2 = sampled_dof(t, dt, e1[2], e2[2], da[2], w[2], dof[2], exact)
+    s3, r3, S3, t3, o3, u3, j3, h3, g3 = sampled_dof(t, dt, e1[3], e2[3], da[3], w[3], dof[3], exact)
+    s4, r4, S4, t4, o4, u4, j4, h4, g4 = sampled_dof(t, dt, e1[4], e2[4], da[4], w[4], dof[4], exact)
+    return ((t0, t1, t2, t3, t4), (s0, s1, s2, s3, s4), (r0, r1, r2, r3, r4), (S0, S1, S2, S3, S4),
+            (o0, o1, o2, o3, o4), 0.0 + u0 + u1 + u2 + u3 + u4, 0.0 + j0 + j1 + j2 + j3 + j4,
+            0.0 + h0 + h1 + h2 + h3 + h4, g0 or g1 or g2 or g3 or g4)  # fmt: skip
+
+
+def sampled_dof(
+    t: float, dt: float, a: float, b: float, d: float, wi: float, row: tuple[float, ...], exact: bool
+) -> tuple[float, float, float, float, float, float, float, float, bool]:
+    """One DOF of :class:`OsmAdpSampled`: ``(s, rho, S, tau, omega, U_i, J_i, H_i, guard_i)`` (as
+    :func:`osm_adp_dof`; ``row`` its row of ``OsmAdpSampled._dof``)."""
+    k, g, q, drho, rinf, mu, g2r, inv_gr, beta, half_k_dt2, decay_dt = row
+    guard = False
+    si = k * a + b
+    decay = drho * exp(-mu * t)
+    rh = decay + rinf
+    z = si / rh
+    if z >= Z_MAX or z <= -Z_MAX:
+        z = Z_MAX if z > 0.0 else -Z_MAX
+        guard = True
+    Si = atanh(z)
+    mi = 1.0 / (rh * (1.0 - z * z))
+    hi = k * b + d
+    # The implicit policy: F(z+) = rho+ z+ + beta g tanh(A Psi(z+)) - c = 0 with
+    # Psi = artanh(z)/(1 - z^2), A = W / (g r rho+); F is increasing in z+ for W >= 0.
+    rh1 = decay * decay_dt + rinf
+    c = si + dt * hi + half_k_dt2 * d
+    aa = wi * inv_gr / rh1
+    bg = beta * g
+    zp = c / (rh1 + bg * aa)  # the root of the linearised F: exact near s = 0
+    if zp >= Z_MAX or zp <= -Z_MAX:
+        zp = Z_MAX if zp > 0.0 else -Z_MAX
+    lo, hi_z = -Z_MAX, Z_MAX
+    # |tanh| < 1: beyond these c no root lies inside the clamp (the bound is out of reach).
+    reach = rh1 * Z_MAX + bg
+    iters = _NEWTON_MAX
+    if not -reach < c < reach:
+        zp, iters = (Z_MAX if c > 0.0 else -Z_MAX), 0
+    for _ in range(iters):
+        om = 1.0 - zp * zp
+        at = atanh(zp)
+        x = aa * at / om
+        tt = tanh(x if -_THETA_CAP < x < _THETA_CAP else copysign(_THETA_CAP, x))
+        f = rh1 * zp + bg * tt - c
+        if f > 0.0:
+            hi_z = zp
+        else:
+            lo = zp
+        fp = rh1 + bg * aa * (1.0 - tt * tt) * (1.0 + 2.0 * zp * at) / (om * om)
+        dz = f / fp if fp > 0.0 else 1.0
+        if -_NEWTON_TOL < dz < _NEWTON_TOL:
+            zp -= dz
+            break
+        zp -= dz
+        if not lo < zp < hi_z:  # Newton left the bracket: bisect instead
+            zp = 0.5 * (lo + hi_z)
+    if zp >= Z_MAX or zp <= -Z_MAX:
+        guard = True
+    th = aa * atanh(zp) / (1.0 - zp * zp)
+    tt = tanh(th if -_THETA_CAP < th < _THETA_CAP else copysign(_THETA_CAP, th))
+    ax = abs(th)
+    ls = -2.0 * (ax + log1p(exp(-2.0 * ax)) - _LN2)
+    taui = -g * tt
+    if exact:
+        hi += si * mu * decay / rh
+    mbar = 2.0 * Si * mi
+    qs = q * Si * Si
+    phi = g2r * (2.0 * th * tt + ls)
+    om_i = mbar * (hi + taui)
+    return si, rh, Si, taui, om_i, qs + phi, wi * Si * Si, qs + phi + wi * om_i, guard
+
+
 
 
 @dataclass(frozen=True)
@@ -490,80 +646,55 @@ class OsmAdpSampled:
     ) -> StepResult:
         e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
         w = state.weights
-        dt = self.dt
-        exact = self.params.sdot == "exact"
-        rows = []
-        cost = critic = hjb = 0.0
-        guard = False
-        exp, atanh, tanh, log1p = math.exp, math.atanh, math.tanh, math.log1p
-        for a, b, d, wi, (k, g, q, drho, rinf, mu, g2r, inv_gr, beta, half_k_dt2, decay_dt) in zip(
-            e1, e2, da, w, self._dof, strict=True
-        ):
-            si = k * a + b
-            decay = drho * exp(-mu * t)
-            rh = decay + rinf
-            z = si / rh
-            if z >= Z_MAX or z <= -Z_MAX:
-                z = Z_MAX if z > 0.0 else -Z_MAX
-                guard = True
-            Si = atanh(z)
-            mi = 1.0 / (rh * (1.0 - z * z))
-            hi = k * b + d
-            # The implicit policy: F(z+) = rho+ z+ + beta g tanh(A Psi(z+)) - c = 0 with
-            # Psi = artanh(z)/(1 - z^2), A = W / (g r rho+); F is increasing in z+ for W >= 0.
-            rh1 = decay * decay_dt + rinf
-            c = si + dt * hi + half_k_dt2 * d
-            aa = wi * inv_gr / rh1
-            bg = beta * g
-            zp = c / (rh1 + bg * aa)  # the root of the linearised F: exact near s = 0
-            if zp >= Z_MAX or zp <= -Z_MAX:
-                zp = Z_MAX if zp > 0.0 else -Z_MAX
-            lo, hi_z = -Z_MAX, Z_MAX
-            # |tanh| < 1: beyond these c no root lies inside the clamp (the bound is out of reach).
-            reach = rh1 * Z_MAX + bg
-            iters = _NEWTON_MAX
-            if not -reach < c < reach:
-                zp, iters = (Z_MAX if c > 0.0 else -Z_MAX), 0
-            for _ in range(iters):
-                om = 1.0 - zp * zp
-                at = atanh(zp)
-                x = aa * at / om
-                tt = tanh(x if -_THETA_CAP < x < _THETA_CAP else math.copysign(_THETA_CAP, x))
-                f = rh1 * zp + bg * tt - c
-                if f > 0.0:
-                    hi_z = zp
-                else:
-                    lo = zp
-                fp = rh1 + bg * aa * (1.0 - tt * tt) * (1.0 + 2.0 * zp * at) / (om * om)
-                dz = f / fp if fp > 0.0 else 1.0
-                if -_NEWTON_TOL < dz < _NEWTON_TOL:
-                    zp -= dz
-                    break
-                zp -= dz
-                if not lo < zp < hi_z:  # Newton left the bracket: bisect instead
-                    zp = 0.5 * (lo + hi_z)
-            if zp >= Z_MAX or zp <= -Z_MAX:
-                guard = True
-            th = aa * atanh(zp) / (1.0 - zp * zp)
-            tt = tanh(th if -_THETA_CAP < th < _THETA_CAP else math.copysign(_THETA_CAP, th))
-            ax = abs(th)
-            ls = -2.0 * (ax + log1p(exp(-2.0 * ax)) - _LN2)
-            taui = -g * tt
-            if exact:
-                hi += si * mu * decay / rh
-            mbar = 2.0 * Si * mi
-            qs = q * Si * Si
-            phi = g2r * (2.0 * th * tt + ls)
-            om_i = mbar * (hi + taui)
-            cost += qs + phi
-            critic += wi * Si * Si
-            hjb += qs + phi + wi * om_i
-            rows.append((si, rh, Si, taui, om_i))
-        s_out, r_out, S_out, tau, omega = zip(*rows, strict=True)
+        tau, s_out, r_out, S_out, omega, cost, critic, hjb, guard = sampled_law(
+            t, self.dt, e1, e2, da, w, self._dof, self.params.sdot == "exact"
+        )
         return _finish(
             self.plants, self.params.k1, self.params.weight_limit, self.dt, adapt, x_slave, w, f_m,
             (tau, e1, e2, s_out, r_out, S_out), cost, critic, hjb, guard, omega,
         )  # fmt: skip
+
+
+def adp_law(
+    t: float, e1: Vec5, e2: Vec5, da: Vec5, w: Sequence[float], dof: tuple[tuple[float, ...], ...]
+) -> tuple[Vec5, Vec5, Vec5, Vec5, tuple[float, ...], float, float, float, bool]:
+    """The law of :class:`Adp` at one sample (its docstring): as :data:`Law`, with omega of 10
+    (``d sigma / dE1_i E_dot``-parts first, as W)."""
+    t0, a0, b0, s0, r0, S0, u0, j0, g0 = adp_dof(t, e1[0], e2[0], da[0], w[0], w[5], dof[0])
+    t1, a1, b1, s1, r1, S1, u1, j1, g1 = adp_dof(t, e1[1], e2[1], da[1], w[1], w[6], dof[1])
+    t2, a2, b2, s2, r2, S2, u2, j2, g2 = adp_dof(t, e1[2], e2[2], da[2], w[2], w[7], dof[2])
+    t3, a3, b3, s3, r3, S3, u3, j3, g3 = adp_dof(t, e1[3], e2[3], da[3], w[3], w[8], dof[3])
+    t4, a4, b4, s4, r4, S4, u4, j4, g4 = adp_dof(t, e1[4], e2[4], da[4], w[4], w[9], dof[4])
+    omega = (a0, a1, a2, a3, a4, b0, b1, b2, b3, b4)
+    cost = 0.0 + u0 + u1 + u2 + u3 + u4
+    hjb = cost
+    for i in range(10):
+        hjb += w[i] * omega[i]
+    return ((t0, t1, t2, t3, t4), (s0, s1, s2, s3, s4), (r0, r1, r2, r3, r4), (S0, S1, S2, S3, S4), omega,
+            cost, 0.0 + j0 + j1 + j2 + j3 + j4, hjb, g0 or g1 or g2 or g3 or g4)  # fmt: skip
+
+
+def adp_dof(
+    t: float, a: float, b: float, d: float, wa: float, wb: float, row: tuple[float, ...]
+) -> tuple[float, float, float, float, float, float, float, float, bool]:
+    """One DOF of :class:`Adp`: ``(tau, omega_a, omega_b, s, rho, S, U_i, J_i, guard_i)``.
+
+    ``wa, wb``: the weights of ``E1_i^2/2 + E2_i^2/2`` and ``E1_i E2_i``; ``row``: ``Adp._dof[i]``.
+    """
+    g, r, half_inv_r, qa, qb, k, drho, rinf, mu = row
+    taui = -(wa * b + wb * a) * half_inv_r
+    taui = g if taui > g else (-g if taui < -g else taui)
+    bd = taui + d
+    # Diagnostics only: the OSM-ADP surface and bound, for drawing both methods alike.
+    si = k * a + b
+    rh = drho * exp(-mu * t) + rinf
+    z = si / rh
+    guard = False
+    if z >= Z_MAX or z <= -Z_MAX:
+        z = Z_MAX if z > 0.0 else -Z_MAX
+        guard = True
+    return (taui, a * b + b * bd, b * b + a * bd, si, rh, atanh(z), qa * a * a + qb * b * b + r * taui * taui,
+            wa * 0.5 * (a * a + b * b) + wb * a * b, guard)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -622,32 +753,7 @@ class Adp:
         p = self.params
         e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
         w = state.weights
-        rows = []
-        cost = critic = 0.0
-        guard = False
-        exp, atanh = math.exp, math.atanh
-        w_a, w_b = w[:5], w[5:]
-        for a, b, d, wa, wb, (g, r, half_inv_r, qa, qb, k, drho, rinf, mu) in zip(
-            e1, e2, da, w_a, w_b, self._dof, strict=True
-        ):
-            taui = -(wa * b + wb * a) * half_inv_r
-            taui = g if taui > g else (-g if taui < -g else taui)
-            bd = taui + d
-            cost += qa * a * a + qb * b * b + r * taui * taui
-            critic += wa * 0.5 * (a * a + b * b) + wb * a * b
-            # Diagnostics only: the OSM-ADP surface and bound, for drawing both methods alike.
-            si = k * a + b
-            rh = drho * exp(-mu * t) + rinf
-            z = si / rh
-            if z >= Z_MAX or z <= -Z_MAX:
-                z = Z_MAX if z > 0.0 else -Z_MAX
-                guard = True
-            rows.append((taui, a * b + b * bd, b * b + a * bd, si, rh, atanh(z)))
-        tau, om_a, om_b, s_out, r_out, S_out = zip(*rows, strict=True)
-        omega = om_a + om_b
-        hjb = cost
-        for wi, oi in zip(w, omega, strict=True):
-            hjb += wi * oi
+        tau, s_out, r_out, S_out, omega, cost, critic, hjb, guard = adp_law(t, e1, e2, da, w, self._dof)
         return _finish(
             self.plants, p.k1, p.weight_limit, self.dt, adapt, x_slave, w, f_m,
             (tau, e1, e2, s_out, r_out, S_out), cost, critic, hjb, guard, omega,

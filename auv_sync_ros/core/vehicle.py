@@ -425,23 +425,50 @@ def plant_step(
     ``nu_dot = nu_r_dot + d/dt(J1^T) v_c``, at the nominal step's cost. With ``tau_v = 0`` and
     ``W = B`` the vehicle settles at ``nu_r = 0``: it drifts with ``eta_dot = [v_c; 0; 0]``.
     """
-    h = dt / substeps
-    if current is not None:
-        vx, vy, vz = current[0], current[1], current[2]
-        x = _relative(x, vx, vy, vz, -1.0, 0.0)
     try:
-        for j in range(substeps):
-            x = rk4_step(body_rhs, t + j * h, x, u, h, params)
+        if current is None:
+            x = integrate(t, x, u, params, dt, substeps, False, 0.0, 0.0, 0.0)
+        else:
+            x = integrate(t, x, u, params, dt, substeps, True, current[0], current[1], current[2])
     except (ValueError, OverflowError):  # an infinite angle inside RK4: cos(inf)
         where = f"{params.name} state at t = {t + dt:.2f} s"
         raise ModelError(f"{where}: non-finite value in the integration") from None
-    if current is not None:
-        x = _relative(x, vx, vy, vz, 1.0, dt)
-    # One comparison and one sum instead of check_state's ten isfinite calls: a NaN or Inf
-    # anywhere makes the sum non-finite, and a NaN theta fails the comparison.
-    if not (abs(x[3]) < THETA_LIMIT and math.isfinite(sum(x))):
+    if not in_domain(x):
         check_state(x, f"{params.name} state at t = {t + dt:.2f} s")
     return tuple(x)
+
+
+def integrate(
+    t: float,
+    x: Sequence[float],
+    u: Sequence[float],
+    params: VehicleParams,
+    dt: float,
+    substeps: int,
+    drift: bool,
+    vx: float,
+    vy: float,
+    vz: float,
+) -> State:
+    """The integration of :func:`plant_step` without its checks, the current ``(vx, vy, vz)`` applied
+    if ``drift`` (a kernel: :mod:`auv_sync_ros.core.fast` compiles this very function)."""
+    h = dt / substeps
+    if drift:
+        x = _relative(x, vx, vy, vz, -1.0, 0.0)
+    for j in range(substeps):
+        x = rk4_step(body_rhs, t + j * h, x, u, h, params)
+    if drift:
+        x = _relative(x, vx, vy, vz, 1.0, dt)
+    return tuple(x)
+
+
+def in_domain(x: Sequence[float]) -> bool:
+    """Whether :func:`plant_step` accepts ``x`` without a closer look (:func:`check_state`).
+
+    One comparison and one sum instead of check_state's ten isfinite calls: a NaN or Inf
+    anywhere makes the sum non-finite, and a NaN theta fails the comparison.
+    """
+    return abs(x[3]) < THETA_LIMIT and math.isfinite(sum(x))
 
 
 def _relative(x: Sequence[float], vx: float, vy: float, vz: float, sign: float, dt: float) -> State:

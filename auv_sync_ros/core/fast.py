@@ -1,0 +1,448 @@
+"""The compiled mission: :func:`simulate_fast` = :func:`~auv_sync_ros.core.sim.simulate`, ~30x faster.
+
+Not a second implementation. The equations are the kernels of ``core/vehicle.py``,
+``core/controllers.py``, ``core/baselines.py`` and ``core/conditions.py`` (module-level functions
+of floats, tuples and parameter objects); this module compiles *those code objects* with numba
+(:func:`compile_kernels`: each function rebuilt from its own ``__code__`` over a copy of its
+module's globals in which every other kernel is the compiled one, so kernels call kernels), and
+adds only the orchestration: the mission loop in the order of ``simulate()`` (measure ->
+[channel] -> controller -> plants), writing the rows ``simulate()`` writes. Parameter objects go
+in as NamedTuples with the attribute names the kernels read (:class:`VehicleConsts`, :class:`Consts`).
+
+AUV-M's motion does not depend on AUV-S (fixed input), so it is integrated first, then
+:class:`~auv_sync_ros.core.link.MasterChannel` runs in Python over it (link/measured scenarios
+only), then AUV-S with its controller. A lost vehicle stops the compiled loop at the failing
+sample; that one plant step is then re-run by :func:`~auv_sync_ros.core.vehicle.plant_step`, so
+the :class:`~auv_sync_ros.errors.ModelError` is the one ``simulate()`` raises.
+
+numba is needed here only (the nodes and ``simulate()`` never import this module). Compiled code
+is cached on disk (``docs/fast-core.md``): under ``$NUMBA_CACHE_DIR`` if set, else
+``$XDG_CACHE_HOME/auv_sync_ros/numba`` (``~/.cache/...``), in a directory named by a hash of the
+kernels' sources, so an edited equation is never served from a stale cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import types
+from collections.abc import Iterable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auv_sync_ros.core import baselines, conditions, controllers, vehicle
+from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
+from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, make_sea, measured
+from auv_sync_ros.core.controllers import (
+    Adp,
+    Controller,
+    OsmAdp,
+    OsmAdpSampled,
+    adp_law,
+    body_wrench,
+    errors_measured,
+    errors_model,
+    osm_adp_law,
+    sampled_law,
+    weight_step,
+)
+from auv_sync_ros.core.link import MasterChannel, needs_channel
+from auv_sync_ros.core.scenario import Scenario, make_controller
+from auv_sync_ros.core.sim import Trajectory, _to_trajectory
+from auv_sync_ros.core.vehicle import VehicleParams, check_state, in_domain, integrate, plant_step
+
+Array = NDArray[np.float64]
+
+KERNELS: dict[types.ModuleType, tuple[str, ...]] = {
+    vehicle: ("body_rhs", "rk4_step", "_relative", "integrate", "in_domain", "earth_terms", "input_gain",
+              "body_input_for", "body_to_earth"),
+    conditions: ("lag_step", "add_wrench", "measured"),
+    controllers: ("errors_model", "errors_measured", "body_wrench", "weight_step", "osm_adp_law",
+                  "osm_adp_dof", "sampled_law", "sampled_dof", "adp_law", "adp_dof"),
+    baselines: ("envelope", "envelope_dof", "pid_law", "pid_dof", "smc_law", "smc_dof"),
+}  # fmt: skip
+"""The kernels compiled, by module: the one source of each equation the compiled mission runs."""
+
+
+def _source_hash() -> str:
+    """Hash of the kernels' and this module's sources and numba's version (the cache directory's name)."""
+    import numba
+
+    h = hashlib.sha256(numba.__version__.encode())
+    for mod in (*KERNELS, __import__(__name__, fromlist=["_"])):
+        h.update(Path(str(mod.__file__)).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "auv_sync_ros", "numba"
+    )
+    return Path(base) / _source_hash()
+
+
+def compile_kernels(kernels: dict[types.ModuleType, tuple[str, ...]], cache: bool = True) -> dict[str, Any]:
+    """numba dispatchers of the named module functions, each built from the function's own code object.
+
+    Every module's globals are copied and the originals of all the kernels in the copy are
+    replaced by their dispatchers, so that a compiled kernel calls compiled kernels (numba
+    resolves globals at the first call). The Python modules themselves are left untouched.
+    """
+    import numba
+
+    originals = {id(getattr(m, n)): n for m, names in kernels.items() for n in names}
+    out: dict[str, Any] = {}
+    scopes = []
+    for mod, names in kernels.items():
+        g = dict(mod.__dict__)
+        scopes.append(g)
+        for n in names:
+            f = getattr(mod, n)
+            clone = types.FunctionType(f.__code__, g, n, f.__defaults__, f.__closure__)
+            clone.__qualname__ = f.__qualname__
+            clone.__module__ = f.__module__
+            out[n] = numba.njit(cache=cache, inline="always" if n in _INLINE else "never")(clone)
+    for g in scopes:
+        for key, value in list(g.items()):
+            if callable(value) and id(value) in originals:
+                g[key] = out[originals[id(value)]]
+    return out
+
+
+class VehicleConsts(NamedTuple):
+    """What the kernels read of a :class:`~auv_sync_ros.core.vehicle.VehicleParams` (same names)."""
+
+    inertia: tuple[float, ...]
+    inv_inertia: tuple[float, ...]
+    linear_damping: tuple[float, ...]
+    quadratic_damping: tuple[float, ...]
+    bg: float
+    weight: float
+
+    @classmethod
+    def of(cls, p: VehicleParams) -> VehicleConsts:
+        return cls(*(tuple(map(float, v)) for v in (p.inertia, p.inv_inertia, p.linear_damping,
+                                                     p.quadratic_damping)), float(p.bg), float(p.weight))  # fmt: skip
+
+
+class Consts(NamedTuple):
+    """One controller's constants (its class's fields, under the kernels' names)."""
+
+    pm: VehicleConsts
+    ps: VehicleConsts
+    um: tuple[float, ...]
+    lim: tuple[float, ...]
+    dof: tuple[tuple[float, ...], ...]
+    env: tuple[tuple[float, ...], ...]
+    k1: float
+    limit: float
+    dt: float
+    mapping: bool
+    exact: bool
+
+
+_OFF = SeaTables(False, np.zeros((0, 3)), False, np.zeros((0, 5)), False, np.zeros((0, 10)),
+                 (0.0,) * 10, (0.0,) * 10, False, (0.0,) * 5, (0.0,) * 5)  # fmt: skip
+
+
+# --- the orchestration (compiled by _build; plain Python functions until then) -------------------
+
+
+def _row(a: Any, k: int) -> tuple[float, ...]:
+    return (a[k, 0], a[k, 1], a[k, 2], a[k, 3], a[k, 4], a[k, 5], a[k, 6], a[k, 7], a[k, 8], a[k, 9])
+
+
+def _sea_step(k: int, x: Any, u: Any, p: Any, dt: float, sub: int, sea: SeaTables, tau_a: Any) -> Any:
+    """:meth:`~auv_sync_ros.core.conditions.Sea.step` (or the calm plant_step): ``(x+, u applied,
+    current, tau_a+)``."""
+    if sea.lagged:
+        u, tau_a = lag_step(u, tau_a, sea.lag_e, sea.lag_f)
+    if sea.waves_on:
+        w = sea.waves
+        u = add_wrench(u, (w[k, 0], w[k, 1], w[k, 2], w[k, 3], w[k, 4]))
+    cur = (0.0, 0.0, 0.0)
+    if sea.current_on:
+        cur = (sea.current[k, 0], sea.current[k, 1], sea.current[k, 2])
+    x1 = integrate(k * dt, x, u, p, dt, sub, sea.current_on, cur[0], cur[1], cur[2])
+    return x1, u, cur, tau_a
+
+
+def _measure(k: int, x: Any, sea: SeaTables) -> Any:
+    if sea.noisy:
+        return measured(x, sea.bias, sea.std, _row(sea.normals, k))
+    return x
+
+
+def _master_run(n: int, dt: float, sub: int, x: Any, um: Any, p: Any, sea: SeaTables, xm: Any, ym: Any) -> Any:
+    """AUV-M over the mission into the rows of ``xm`` (true) and ``ym`` (measured); returns the
+    sample whose step lost it (-1: none) with that step's state, input and current."""
+    tau_a = (0.0, 0.0, 0.0, 0.0, 0.0)
+    for k in range(n + 1):
+        y = _measure(k, x, sea)
+        for i in range(10):
+            xm[k, i] = x[i]
+            ym[k, i] = y[i]
+        if k == n:
+            break
+        x1, u, cur, tau_a = _sea_step(k, x, um, p, dt, sub, sea, tau_a)
+        if not in_domain(x1):
+            return k, x, u, cur
+        x = x1
+    return -1, x, um, (0.0, 0.0, 0.0)
+
+
+def _errors(xm: Any, xs: Any, accel: Any, measured_: bool, c: Consts) -> Any:
+    if measured_:
+        return errors_measured(xm, xs, c.ps, accel)
+    return errors_model(xm, xs, c.pm, c.ps, c.um)
+
+
+def _adapt(w: Any, hjb: float, omega: Any, c: Consts) -> Any:
+    """:func:`~auv_sync_ros.core.controllers._finish`'s weight update (``adapt`` is True offline)."""
+    if c.k1 != 0.0:
+        out = np.empty(len(w))
+        if not weight_step(w, c.k1, hjb, omega, c.dt, c.limit, out):
+            return out
+    return w
+
+
+def _osm_adp(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: Any, c: Consts) -> Any:
+    e1, e2, da, f_m = _errors(xm, xs, accel, measured_, c)
+    tau, s, r, S, om, cost, critic, hjb, guard = osm_adp_law(t, e1, e2, da, w, c.dof, c.mapping, c.exact)
+    wrench, _ = body_wrench(c.ps, c.lim, xs, tau, f_m)
+    return wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, _adapt(w, hjb, om, c), mem
+
+
+def _sampled(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: Any, c: Consts) -> Any:
+    e1, e2, da, f_m = _errors(xm, xs, accel, measured_, c)
+    tau, s, r, S, om, cost, critic, hjb, guard = sampled_law(t, c.dt, e1, e2, da, w, c.dof, c.exact)
+    wrench, _ = body_wrench(c.ps, c.lim, xs, tau, f_m)
+    return wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, _adapt(w, hjb, om, c), mem
+
+
+def _adp(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: Any, c: Consts) -> Any:
+    e1, e2, da, f_m = _errors(xm, xs, accel, measured_, c)
+    tau, s, r, S, om, cost, critic, hjb, guard = adp_law(t, e1, e2, da, w, c.dof)
+    wrench, _ = body_wrench(c.ps, c.lim, xs, tau, f_m)
+    return wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, _adapt(w, hjb, om, c), mem
+
+
+def _pid(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: Any, c: Consts) -> Any:
+    e1, e2, da, f_m = _errors(xm, xs, accel, measured_, c)
+    tau, mem1, cost = pid_law(c.dt, e1, e2, da, mem, c.dof, True)
+    s, r, S, reached = envelope(t, e1, e2, c.env)
+    wrench, _ = body_wrench(c.ps, c.lim, xs, tau, f_m)
+    return wrench, tau, e1, e2, s, r, S, cost, 0.0, 0.0, reached, w, mem1
+
+
+def _smc(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: Any, c: Consts) -> Any:
+    e1, e2, da, f_m = _errors(xm, xs, accel, measured_, c)
+    tau, cost = smc_law(e1, e2, da, c.dof)
+    s, r, S, reached = envelope(t, e1, e2, c.env)
+    wrench, _ = body_wrench(c.ps, c.lim, xs, tau, f_m)
+    return wrench, tau, e1, e2, s, r, S, cost, 0.0, 0.0, reached, w, mem
+
+
+def _put(buf: Any, k: int, j: int, v: Any) -> int:
+    for i in range(len(v)):
+        buf[k, j + i] = v[i]
+    return j + len(v)
+
+
+def _slave_run(
+    n: int, dt: float, sub: int, c: Consts, x: Any, w: Any, mem: Any, p: Any, sea: SeaTables,
+    xm: Any, ym: Any, channel: bool, measured_: bool, seen: Any, accel: Any, noisy: bool, buf: Any,
+) -> Any:  # fmt: skip
+    """The closed loop of ``simulate()`` for samples 0..n, AUV-M's rows given: the rows of
+    ``simulate()`` into ``buf``; returns as :func:`_master_run`. ``_step`` is one controller's
+    step (a global: :func:`compiled` builds one loop per controller, as a function argument it
+    could not be cached)."""
+    tau_a = (0.0, 0.0, 0.0, 0.0, 0.0)
+    for k in range(n + 1):
+        t = k * dt
+        xk = _row(xm, k)
+        ymk = _row(ym, k)
+        ys = _measure(k, x, sea)
+        xc = _row(seen, k) if channel else ymk
+        ak = (accel[k, 0], accel[k, 1], accel[k, 2], accel[k, 3], accel[k, 4])
+        wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, w1, mem1 = _step(
+            t, xc, ys, ak, measured_, w, mem, c
+        )
+        j = _put(buf, k, 0, xk)
+        j = _put(buf, k, j, x)
+        j = _put(buf, k, j, e1)
+        j = _put(buf, k, j, e2)
+        j = _put(buf, k, j, tau)
+        j = _put(buf, k, j, wrench)
+        j = _put(buf, k, j, s)
+        j = _put(buf, k, j, r)
+        j = _put(buf, k, j, S)
+        j = _put(buf, k, j, w)
+        j = _put(buf, k, j, (cost, critic, hjb, 1.0 if guard else 0.0))
+        if noisy:
+            j = _put(buf, k, j, ymk)
+            j = _put(buf, k, j, ys)
+        if k == n:
+            break
+        x1, u, cur, tau_a = _sea_step(k, x, wrench, p, dt, sub, sea, tau_a)
+        if not in_domain(x1):
+            return k, x, u, cur
+        x, w, mem = x1, w1, mem1
+    return -1, x, wrench, (0.0, 0.0, 0.0)
+
+
+_LOOP = ("_row", "_sea_step", "_measure", "_master_run", "_errors", "_adapt", "_osm_adp", "_sampled", "_adp",
+         "_pid", "_smc", "_put")  # fmt: skip
+_STEPS = ("_osm_adp", "_sampled", "_adp", "_pid", "_smc")
+_INLINE = ("rk4_step",)
+"""Kernels taking a kernel as argument, inlined into their callers: a function value cannot be
+cached (numba), a call after inlining can."""
+
+
+def _step(*args: Any) -> Any:  # pragma: no cover - replaced by a compiled step in each loop
+    raise NotImplementedError
+
+
+class _Compiled(NamedTuple):
+    kernels: dict[str, Any]
+    loop: dict[str, Any]
+    missions: dict[str, Any]
+    """Per controller step name (``_osm_adp``, ...): its compiled mission loop."""
+
+
+_compiled: _Compiled | None = None
+
+
+def compiled() -> _Compiled:
+    """The dispatchers (kernels and loop), built at the first call (numba's cache makes a later
+    process's first call cheap)."""
+    global _compiled
+    if _compiled is None:
+        import numba
+
+        numba.config.CACHE_DIR = str(_cache_dir())
+        kernels = compile_kernels(KERNELS)
+        g = dict(globals())
+        g.update(kernels)
+        loop = {n: _jit(globals()[n], g, n) for n in _LOOP}
+        g.update(loop)
+        missions = {}
+        for step in _STEPS:
+            gs = dict(g, _step=loop[step])
+            missions[step] = _jit(_slave_run, gs, f"_slave_run{step}")
+        _compiled = _Compiled(kernels, loop, missions)
+    return _compiled
+
+
+def _jit(f: Any, g: dict[str, Any], qualname: str, inline: bool = False) -> Any:
+    """``numba.njit`` of a function built from ``f``'s code object over the globals ``g``."""
+    import numba
+
+    clone = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
+    clone.__qualname__ = qualname  # the cache's file name: one per loop variant
+    clone.__module__ = f.__module__
+    return numba.njit(cache=True, inline="always" if inline else "never")(clone)
+
+
+def _floats(v: Iterable[Any]) -> tuple[float, ...]:
+    return tuple(float(x) for x in v)
+
+
+def _table(rows: tuple[tuple[float, ...], ...]) -> tuple[tuple[float, ...], ...]:
+    return tuple(_floats(r) for r in rows)
+
+
+_NO_ENV = ((0.0,) * 4,) * 5
+
+
+def controller_consts(ctrl: Controller) -> tuple[str, Consts]:
+    """The loop step of ``ctrl`` (a name of the compiled loop) and its :class:`Consts`."""
+    pl = ctrl.plants  # type: ignore[attr-defined]
+    base = dict(pm=VehicleConsts.of(pl.master), ps=VehicleConsts.of(pl.slave), um=_floats(pl.master_input),
+                lim=_floats(pl.wrench_limit), dt=float(ctrl.dt), dof=_table(ctrl._dof),  # type: ignore[attr-defined]
+                env=_NO_ENV, mapping=True, exact=False, k1=0.0, limit=1.0)  # fmt: skip
+    if isinstance(ctrl, OsmAdp):
+        p = ctrl.params
+        base.update(k1=float(p.k1) if ctrl.learn else 0.0, limit=float(p.weight_limit), mapping=ctrl.mapping,
+                    exact=p.sdot == "exact" and ctrl.mapping)  # fmt: skip
+        return "_osm_adp", Consts(**base)
+    if isinstance(ctrl, OsmAdpSampled):
+        p = ctrl.params
+        base.update(k1=float(p.k1), limit=float(p.weight_limit), exact=p.sdot == "exact")
+        return "_sampled", Consts(**base)
+    if isinstance(ctrl, Adp):
+        base.update(k1=float(ctrl.params.k1), limit=float(ctrl.params.weight_limit))
+        return "_adp", Consts(**base)
+    if isinstance(ctrl, Pid | Smc):
+        base.update(env=_table(ctrl._env))
+        return ("_pid" if isinstance(ctrl, Pid) else "_smc"), Consts(**base)
+    raise TypeError(f"simulate_fast: no compiled step for {type(ctrl).__name__}")
+
+
+def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory:
+    """:func:`~auv_sync_ros.core.sim.simulate` of ``scenario`` with ``controller``, compiled.
+
+    The same Trajectory (every field, to rounding: the same kernels run, compiled) and the same
+    :class:`~auv_sync_ros.errors.ModelError` for a lost vehicle.
+
+    Raises
+    ------
+    ModelError
+        If a vehicle pitches to the model's theta limit (the run cannot continue).
+    """
+    ctrl = make_controller(controller, scenario.controller_model())
+    x0m, x0s = scenario.x0_master, scenario.x0_slave
+    check_state(x0m, "master initial state")
+    check_state(x0s, "slave initial state")
+    n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
+    sea_m = make_sea(scenario.plant_conditions("master"), dt)
+    sea_s = make_sea(scenario.plant_conditions("slave"), dt)
+    noisy = (sea_m is not None and sea_m.noisy) or (sea_s is not None and sea_s.noisy)
+    tm = _OFF if sea_m is None else sea_m.tables(n)
+    ts = _OFF if sea_s is None else sea_s.tables(n)
+    loop = compiled().loop
+    pm, ps = scenario.master, scenario.slave
+    xm, ym = np.empty((n + 1, 10)), np.empty((n + 1, 10))
+    km, x, u, cur = loop["_master_run"](n, dt, sub, _floats(x0m), _floats(scenario.master_input),
+                                        VehicleConsts.of(pm), tm, xm, ym)  # fmt: skip
+    end = n if km < 0 else km
+    channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
+    seen = np.zeros((end + 1, 11))
+    accel = np.zeros((end + 1, 5))
+    if channel is not None:
+        for k, y in enumerate(ym[: end + 1].tolist()):
+            c = channel.step(k, y)
+            seen[k, :10] = c.x
+            seen[k, 10] = c.age
+            if c.accel is not None:
+                accel[k] = c.accel
+    name, consts = controller_consts(ctrl)
+    state = ctrl.initial_state()
+    nw = len(state.weights)
+    width = 59 + nw + (20 if noisy else 0)
+    buf = np.empty((end + 1, width))
+    ks, xs, us, curs = compiled().missions[name](
+        end, dt, sub, consts, _floats(x0s), np.array(state.weights, dtype=float),
+        _floats(state.memory or (0.0,) * 5), VehicleConsts.of(ps), ts, xm, ym, channel is not None,
+        channel is not None and channel.measured, seen, accel, noisy, buf,
+    )  # fmt: skip
+    if ks >= 0:
+        _lost(ks, xs, us, curs, ps, dt, sub, ts.current_on)
+    if km >= 0:
+        _lost(km, x, u, cur, pm, dt, sub, tm.current_on)
+    traj = _to_trajectory(ctrl.name, dt, buf, nw, noisy)
+    if channel is None:
+        return traj
+    return replace(traj, eta_m_seen=seen[:, :5].copy(), master_age=seen[:, 10].copy(),
+                   master_accel_est=accel)  # fmt: skip
+
+
+def _lost(k: int, x: Any, u: Any, cur: Any, p: VehicleParams, dt: float, sub: int, current_on: bool) -> None:
+    """Re-run the plant step that lost the vehicle in Python: it raises simulate()'s ModelError."""
+    plant_step(k * dt, tuple(x), tuple(u), p, dt, sub, tuple(cur) if current_on else None)
+    raise RuntimeError(f"{p.name}: the compiled plant step left the model's domain at t = {k * dt:.2f} s "
+                       "and the Python one did not")  # fmt: skip
