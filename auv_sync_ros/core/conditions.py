@@ -297,10 +297,21 @@ class _BlockSeries:
             self.block = b
         return self.rows[k - b * BLOCK]
 
+    def table(self, n: int) -> np.ndarray:
+        """Samples 0..n-1 as one array (blocks computed in order, then back to the start)."""
+        self.restart()
+        self.block = -1
+        out = np.concatenate([self.block_array(b) for b in range(max(1, -(-n // BLOCK)))])[:n]
+        self.restart()
+        return out
+
     def restart(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
-    def compute(self, b: int) -> list[Any]:  # pragma: no cover - overridden
+    def compute(self, b: int) -> list[Any]:
+        return self.block_array(b).tolist()  # lists: indexed only, faster than numpy per sample
+
+    def block_array(self, b: int) -> np.ndarray:  # pragma: no cover - overridden
         raise NotImplementedError
 
 
@@ -325,7 +336,7 @@ class _CurrentSeries(_BlockSeries):
     def restart(self) -> None:
         self.e = np.zeros(1)
 
-    def compute(self, b: int) -> list[Any]:
+    def block_array(self, b: int) -> np.ndarray:
         n = self.normals.array(b)[:, 0]
         d = self.b * n
         prev = self.e
@@ -335,7 +346,7 @@ class _CurrentSeries(_BlockSeries):
         e = _recursion(prev[0], -1.0 / self.c.time_constant, self.dt, d)
         self.e = e[-1:]
         v = np.clip(self.c.speed + e, 0.0, self.c.max_speed)
-        return np.column_stack([v * self.cos_b, v * self.sin_b, np.full(BLOCK, self.c.vertical)]).tolist()
+        return np.column_stack([v * self.cos_b, v * self.sin_b, np.full(BLOCK, self.c.vertical)])
 
 
 class _WaveSeries(_BlockSeries):
@@ -403,14 +414,14 @@ class _WaveSeries(_BlockSeries):
         self.z = out[-1]
         return np.asarray(2.0 * (self.s1 * out).real * self.gain)
 
-    def compute(self, b: int) -> list[Any]:
+    def block_array(self, b: int) -> np.ndarray:
         t = (b * BLOCK + np.arange(BLOCK)) * self.dt
         table = np.zeros((BLOCK, 5))
         for i, a, om, ph in self.periodic:
             table[:, i] = a * np.sin(om * t + ph)
         if self.dofs:
             table[:, self.dofs] += self._random_block(b)
-        return table.tolist()  # lists of 5: indexed only
+        return table
 
 
 class SeaTables(NamedTuple):
@@ -503,8 +514,8 @@ class Sea:
         tabulated from the same series objects :meth:`step` and :meth:`measure` read (for
         :mod:`auv_sync_ros.core.fast`; the lag state of :meth:`step` is not touched)."""
         empty = np.zeros((0, 5))
-        cur = np.array([self.current.at(k) for k in range(n)]) if self.current is not None else empty
-        wav = np.array([self.waves.at(k) for k in range(n)]) if self.waves is not None else empty
+        cur = self.current.table(n) if self.current is not None else empty
+        wav = self.waves.table(n) if self.waves is not None else empty
         nrm = empty
         if self.noisy:
             nb = n // BLOCK + 1

@@ -411,15 +411,15 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
                                         VehicleConsts.of(pm), tm, xm, ym)  # fmt: skip
     end = n if km < 0 else km
     channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
-    seen = np.zeros((end + 1, 11))
-    accel = np.zeros((end + 1, 5))
+    seen = np.zeros((end + 1, 16))  # the master state given, its age, the acceleration estimate
     if channel is not None:
+        rows = []
+        zero = (0.0,) * 5
         for k, y in enumerate(ym[: end + 1].tolist()):
             c = channel.step(k, y)
-            seen[k, :10] = c.x
-            seen[k, 10] = c.age
-            if c.accel is not None:
-                accel[k] = c.accel
+            rows.append((*c.x, c.age, *(c.accel or zero)))
+        seen = np.array(rows)
+    accel = seen[:, 11:]
     name, consts = controller_consts(ctrl)
     state = ctrl.initial_state()
     nw = len(state.weights)
@@ -438,7 +438,7 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     if channel is None:
         return traj
     return replace(traj, eta_m_seen=seen[:, :5].copy(), master_age=seen[:, 10].copy(),
-                   master_accel_est=accel)  # fmt: skip
+                   master_accel_est=accel.copy())  # fmt: skip
 
 
 def _lost(k: int, x: Any, u: Any, cur: Any, p: VehicleParams, dt: float, sub: int, current_on: bool) -> None:
