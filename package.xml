@@ -32,6 +32,8 @@
        mcap alone, zstandard or lz4: docs/bags.md says how a native install gets them. -->
   <exec_depend>mcap-ros2-support</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- The compiled mission (core/fast.py, campaigns); the nodes never import it. -->
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

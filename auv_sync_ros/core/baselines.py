@@ -13,8 +13,8 @@ procedure of ``docs/tuning.md`` (``python -m auv_sync_ros.analysis.tune`` reruns
 from __future__ import annotations
 
 from collections.abc import Sequence
-from math import atanh, exp
 from dataclasses import dataclass, field
+from math import atanh, exp
 from typing import Any
 
 from auv_sync_ros.core.controllers import (

@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import MutableSequence, Sequence
-from math import atanh, copysign, exp, log1p, tanh
 from dataclasses import dataclass, field
+from math import atanh, copysign, exp, log1p, tanh
 from typing import Any, Literal, NamedTuple, Protocol
 
 from auv_sync_ros.core.performance import Z_MAX

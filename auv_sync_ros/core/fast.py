@@ -125,15 +125,17 @@ class VehicleConsts(NamedTuple):
 
     @classmethod
     def of(cls, p: VehicleParams) -> VehicleConsts:
-        return cls(*(tuple(map(float, v)) for v in (p.inertia, p.inv_inertia, p.linear_damping,
-                                                     p.quadratic_damping)), float(p.bg), float(p.weight))  # fmt: skip
+        return cls(_floats(p.inertia), _floats(p.inv_inertia), _floats(p.linear_damping),
+                   _floats(p.quadratic_damping), float(p.bg), float(p.weight))  # fmt: skip
 
 
 class Consts(NamedTuple):
     """One controller's constants (its class's fields, under the kernels' names)."""
 
-    pm: VehicleConsts
-    ps: VehicleConsts
+    pm: Any
+    """AUV-M's model (a :class:`VehicleConsts`, read where the kernels read a VehicleParams)."""
+    ps: Any
+    """AUV-S's model (idem)."""
     um: tuple[float, ...]
     lim: tuple[float, ...]
     dof: tuple[tuple[float, ...], ...]
@@ -177,7 +179,9 @@ def _measure(k: int, x: Any, sea: SeaTables) -> Any:
     return x
 
 
-def _master_run(n: int, dt: float, sub: int, x: Any, um: Any, p: Any, sea: SeaTables, xm: Any, ym: Any) -> Any:
+def _master_run(
+    n: int, dt: float, sub: int, x: Any, um: Any, p: Any, sea: SeaTables, xm: Any, ym: Any
+) -> Any:
     """AUV-M over the mission into the rows of ``xm`` (true) and ``ym`` (measured); returns the
     sample whose step lost it (-1: none) with that step's state, input and current."""
     tau_a = (0.0, 0.0, 0.0, 0.0, 0.0)
@@ -204,7 +208,7 @@ def _errors(xm: Any, xs: Any, accel: Any, measured_: bool, c: Consts) -> Any:
 def _adapt(w: Any, hjb: float, omega: Any, c: Consts) -> Any:
     """:func:`~auv_sync_ros.core.controllers._finish`'s weight update (``adapt`` is True offline)."""
     if c.k1 != 0.0:
-        out = np.empty(len(w))
+        out: Any = np.empty(len(w))
         if not weight_step(w, c.k1, hjb, omega, c.dt, c.limit, out):
             return out
     return w
@@ -324,7 +328,7 @@ def compiled() -> _Compiled:
     if _compiled is None:
         import numba
 
-        numba.config.CACHE_DIR = str(_cache_dir())
+        numba.config.CACHE_DIR = str(_cache_dir())  # type: ignore[attr-defined]
         kernels = compile_kernels(KERNELS)
         g = dict(globals())
         g.update(kernels)
@@ -362,9 +366,11 @@ _NO_ENV = ((0.0,) * 4,) * 5
 def controller_consts(ctrl: Controller) -> tuple[str, Consts]:
     """The loop step of ``ctrl`` (a name of the compiled loop) and its :class:`Consts`."""
     pl = ctrl.plants  # type: ignore[attr-defined]
-    base = dict(pm=VehicleConsts.of(pl.master), ps=VehicleConsts.of(pl.slave), um=_floats(pl.master_input),
-                lim=_floats(pl.wrench_limit), dt=float(ctrl.dt), dof=_table(ctrl._dof),  # type: ignore[attr-defined]
-                env=_NO_ENV, mapping=True, exact=False, k1=0.0, limit=1.0)  # fmt: skip
+    base: dict[str, Any] = dict(
+        pm=VehicleConsts.of(pl.master), ps=VehicleConsts.of(pl.slave), um=_floats(pl.master_input),
+        lim=_floats(pl.wrench_limit), dt=float(ctrl.dt), dof=_table(ctrl._dof),  # type: ignore[attr-defined]
+        env=_NO_ENV, mapping=True, exact=False, k1=0.0, limit=1.0,
+    )  # fmt: skip
     if isinstance(ctrl, OsmAdp):
         p = ctrl.params
         base.update(k1=float(p.k1) if ctrl.learn else 0.0, limit=float(p.weight_limit), mapping=ctrl.mapping,
