@@ -59,6 +59,10 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     from auv_sync_ros.bench import conditions
 
     figs += conditions.conditions_figures(sc, budget)
+    log("compiled mission (core/fast.py) beside simulate()")
+    from auv_sync_ros.bench import fast
+
+    figs += fast.fast_figures(sc, budget)
     log("lockstep and realtime graphs")
     figs += graph.graph_figures(sc, budget, domain_id, log)
     log("lockstep graph with the link node, beside the nominal one")

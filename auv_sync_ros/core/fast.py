@@ -52,7 +52,7 @@ from auv_sync_ros.core.controllers import (
 )
 from auv_sync_ros.core.link import MasterChannel, needs_channel
 from auv_sync_ros.core.scenario import Scenario, make_controller
-from auv_sync_ros.core.sim import Trajectory, _to_trajectory
+from auv_sync_ros.core.sim import Trajectory, trajectory_of
 from auv_sync_ros.core.vehicle import VehicleParams, check_state, in_domain, integrate, plant_step
 
 Array = NDArray[np.float64]
@@ -251,45 +251,40 @@ def _smc(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: A
     return wrench, tau, e1, e2, s, r, S, cost, 0.0, 0.0, reached, w, mem
 
 
-def _put(buf: Any, k: int, j: int, v: Any) -> int:
+def _put(a: Any, k: int, v: Any) -> None:
     for i in range(len(v)):
-        buf[k, j + i] = v[i]
-    return j + len(v)
+        a[k, i] = v[i]
 
 
 def _slave_run(
     n: int, dt: float, sub: int, c: Consts, x: Any, w: Any, mem: Any, p: Any, sea: SeaTables,
-    xm: Any, ym: Any, channel: bool, measured_: bool, seen: Any, accel: Any, noisy: bool, buf: Any,
+    xm: Any, ym: Any, channel: bool, measured_: bool, seen: Any, accel: Any, noisy: bool, out: Any,
 ) -> Any:  # fmt: skip
     """The closed loop of ``simulate()`` for samples 0..n, AUV-M's rows given: the rows of
-    ``simulate()`` into ``buf``; returns as :func:`_master_run`. ``_step`` is one controller's
-    step (a global: :func:`compiled` builds one loop per controller, as a function argument it
-    could not be cached)."""
+    ``simulate()`` into the arrays ``out`` (:data:`_COLUMNS`); returns as :func:`_master_run`.
+    ``_step`` is one controller's step (a global: :func:`compiled` builds one loop per controller;
+    as a function argument it could not be cached)."""
     tau_a = (0.0, 0.0, 0.0, 0.0, 0.0)
     for k in range(n + 1):
         t = k * dt
-        xk = _row(xm, k)
-        ymk = _row(ym, k)
         ys = _measure(k, x, sea)
-        xc = _row(seen, k) if channel else ymk
+        xc = _row(seen, k) if channel else _row(ym, k)
         ak = (accel[k, 0], accel[k, 1], accel[k, 2], accel[k, 3], accel[k, 4])
         wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, w1, mem1 = _step(
             t, xc, ys, ak, measured_, w, mem, c
         )
-        j = _put(buf, k, 0, xk)
-        j = _put(buf, k, j, x)
-        j = _put(buf, k, j, e1)
-        j = _put(buf, k, j, e2)
-        j = _put(buf, k, j, tau)
-        j = _put(buf, k, j, wrench)
-        j = _put(buf, k, j, s)
-        j = _put(buf, k, j, r)
-        j = _put(buf, k, j, S)
-        j = _put(buf, k, j, w)
-        j = _put(buf, k, j, (cost, critic, hjb, 1.0 if guard else 0.0))
+        _put(out[0], k, x)
+        _put(out[1], k, e1)
+        _put(out[2], k, e2)
+        _put(out[3], k, tau)
+        _put(out[4], k, wrench)
+        _put(out[5], k, s)
+        _put(out[6], k, r)
+        _put(out[7], k, S)
+        _put(out[8], k, w)
+        _put(out[9], k, (cost, critic, hjb, 1.0 if guard else 0.0))
         if noisy:
-            j = _put(buf, k, j, ymk)
-            j = _put(buf, k, j, ys)
+            _put(out[10], k, ys)
         if k == n:
             break
         x1, u, cur, tau_a = _sea_step(k, x, wrench, p, dt, sub, sea, tau_a)
@@ -298,6 +293,10 @@ def _slave_run(
         x, w, mem = x1, w1, mem1
     return -1, x, wrench, (0.0, 0.0, 0.0)
 
+
+_COLUMNS = ("xs", "e1", "e2", "tau", "wrench_s", "s", "rho", "S", "weights", "scalars", "ys")
+"""The arrays :func:`_slave_run` fills, one row per sample, under the names of
+:func:`~auv_sync_ros.core.sim.trajectory_of`."""
 
 _LOOP = ("_row", "_sea_step", "_measure", "_master_run", "_errors", "_adapt", "_osm_adp", "_sampled", "_adp",
          "_pid", "_smc", "_put")  # fmt: skip
@@ -429,18 +428,21 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     name, consts = controller_consts(ctrl)
     state = ctrl.initial_state()
     nw = len(state.weights)
-    width = 59 + nw + (20 if noisy else 0)
-    buf = np.empty((end + 1, width))
+    widths = dict(zip(_COLUMNS, (10, 5, 5, 5, 5, 5, 5, 5, nw, 4, 10), strict=True))
+    out = tuple(np.empty((end + 1 if c != "ys" or noisy else 0, w)) for c, w in widths.items())
     ks, xs, us, curs = compiled().missions[name](
         end, dt, sub, consts, _floats(x0s), np.array(state.weights, dtype=float),
         _floats(state.memory or (0.0,) * 5), VehicleConsts.of(ps), ts, xm, ym, channel is not None,
-        channel is not None and channel.measured, seen, accel, noisy, buf,
+        channel is not None and channel.measured, seen, accel, noisy, out,
     )  # fmt: skip
     if ks >= 0:
         _lost(ks, xs, us, curs, ps, dt, sub, ts.current_on)
     if km >= 0:
         _lost(km, x, u, cur, pm, dt, sub, tm.current_on)
-    traj = _to_trajectory(ctrl.name, dt, buf, nw, noisy)
+    cols = dict(zip(_COLUMNS, out, strict=True), xm=xm[: end + 1], ym=ym[: end + 1])
+    if not noisy:
+        del cols["ym"], cols["ys"]
+    traj = trajectory_of(ctrl.name, dt, cols, noisy)
     if channel is None:
         return traj
     return replace(traj, eta_m_seen=seen[:, :5].copy(), master_age=seen[:, 10].copy(),

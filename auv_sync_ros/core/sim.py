@@ -215,6 +215,12 @@ def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = Fal
                        *((("ym", 10), ("ys", 10)) if measured else ())):  # fmt: skip
         cols[key] = m[:, i : i + width].copy()
         i += width
+    return trajectory_of(name, dt, cols, measured)
+
+
+def trajectory_of(name: str, dt: float, cols: dict[str, Array], measured: bool = False) -> Trajectory:
+    """The Trajectory of the per-row arrays of :func:`_to_trajectory` (``xm``, ``xs``, ``scalars``,
+    the vectors and, if ``measured``, ``ym``, ``ys``), taken over as they are (``cols`` is consumed)."""
     sc = cols.pop("scalars")
     xm, xs = cols.pop("xm"), cols.pop("xs")
     if measured:
@@ -226,7 +232,7 @@ def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = Fal
     return Trajectory(
         controller=name,
         dt=dt,
-        t=np.arange(m.shape[0], dtype=float) * dt,
+        t=np.arange(xm.shape[0], dtype=float) * dt,
         eta_m=xm[:, :5],
         nu_m=xm[:, 5:],
         eta_s=xs[:, :5],
