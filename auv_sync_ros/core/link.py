@@ -250,6 +250,9 @@ def _extrapolate(
         b, h2 = age, 0.5 * age * age
     else:
         b, h2 = horizon, horizon * age - 0.5 * horizon * horizon
-    eta = [x[i] + v[i] * age + acc[i] * h2 for i in range(5)]
-    vel = [v[i] + acc[i] * b for i in range(5)]
-    return earth_to_body((*eta, *vel))
+    # Written out: this runs at every sample of a link mission (simulate_fast's Python part).
+    return earth_to_body((
+        x[0] + v[0] * age + acc[0] * h2, x[1] + v[1] * age + acc[1] * h2, x[2] + v[2] * age + acc[2] * h2,
+        x[3] + v[3] * age + acc[3] * h2, x[4] + v[4] * age + acc[4] * h2,
+        v[0] + acc[0] * b, v[1] + acc[1] * b, v[2] + acc[2] * b, v[3] + acc[3] * b, v[4] + acc[4] * b,
+    ))  # fmt: skip
