@@ -57,10 +57,8 @@ def mission_pairs(sc: Scenario, controller: str, runs: int) -> tuple[list[float]
 
 _FIRST_MISSION = (
     "import time; t0 = time.perf_counter()\n"
-    "from auv_sync_ros.core import Scenario\n"
-    "from auv_sync_ros.core.fast import simulate_fast\n"
-    "sc = Scenario(duration=1.0)\n"
-    "for c in {controllers!r}: simulate_fast(sc, c)\n"
+    "from auv_sync_ros.core.fast import warm_up\n"
+    "warm_up({controllers!r})\n"
     "print(time.perf_counter() - t0)\n"
 )
 

@@ -38,6 +38,7 @@ from auv_sync_ros.core import baselines, conditions, controllers, vehicle
 from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
 from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, make_sea, measured
 from auv_sync_ros.core.controllers import (
+    CONTROLLERS,
     Adp,
     Controller,
     OsmAdp,
@@ -454,3 +455,18 @@ def _lost(k: int, x: Any, u: Any, cur: Any, p: VehicleParams, dt: float, sub: in
     plant_step(k * dt, tuple(x), tuple(u), p, dt, sub, tuple(cur) if current_on else None)
     raise RuntimeError(f"{p.name}: the compiled plant step left the model's domain at t = {k * dt:.2f} s "
                        "and the Python one did not")  # fmt: skip
+
+
+def warm_up(controllers: Iterable[str] = CONTROLLERS) -> float:
+    """Compile (or load from the cache) the mission of each controller; returns the wall time (s).
+
+    Call it once in a parent process before starting workers: they then load the compiled code
+    from the disk cache (~2 s each) instead of each compiling it (~1 min; docs/fast-core.md).
+    """
+    import time
+
+    t0 = time.perf_counter()
+    sc = Scenario(duration=1.0)
+    for c in controllers:
+        simulate_fast(sc, c)
+    return time.perf_counter() - t0
