@@ -74,8 +74,8 @@ def _source_hash() -> str:
     import numba
 
     h = hashlib.sha256(numba.__version__.encode())
-    for mod in (*KERNELS, __import__(__name__, fromlist=["_"])):
-        h.update(Path(str(mod.__file__)).read_bytes())
+    for path in (*(str(m.__file__) for m in KERNELS), __file__):
+        h.update(Path(path).read_bytes())
     return h.hexdigest()[:16]
 
 
