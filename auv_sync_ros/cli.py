@@ -25,6 +25,7 @@ COMMANDS = (
     "analyze",
     "bag",
     "bench",
+    "campaign",
 )
 
 

@@ -1,0 +1,72 @@
+"""The one place a campaign runs a mission: scenario + controller -> one flat row of the table.
+
+Everything else in :mod:`auv_sync_ros.campaign` is engine-agnostic; switching the engine (the
+compiled batched core, ``core.fast.simulate_fast``) is the one line marked below.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from auv_sync_ros.core import DOF_NAMES, compute_metrics
+from auv_sync_ros.core.scenario import Scenario
+from auv_sync_ros.core.sim import simulate as _simulate
+from auv_sync_ros.errors import ModelError
+
+ENGINE = _simulate
+"""``(scenario, controller) -> Trajectory``: the mission engine (same signature as ``core.sim.simulate``)."""
+
+DROPPED = ("controller", "wall_time_s")
+"""metrics.json keys not in the table: the controller is its own column, and wall time would make
+two runs of the same campaign differ (the table is a pure function of the spec)."""
+
+STATUS_OK, STATUS_LOST = "ok", "lost"
+
+
+def flatten(metrics: dict[str, Any]) -> dict[str, Any]:
+    """metrics.json -> flat columns: per-DOF lists become ``<metric>.<dof>`` (dof in x y z theta psi)."""
+    out: dict[str, Any] = {}
+    for k, v in metrics.items():
+        if k in DROPPED:
+            continue
+        if isinstance(v, list) and len(v) == len(DOF_NAMES):
+            out.update({f"{k}.{d}": x for d, x in zip(DOF_NAMES, v, strict=True)})
+        else:
+            out[k] = v
+    return out
+
+
+def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
+    """Simulate one mission and return its row: flattened metrics, flags and status.
+
+    Flags: ``envelope_kept`` (no sample with |s_i| >= rho_i), ``settled`` (every DOF settled,
+    ``settling_time_s`` not null), ``saturated`` (some |wrench_i| reached ``wrench_limit_i``). A
+    mission that leaves the model's domain (:class:`~auv_sync_ros.errors.ModelError`) is a result:
+    ``status = "lost"`` with its ``message``, every metric and flag null.
+    """
+    try:
+        traj = ENGINE(scenario, controller)
+    except ModelError as exc:
+        return {"status": STATUS_LOST, "message": str(exc)}
+    m = compute_metrics(traj)
+    row = flatten(m)
+    row["envelope_kept"] = m["envelope_violations"] == 0
+    row["settled"] = all(v is not None for v in m["settling_time_s"])
+    # The command is clipped to exactly the limit, so reaching it is equality (a relative 1e-12 for rounding).
+    row["saturated"] = any(w >= lim * (1.0 - 1e-12) for w, lim in zip(m["max_abs_wrench_s"], scenario.wrench_limit,
+                                                                     strict=True))
+    row["status"] = STATUS_OK
+    row["message"] = None
+    return row
+
+
+def metric_columns() -> dict[str, type]:
+    """The metric columns of a row and their Python type (float or int), from a two-sample mission.
+
+    Derived from a real row, so the table follows ``compute_metrics`` without a second key list.
+    """
+    sc = Scenario(duration=2 * Scenario().dt)
+    row = run_mission(sc, "osm_adp")
+    skip = ("envelope_kept", "settled", "saturated", "status", "message")
+    return {k: (int if isinstance(v, int) and not isinstance(v, bool) else float) for k, v in row.items()
+            if k not in skip}

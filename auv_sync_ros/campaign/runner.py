@@ -1,0 +1,172 @@
+"""Running a campaign: chunks of runs on local processes (default) or a Dask cluster, streamed to the store.
+
+Work goes out in chunks of ``plan.chunk`` runs (every controller of a run in the same chunk); a
+finished chunk's rows come back to this process, which writes them as one chunk file at once, so
+memory stays flat in the number of runs (a worker keeps no trajectory past its mission) and an
+interrupted campaign keeps every finished chunk.
+
+Local (``concurrent.futures.ProcessPoolExecutor``, all cores): a worker process that dies breaks
+the pool (``BrokenProcessPool``); the unfinished chunks go to a new pool, up to
+:data:`MAX_POOL_RESTARTS` times. Dask (``--scheduler``): the scheduler itself re-runs the tasks of a
+worker that dies (``distributed.scheduler.allowed-failures``), and ``retries`` covers a task error.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from auv_sync_ros.campaign import _engine
+from auv_sync_ros.campaign.spec import SEA_SEED, CampaignPlan
+from auv_sync_ros.campaign.store import Store
+from auv_sync_ros.errors import AuvSyncError, ConfigError
+
+MAX_POOL_RESTARTS = 3
+"""Local pool rebuilds after a worker died before the campaign gives up (its results kept)."""
+
+SCHEDULER_TIMEOUT_S = 10.0
+"""How long ``--scheduler`` may take to answer before the campaign stops with exit 2."""
+
+Chunk = tuple[int, ...]
+Progress = Callable[[int, int], None]
+
+
+def run_chunk(plan: CampaignPlan, run_ids: Sequence[int]) -> list[dict[str, Any]]:
+    """Rows of the runs ``run_ids``: one per (run, controller), in that order (runs in a worker)."""
+    rows = []
+    for i in run_ids:
+        sc = plan.scenario(i)
+        values = plan.values(i)
+        values[SEA_SEED] = sc.seed
+        for c in plan.controllers:
+            rows.append({"run_id": i, "controller": c, **values, **_engine.run_mission(sc, c)})
+    return rows
+
+
+def chunks_of(todo: Sequence[int], size: int) -> list[Chunk]:
+    return [tuple(todo[k : k + size]) for k in range(0, len(todo), size)]
+
+
+def _quiet_worker() -> None:
+    # Ctrl-C on a terminal reaches the whole process group: the parent stops the workers itself,
+    # so they ignore it rather than each printing a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and end the workers now (a chunk in flight is re-run next time)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    procs = getattr(pool, "_processes", None) or {}
+    for p in list(procs.values()):
+        if p.is_alive():
+            p.kill()
+    for p in list(procs.values()):
+        p.join(timeout=5)
+
+
+def local_results(plan: CampaignPlan, chunks: Sequence[Chunk], workers: int,
+                  log: Callable[[str], None]) -> Iterator[tuple[Chunk, list[dict[str, Any]]]]:
+    """Run ``chunks`` on ``workers`` local processes; yield each (chunk, rows) as it finishes."""
+    pending = list(chunks)
+    restarts = 0
+    while pending:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_quiet_worker)
+        futures: dict[Future[list[dict[str, Any]]], Chunk] = {pool.submit(run_chunk, plan, c): c for c in pending}
+        broken = False
+        try:
+            while futures:
+                done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for f in done:
+                    chunk = futures.pop(f)
+                    try:
+                        rows = f.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        continue
+                    pending.remove(chunk)
+                    yield chunk, rows
+                if broken:
+                    break
+        finally:
+            _stop_pool(pool)
+        if broken:
+            restarts += 1
+            if restarts > MAX_POOL_RESTARTS:
+                raise AuvSyncError(f"a worker process died {restarts} times; finished chunks are kept, "
+                                   "run the same command again to complete the rest")
+            log(f"a worker process died; re-running {len(pending)} unfinished chunk(s) on a new pool")
+
+
+def connect(address: str) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address``; ConfigError within 10 s if none answers."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler", "needs the dask distributed package (pip install distributed)") from None
+    try:
+        return Client(address, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as exc:
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError("--scheduler", f"no Dask scheduler answered at {address} within "
+                          f"{SCHEDULER_TIMEOUT_S:g} s ({why})") from None
+
+
+def dask_results(plan: CampaignPlan, chunks: Sequence[Chunk], client: Any
+                 ) -> Iterator[tuple[Chunk, list[dict[str, Any]]]]:
+    """Run ``chunks`` as Dask tasks; yield each (chunk, rows) as it finishes (``as_completed``)."""
+    from distributed import as_completed
+
+    plan_f = client.scatter(plan, broadcast=True)
+    futures = {client.submit(run_chunk, plan_f, c, pure=False, retries=2): c for c in chunks}
+    try:
+        for f in as_completed(futures):
+            yield futures[f], f.result()
+    finally:
+        client.cancel(list(futures))
+
+
+def run_campaign(plan: CampaignPlan, store: Store, *, workers: int | None = None, client: Any = None,
+                 progress: Callable[[int, int, float], None] | None = None,
+                 log: Callable[[str], None] = lambda msg: None) -> int:
+    """Run every run not yet in ``store``; return how many were run now.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local processes (default: every core); ignored with ``client``.
+    client : distributed.Client, optional
+        Run on this Dask cluster instead.
+    progress : callable, optional
+        ``progress(done, total, t_elapsed_s)`` after each chunk (done counts runs of earlier sessions too).
+
+    Raises
+    ------
+    KeyboardInterrupt
+        After stopping the workers; every finished chunk is already on disk.
+    """
+    done = store.done_runs()
+    todo = [i for i in range(plan.n_runs) if i not in done]
+    chunks = chunks_of(todo, plan.chunk)
+    n_done, t0 = len(done), time.monotonic()
+    if progress is not None:
+        progress(n_done, plan.n_runs, 0.0)
+    if client is not None:
+        results = dask_results(plan, chunks, client)
+    else:
+        results = local_results(plan, chunks, workers or os.cpu_count() or 1, log)
+    try:
+        for chunk, rows in results:
+            store.write_chunk(chunk, rows)
+            n_done += len(chunk)
+            if progress is not None:
+                progress(n_done, plan.n_runs, time.monotonic() - t0)
+    finally:
+        close = getattr(results, "close", None)
+        if close is not None:
+            close()
+    return len(todo)
