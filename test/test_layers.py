@@ -24,8 +24,9 @@ ALLOWED: dict[str, set[str]] = {
     "analysis": {"core", "interface", "bag"},
     "nodes": {"ros", "interface", "core", "bag"},
     "launch": {"ros", "interface", "core", "config"},
-    "bench": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "nodes"},
-    "commands": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "bench", "nodes"},
+    "campaign": {"core", "config", "analysis"},
+    "bench": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "nodes", "campaign"},
+    "commands": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "bench", "nodes", "campaign"},
     "cli": {"commands"},
 }
 """Layer -> the layers it may import besides itself and the leaves."""

@@ -22,6 +22,7 @@ def export_run(plan: CampaignPlan, run_id: int, controllers: Sequence[str], out:
 
     sc = plan.scenario(run_id)
     target = check_out_dir(out / "export" / f"run-{run_id:07d}")
+    target.mkdir(parents=True, exist_ok=True)
     runs, metrics, lost = {}, {}, []
     for c in controllers:
         try:

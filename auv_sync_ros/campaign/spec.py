@@ -291,7 +291,9 @@ class CampaignPlan:
     def fingerprint(self) -> str:
         """Hash of what determines the results (spec without ``chunk``/``heatmap``, and the base scenario)."""
         spec = {k: v for k, v in self.spec.items() if k not in ("chunk", "heatmap")}
-        text = json.dumps({"spec": spec, "base": self.base}, sort_keys=True, default=str)
+        # sort_keys for a stable text; the vary order, which fixes the draws, is kept by the axes list.
+        axes = [[a.key, a.kind, list(a.args)] for a in self.axes]
+        text = json.dumps({"spec": spec, "axes": axes, "base": self.base}, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
