@@ -32,6 +32,9 @@
        mcap alone, zstandard or lz4: docs/bags.md says how a native install gets them. -->
   <exec_depend>mcap-ros2-support</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- Campaigns (docs/campaigns.md) need pyarrow, and dask + distributed for a cluster: rosdep has no
+       key for any of the three (rosdistro rosdep/python.yaml and base.yaml, checked 2026-12), so they
+       come from requirements.txt (pip), like the ROS wheels themselves. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -45,8 +45,14 @@ SPEC: dict[str, Any] = {
 
 
 def cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "auv_sync_ros", *args], capture_output=True, text=True,
-                          timeout=timeout, env=ENV)
+    return subprocess.run(
+        [sys.executable, "-m", "auv_sync_ros", *args],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENV,
+    )
 
 
 def write_spec(path: Path, spec: dict[str, Any]) -> Path:
@@ -80,7 +86,9 @@ def test_run_values_depend_only_on_spec_and_run_index() -> None:
     # Sample j sees the same draws (offsets and sea seed) at every grid point; the grid runs slowest.
     v0, v3 = a.values(0), a.values(3)
     assert v0["osm_adp.mu"] == 0.5 and v3["osm_adp.mu"] == 1.0
-    assert {k: v for k, v in v0.items() if k != "osm_adp.mu"} == {k: v for k, v in v3.items() if k != "osm_adp.mu"}
+    assert {k: v for k, v in v0.items() if k != "osm_adp.mu"} == {
+        k: v for k, v in v3.items() if k != "osm_adp.mu"
+    }
     assert len({a.values(i)["seed"] for i in range(3)}) == 3  # the sea differs per sample
     assert plan_from_dict({**SPEC, "seed": 8}).values(0) != v0
     # The draws follow the spec's key order, so another order is another campaign.
@@ -97,10 +105,21 @@ def test_table_has_one_row_per_run_and_controller(small: tuple[Path, pa.Table]) 
     d, table = small
     plan = load_plan(d / "spec.yaml")
     rows = table.to_pylist()
-    assert [(r["run_id"], r["controller"]) for r in rows] == [(i, c) for i in range(6) for c in ("osm_adp", "adp")]
+    assert [(r["run_id"], r["controller"]) for r in rows] == [
+        (i, c) for i in range(6) for c in ("osm_adp", "adp")
+    ]
     cols = table.column_names
-    for key in ("slave.eta0[0]", "slave.eta0[2]", "osm_adp.mu", "seed", "envelope_kept", "settled", "saturated",
-                "status", "max_sliding_ratio"):
+    for key in (
+        "slave.eta0[0]",
+        "slave.eta0[2]",
+        "osm_adp.mu",
+        "seed",
+        "envelope_kept",
+        "settled",
+        "saturated",
+        "status",
+        "max_sliding_ratio",
+    ):
         assert key in cols
     for metric in ("settling_time_s", "steady_state_abs_error", "max_abs_wrench_s", "total_variation_tau"):
         assert [f"{metric}.{d}" for d in DOF_NAMES] == [c for c in cols if c.startswith(f"{metric}.")]
@@ -121,7 +140,9 @@ def test_simulate_with_a_runs_values_gives_its_metrics(small: tuple[Path, pa.Tab
     rows = {(r["run_id"], r["controller"]): r for r in table.to_pylist()}
     for run_id, ctrl in ((1, "osm_adp"), (4, "adp")):
         sets = [a for o in plan.overrides(run_id) for a in ("--set", o)]
-        r = cli("simulate", "--scenario", "nominal", "--controller", ctrl, *sets, "--out", str(tmp_path / ctrl))
+        r = cli(
+            "simulate", "--scenario", "nominal", "--controller", ctrl, *sets, "--out", str(tmp_path / ctrl)
+        )
         assert r.returncode == 0, r.stderr
         m = _engine.flatten(json.loads((tmp_path / ctrl / "metrics.json").read_text()))
         row = rows[(run_id, ctrl)]
@@ -159,8 +180,13 @@ def test_a_lost_mission_is_a_row_not_a_crash(monkeypatch: pytest.MonkeyPatch, tm
 
 
 def test_two_dimensional_grid_gets_heat_maps(tmp_path: Path) -> None:
-    spec = {"duration": 2, "controllers": ["osm_adp"], "chunk": 4, "heatmap": "peak_force_N",
-            "vary": {"osm_adp.k1": {"values": [0.5, 1.0]}, "osm_adp.mu": {"linspace": [0.5, 1.0, 3]}}}
+    spec = {
+        "duration": 2,
+        "controllers": ["osm_adp"],
+        "chunk": 4,
+        "heatmap": "peak_force_N",
+        "vary": {"osm_adp.k1": {"values": [0.5, 1.0]}, "osm_adp.mu": {"linspace": [0.5, 1.0, 3]}},
+    }
     r = cli("campaign", str(write_spec(tmp_path / "g.yaml", spec)), "--out", str(tmp_path / "o"))
     assert r.returncode == 0, r.stderr
     assert read_table(tmp_path / "o").num_rows == 6
@@ -177,7 +203,10 @@ BAD = [
     ({"samples": 0}, "samples: the spec expands to zero runs"),
     ({"samples": MAX_MISSIONS}, "pass --yes"),
     ({"vary": {"osm_adp.mu": {"values": [0.5, -1.0]}}}, "vary.osm_adp.mu: value -1.0"),
-    ({"samples": 40, "vary": {"osm_adp.mu": {"normal": [0.05, 0.2]}}}, "error: run 3: osm_adp.mu[0]: must be > 0, got -"),
+    (
+        {"samples": 40, "vary": {"osm_adp.mu": {"normal": [0.05, 0.2]}}},
+        "error: run 3: osm_adp.mu[0]: must be > 0, got -",
+    ),
     ({"controllers": ["osm_adp", "lqr"]}, "controllers: unknown controller 'lqr'"),
     ({"scenario": "no_such"}, "scenario: unknown scenario 'no_such'"),
 ]
@@ -197,8 +226,10 @@ def test_bad_specs_exit_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFi
     spec = write_spec(tmp_path / "ok.yaml", SPEC)
     for args, want in (
         ([str(tmp_path / "bad0.yaml")], BAD[0][1]),
-        ([str(spec), "--scheduler", "tcp://127.0.0.1:9"],
-         "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:9 within 10 s"),
+        (
+            [str(spec), "--scheduler", "tcp://127.0.0.1:9"],
+            "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:9 within 10 s",
+        ),
     ):
         t0 = time.monotonic()
         r = cli("campaign", *args, "--out", str(tmp_path / "o"))
@@ -242,10 +273,21 @@ def _wait_for_chunks(out: Path, n: int, proc: subprocess.Popen[str], timeout: fl
         time.sleep(0.02)
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_cleanly_and_the_same_command_completes(sized: tuple[Path, pa.Table]) -> None:
     d, reference = sized
     out = d / "interrupted"
-    args = [sys.executable, "-m", "auv_sync_ros", "campaign", str(d / "spec.yaml"), "--out", str(out), "--workers", "1"]
+    args = [
+        sys.executable,
+        "-m",
+        "auv_sync_ros",
+        "campaign",
+        str(d / "spec.yaml"),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+    ]
     p = subprocess.Popen(args, stderr=subprocess.PIPE, text=True, env=ENV)
     _wait_for_chunks(out, 2, p)
     p.send_signal(signal.SIGINT)
@@ -255,7 +297,8 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_completes(sized: tuple[Path, 
     done = sum(pq.read_table(f).num_rows for f in (out / CHUNKS).glob("runs-*.parquet")) // 2
     assert 2 <= done < reference.num_rows // 2
     assert not (out / "runs.parquet").exists()
-    r = subprocess.run([*args[:-2], "--workers", "2"], capture_output=True, text=True, env=ENV, timeout=120)
+    again = [*args[:-2], "--workers", "2"]
+    r = subprocess.run(again, check=False, capture_output=True, text=True, env=ENV, timeout=120)
     assert r.returncode == 0, r.stderr
     assert f"{done} found done" in r.stderr
     assert read_table(out).equals(reference)
@@ -266,11 +309,26 @@ def _children(pid: int) -> list[int]:
     return [int(x) for x in text.split()]
 
 
+@pytest.mark.slow
 def test_a_killed_worker_has_its_chunk_rerun(sized: tuple[Path, pa.Table]) -> None:
     d, reference = sized
     out = d / "killed"
-    p = subprocess.Popen([sys.executable, "-m", "auv_sync_ros", "campaign", str(d / "spec.yaml"), "--out", str(out),
-                          "--workers", "2"], stderr=subprocess.PIPE, text=True, env=ENV)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "auv_sync_ros",
+            "campaign",
+            str(d / "spec.yaml"),
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     _wait_for_chunks(out, 1, p)
     workers = _children(p.pid)
     assert workers, "no worker process"
@@ -281,13 +339,22 @@ def test_a_killed_worker_has_its_chunk_rerun(sized: tuple[Path, pa.Table]) -> No
     assert read_table(out).equals(reference)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_table(sized: tuple[Path, pa.Table]) -> None:
     from distributed import Client, LocalCluster
 
     d, reference = sized
     plan = load_plan(d / "spec.yaml")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         store = Store(d / "dask", plan, _engine.metric_columns())
         seen: list[int] = []
         killed = False

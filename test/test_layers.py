@@ -26,7 +26,8 @@ ALLOWED: dict[str, set[str]] = {
     "launch": {"ros", "interface", "core", "config"},
     "campaign": {"core", "config", "analysis"},
     "bench": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "nodes", "campaign"},
-    "commands": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "bench", "nodes", "campaign"},
+    "commands": {"core", "interface", "config", "ros", "bag", "analysis", "launch", "bench", "nodes",
+                 "campaign"},
     "cli": {"commands"},
 }
 """Layer -> the layers it may import besides itself and the leaves."""

@@ -59,6 +59,10 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     from auv_sync_ros.bench import conditions
 
     figs += conditions.conditions_figures(sc, budget)
+    log("campaign runner on every core, beside simulate() one mission at a time")
+    from auv_sync_ros.bench import campaign
+
+    figs += campaign.campaign_figures(sc, budget)
     log("lockstep and realtime graphs")
     figs += graph.graph_figures(sc, budget, domain_id, log)
     log("lockstep graph with the link node, beside the nominal one")

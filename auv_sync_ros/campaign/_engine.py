@@ -53,8 +53,9 @@ def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
     row["envelope_kept"] = m["envelope_violations"] == 0
     row["settled"] = all(v is not None for v in m["settling_time_s"])
     # The command is clipped to exactly the limit, so reaching it is equality (a relative 1e-12 for rounding).
-    row["saturated"] = any(w >= lim * (1.0 - 1e-12) for w, lim in zip(m["max_abs_wrench_s"], scenario.wrench_limit,
-                                                                     strict=True))
+    row["saturated"] = any(
+        w >= lim * (1.0 - 1e-12) for w, lim in zip(m["max_abs_wrench_s"], scenario.wrench_limit, strict=True)
+    )
     row["status"] = STATUS_OK
     row["message"] = None
     return row
@@ -68,5 +69,8 @@ def metric_columns() -> dict[str, type]:
     sc = Scenario(duration=2 * Scenario().dt)
     row = run_mission(sc, "osm_adp")
     skip = ("envelope_kept", "settled", "saturated", "status", "message")
-    return {k: (int if isinstance(v, int) and not isinstance(v, bool) else float) for k, v in row.items()
-            if k not in skip}
+    return {
+        k: (int if isinstance(v, int) and not isinstance(v, bool) else float)
+        for k, v in row.items()
+        if k not in skip
+    }

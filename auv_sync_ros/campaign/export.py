@@ -34,8 +34,10 @@ def export_run(plan: CampaignPlan, run_id: int, controllers: Sequence[str], out:
         metrics[c] = compute_metrics(traj, wall)
         traj.save_npz(target / f"trajectory_{c}.npz")
     values = ", ".join(f"{k} = {v!r}" for k, v in plan.values(run_id).items())
-    source = (f"campaign run {run_id} of {plan.describe} ({values}); overrides "
-              f"{' '.join(plan.overrides(run_id))}{'; ' + '; '.join(lost) if lost else ''}")
+    source = (
+        f"campaign run {run_id} of {plan.describe} ({values}); overrides "
+        f"{' '.join(plan.overrides(run_id))}{'; ' + '; '.join(lost) if lost else ''}"
+    )
     if runs:
         write_comparison(runs, metrics, target, source)
     else:

@@ -48,6 +48,16 @@ def run_chunk(plan: CampaignPlan, run_ids: Sequence[int]) -> list[dict[str, Any]
     return rows
 
 
+MAX_CHUNK = 16
+"""Largest automatic chunk (runs): small enough that a Ctrl-C or a dead worker loses little, large
+enough that a ~40 ms mission is not dominated by the per-chunk cost (a few ms: pickling, one file)."""
+
+
+def chunk_size(n_todo: int, slots: int) -> int:
+    """Runs per chunk: about four chunks per worker slot (load balance), at most :data:`MAX_CHUNK`."""
+    return max(1, min(MAX_CHUNK, -(-n_todo // (4 * max(1, slots)))))
+
+
 def chunks_of(todo: Sequence[int], size: int) -> list[Chunk]:
     return [tuple(todo[k : k + size]) for k in range(0, len(todo), size)]
 
@@ -69,14 +79,17 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
         p.join(timeout=5)
 
 
-def local_results(plan: CampaignPlan, chunks: Sequence[Chunk], workers: int,
-                  log: Callable[[str], None]) -> Iterator[tuple[Chunk, list[dict[str, Any]]]]:
+def local_results(
+    plan: CampaignPlan, chunks: Sequence[Chunk], workers: int, log: Callable[[str], None]
+) -> Iterator[tuple[Chunk, list[dict[str, Any]]]]:
     """Run ``chunks`` on ``workers`` local processes; yield each (chunk, rows) as it finishes."""
     pending = list(chunks)
     restarts = 0
     while pending:
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_quiet_worker)
-        futures: dict[Future[list[dict[str, Any]]], Chunk] = {pool.submit(run_chunk, plan, c): c for c in pending}
+        futures: dict[Future[list[dict[str, Any]]], Chunk] = {
+            pool.submit(run_chunk, plan, c): c for c in pending
+        }
         broken = False
         try:
             while futures:
@@ -97,8 +110,10 @@ def local_results(plan: CampaignPlan, chunks: Sequence[Chunk], workers: int,
         if broken:
             restarts += 1
             if restarts > MAX_POOL_RESTARTS:
-                raise AuvSyncError(f"a worker process died {restarts} times; finished chunks are kept, "
-                                   "run the same command again to complete the rest")
+                raise AuvSyncError(
+                    f"a worker process died {restarts} times; finished chunks are kept, "
+                    "run the same command again to complete the rest"
+                )
             log(f"a worker process died; re-running {len(pending)} unfinished chunk(s) on a new pool")
 
 
@@ -107,17 +122,21 @@ def connect(address: str) -> Any:
     try:
         from distributed import Client
     except ImportError:
-        raise ConfigError("--scheduler", "needs the dask distributed package (pip install distributed)") from None
+        raise ConfigError(
+            "--scheduler", "needs the dask distributed package (pip install distributed)"
+        ) from None
     try:
         return Client(address, timeout=SCHEDULER_TIMEOUT_S)
     except (OSError, TimeoutError, ValueError) as exc:
         why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ConfigError("--scheduler", f"no Dask scheduler answered at {address} within "
-                          f"{SCHEDULER_TIMEOUT_S:g} s ({why})") from None
+        raise ConfigError(
+            "--scheduler", f"no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S:g} s ({why})"
+        ) from None
 
 
-def dask_results(plan: CampaignPlan, chunks: Sequence[Chunk], client: Any
-                 ) -> Iterator[tuple[Chunk, list[dict[str, Any]]]]:
+def dask_results(
+    plan: CampaignPlan, chunks: Sequence[Chunk], client: Any
+) -> Iterator[tuple[Chunk, list[dict[str, Any]]]]:
     """Run ``chunks`` as Dask tasks; yield each (chunk, rows) as it finishes (``as_completed``)."""
     from distributed import as_completed
 
@@ -130,9 +149,15 @@ def dask_results(plan: CampaignPlan, chunks: Sequence[Chunk], client: Any
         client.cancel(list(futures))
 
 
-def run_campaign(plan: CampaignPlan, store: Store, *, workers: int | None = None, client: Any = None,
-                 progress: Callable[[int, int, float], None] | None = None,
-                 log: Callable[[str], None] = lambda msg: None) -> int:
+def run_campaign(
+    plan: CampaignPlan,
+    store: Store,
+    *,
+    workers: int | None = None,
+    client: Any = None,
+    progress: Callable[[int, int, float], None] | None = None,
+    log: Callable[[str], None] = lambda msg: None,
+) -> int:
     """Run every run not yet in ``store``; return how many were run now.
 
     Parameters
@@ -151,14 +176,17 @@ def run_campaign(plan: CampaignPlan, store: Store, *, workers: int | None = None
     """
     done = store.done_runs()
     todo = [i for i in range(plan.n_runs) if i not in done]
-    chunks = chunks_of(todo, plan.chunk)
     n_done, t0 = len(done), time.monotonic()
     if progress is not None:
         progress(n_done, plan.n_runs, 0.0)
     if client is not None:
+        slots = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
+        chunks = chunks_of(todo, plan.chunk or chunk_size(len(todo), slots))
         results = dask_results(plan, chunks, client)
     else:
-        results = local_results(plan, chunks, workers or os.cpu_count() or 1, log)
+        workers = workers or os.cpu_count() or 1
+        chunks = chunks_of(todo, plan.chunk or chunk_size(len(todo), workers))
+        results = local_results(plan, chunks, workers, log)
     try:
         for chunk, rows in results:
             store.write_chunk(chunk, rows)

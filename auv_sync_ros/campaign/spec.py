@@ -135,11 +135,11 @@ def _leaf_of(key: str, where: str) -> tuple[str, int | None]:
 
 def _axis(key: Any, body: Any) -> Axis:
     where = f"vary.{key}"
-    name, index = _leaf_of(key, where)
+    name, _ = _leaf_of(key, where)
     kind = LEAVES[name].param.kind
     if not isinstance(body, Mapping) or len(body) != 1:
         raise ConfigError(where, f"must be one of {{{': ..., '.join(DISTRIBUTIONS + GRIDS)}: ...}}")
-    (form, args), = body.items()
+    ((form, args),) = body.items()
     if form not in DISTRIBUTIONS + GRIDS:
         raise ConfigError(where, f"unknown form {form!r} (one of {', '.join(DISTRIBUTIONS + GRIDS)})")
     if form == "values":
@@ -167,7 +167,9 @@ def _axis(key: Any, body: Any) -> Axis:
     return Axis(key, form, (a, b))
 
 
-def _base_mapping(spec: Mapping[str, Any], base_dir: Path) -> tuple[str, dict[str, Any], str | None, str | None]:
+def _base_mapping(
+    spec: Mapping[str, Any], base_dir: Path
+) -> tuple[str, dict[str, Any], str | None, str | None]:
     """The base scenario's mapping (library file then scenario file), and how to name it for simulate."""
     ref = spec.get("scenario")
     if ref is None:
@@ -199,6 +201,9 @@ class CampaignPlan:
         ``KEY=VALUE`` overrides every run gets (``set``, then ``duration``).
     axes : tuple of Axis
         The ``vary`` entries in spec order.
+    chunk : int or None
+        Runs per chunk (None: :func:`~auv_sync_ros.campaign.runner.chunk_size` picks it); the
+        results never depend on it.
     """
 
     spec: dict[str, Any]
@@ -211,7 +216,7 @@ class CampaignPlan:
     samples: int
     fixed: tuple[str, ...]
     axes: tuple[Axis, ...]
-    chunk: int
+    chunk: int | None
     heatmap: str | None
 
     @property
@@ -239,7 +244,9 @@ class CampaignPlan:
     @property
     def seeds_fixed(self) -> bool:
         """True if ``set`` or ``vary`` give the sea seed (then no per-run seed is drawn)."""
-        return any(a.key == SEA_SEED for a in self.axes) or any(f.startswith(f"{SEA_SEED}=") for f in self.fixed)
+        return any(a.key == SEA_SEED for a in self.axes) or any(
+            f.startswith(f"{SEA_SEED}=") for f in self.fixed
+        )
 
     def values(self, i: int) -> dict[str, Any]:
         """Run ``i``'s value of every varied key (spec order), then the drawn sea seed (unless given)."""
@@ -284,9 +291,12 @@ class CampaignPlan:
     def simulate_command(self, i: int, controller: str) -> str:
         """The ``auv-sync simulate`` command that reproduces run ``i`` of ``controller``."""
         src = (f"--scenario {self.library}" if self.library else "") + (
-            f" --config {self.config_path}" if self.config_path else "")
+            f" --config {self.config_path}" if self.config_path else ""
+        )
         sets = " ".join(f"--set '{o}'" for o in self.overrides(i))
-        return f"auv-sync simulate {src.strip()} --controller {controller} {sets} --out DIR".replace("  ", " ")
+        return f"auv-sync simulate {src.strip()} --controller {controller} {sets} --out DIR".replace(
+            "  ", " "
+        )
 
     def fingerprint(self) -> str:
         """Hash of what determines the results (spec without ``chunk``/``heatmap``, and the base scenario)."""
@@ -297,7 +307,9 @@ class CampaignPlan:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def plan_from_dict(spec: Any, base_dir: str | Path = ".", *, check_runs: bool = False) -> CampaignPlan:
+def plan_from_dict(
+    spec: Any, base_dir: str | Path = ".", *, check_runs: bool = False, base: Mapping[str, Any] | None = None
+) -> CampaignPlan:
     """Validate ``spec`` (the YAML mapping) and expand it.
 
     Parameters
@@ -306,6 +318,9 @@ def plan_from_dict(spec: Any, base_dir: str | Path = ".", *, check_runs: bool = 
         The campaign spec.
     base_dir : path
         Where a relative ``scenario`` file is looked up (the spec file's directory).
+    base : mapping, optional
+        A base scenario mapping (scenario-file layout) instead of the spec's ``scenario`` key
+        (the benchmark's scenario, built from its own --config/--set).
     check_runs : bool
         Also build every run's Scenario (:func:`check_all_runs`; call it after :func:`check_cap`).
 
@@ -320,7 +335,12 @@ def plan_from_dict(spec: Any, base_dir: str | Path = ".", *, check_runs: bool = 
         if k not in TOP_KEYS:
             raise ConfigError(str(k), f"unknown spec key (known: {', '.join(TOP_KEYS)})")
     spec = dict(spec)
-    describe, base, library, config_path = _base_mapping(spec, Path(base_dir))
+    if base is None:
+        describe, base, library, config_path = _base_mapping(spec, Path(base_dir))
+    else:
+        if "scenario" in spec:
+            raise ConfigError("scenario", "give either a scenario key or a base mapping")
+        describe, base, library, config_path = "the given scenario", dict(base), None, None
     ctrls = spec.get("controllers", ["osm_adp", "adp"])
     if not isinstance(ctrls, list) or not ctrls:
         raise ConfigError("controllers", "must be a non-empty list of controller names")
@@ -357,7 +377,7 @@ def plan_from_dict(spec: Any, base_dir: str | Path = ".", *, check_runs: bool = 
     plan = CampaignPlan(
         spec=spec, base=base, describe=describe, library=library, config_path=config_path,
         controllers=tuple(ctrls), seed=seed, samples=samples, fixed=tuple(fixed), axes=axes,
-        chunk=_int("chunk", spec.get("chunk", 16), 1), heatmap=heatmap,
+        chunk=None if spec.get("chunk") is None else _int("chunk", spec["chunk"], 1), heatmap=heatmap,
     )  # fmt: skip
     if plan.n_runs == 0:
         raise ConfigError("samples", "the spec expands to zero runs")
@@ -395,9 +415,12 @@ def load_plan(path: str | Path, *, check_runs: bool = False) -> CampaignPlan:
 def check_cap(plan: CampaignPlan, yes: bool) -> None:
     """Refuse a campaign of more than :data:`MAX_MISSIONS` missions unless ``yes``."""
     if plan.n_missions > MAX_MISSIONS and not yes:
-        raise ConfigError("samples", f"the spec expands to {plan.n_runs} runs x {len(plan.controllers)} "
-                          f"controllers = {plan.n_missions} missions, more than {MAX_MISSIONS}; "
-                          "pass --yes to run them")
+        raise ConfigError(
+            "samples",
+            f"the spec expands to {plan.n_runs} runs x {len(plan.controllers)} "
+            f"controllers = {plan.n_missions} missions, more than {MAX_MISSIONS}; "
+            "pass --yes to run them",
+        )
 
 
 def grid_of(plan: CampaignPlan) -> Sequence[tuple[Any, ...]]:

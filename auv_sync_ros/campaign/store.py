@@ -34,8 +34,13 @@ CHUNKS = "chunks"
 TABLE = "runs.parquet"
 CSV = "runs.csv"
 FLAGS = ("envelope_kept", "settled", "saturated")
-_KIND_TYPES = {"float": pa.float64(), "vector": pa.float64(), "int": pa.int64(), "bool": pa.bool_(),
-               "str": pa.string()}
+_KIND_TYPES = {
+    "float": pa.float64(),
+    "vector": pa.float64(),
+    "int": pa.int64(),
+    "bool": pa.bool_(),
+    "str": pa.string(),
+}
 
 
 def schema(plan: CampaignPlan, metrics: Mapping[str, type]) -> pa.Schema:
@@ -89,8 +94,11 @@ class Store:
             except (OSError, ValueError):
                 raise ConfigError("--out", f"{manifest} is unreadable; use another --out") from None
             if old.get("fingerprint") != plan.fingerprint():
-                raise ConfigError("--out", f"{self.out} holds a different campaign (spec fingerprint "
-                                  f"{old.get('fingerprint')}, this spec {plan.fingerprint()}); use another --out")
+                raise ConfigError(
+                    "--out",
+                    f"{self.out} holds a different campaign (spec fingerprint "
+                    f"{old.get('fingerprint')}, this spec {plan.fingerprint()}); use another --out",
+                )
         elif self.out.is_dir() and any(p for p in self.out.iterdir() if not p.name.startswith(".")):
             raise ConfigError("--out", f"{self.out} is not empty and holds no campaign; use a new directory")
         try:

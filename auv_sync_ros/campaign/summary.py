@@ -7,7 +7,7 @@ function of one row, so a run has one number per aggregate:
 * ``steady_state_position_error_m`` / ``steady_state_attitude_error_rad``: the largest per-DOF mean |E1|
   of the last 20 s over x, y, z / theta, psi;
 * ``peak_force_N`` / ``peak_moment_Nm``: the largest |X|, |Y|, |Z| / |M|, |N| of the slave's command;
-* ``total_variation_tau``: the sum over DOFs of the total variation of tau (chatter; docs/osm-adp-equations §8).
+* ``total_variation_tau``: the sum over DOFs of the total variation of tau (chatter; equations §8).
 
 Statistics are over the missions that completed (a lost mission has no metrics; its share is in the
 success rates). Mean: 95 % t-interval; rates: Clopper-Pearson 95 % interval; paired comparison: the
@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -46,13 +45,20 @@ def _agg(metric: str, dofs: Sequence[str], how: str) -> Column:
 
 AGGREGATES: dict[str, tuple[str, Column]] = {
     "settling_time_s": ("settling time, all DOFs (s)", _agg("settling_time_s", DOF_NAMES, "max")),
-    "steady_state_position_error_m": ("steady-state |E1|, x y z (m)",
-                                      _agg("steady_state_abs_error", DOF_NAMES[:3], "max")),
-    "steady_state_attitude_error_rad": ("steady-state |E1|, theta psi (rad)",
-                                        _agg("steady_state_abs_error", DOF_NAMES[3:], "max")),
+    "steady_state_position_error_m": (
+        "steady-state |E1|, x y z (m)",
+        _agg("steady_state_abs_error", DOF_NAMES[:3], "max"),
+    ),
+    "steady_state_attitude_error_rad": (
+        "steady-state |E1|, theta psi (rad)",
+        _agg("steady_state_abs_error", DOF_NAMES[3:], "max"),
+    ),
     "peak_force_N": ("peak |X|, |Y|, |Z| (N)", _agg("max_abs_wrench_s", DOF_NAMES[:3], "max")),
     "peak_moment_Nm": ("peak |M|, |N| (N m)", _agg("max_abs_wrench_s", DOF_NAMES[3:], "max")),
-    "total_variation_tau": ("total variation of tau, sum over DOFs", _agg("total_variation_tau", DOF_NAMES, "sum")),
+    "total_variation_tau": (
+        "total variation of tau, sum over DOFs",
+        _agg("total_variation_tau", DOF_NAMES, "sum"),
+    ),
 }
 """Aggregate name -> (label, function of the table's columns)."""
 
@@ -123,13 +129,23 @@ def stats_rows(cols: dict[str, np.ndarray], ctrl: np.ndarray, controllers: Seque
                 continue
             lo, hi = _ci_mean(x)
             p5, p50, p95 = np.percentile(x, [5, 50, 95])
-            rows.append([label, c, f"{x.size}/{n_all}", _g(p50), f"{_g(p5)} / {_g(p95)}",
-                         f"{_g(float(np.mean(x)))} [{_g(lo)}, {_g(hi)}]", _g(float(np.max(x)))])
+            rows.append(
+                [
+                    label,
+                    c,
+                    f"{x.size}/{n_all}",
+                    _g(p50),
+                    f"{_g(p5)} / {_g(p95)}",
+                    f"{_g(float(np.mean(x)))} [{_g(lo)}, {_g(hi)}]",
+                    _g(float(np.max(x))),
+                ]
+            )
     return rows
 
 
-def paired_rows(cols: dict[str, np.ndarray], ctrl: np.ndarray, run_id: np.ndarray,
-                controllers: Sequence[str]) -> list[list[str]]:
+def paired_rows(
+    cols: dict[str, np.ndarray], ctrl: np.ndarray, run_id: np.ndarray, controllers: Sequence[str]
+) -> list[list[str]]:
     """The first controller against each other one on the same runs (lower is better for every aggregate)."""
     from scipy import stats
 
@@ -149,18 +165,31 @@ def paired_rows(cols: dict[str, np.ndarray], ctrl: np.ndarray, run_id: np.ndarra
                 p = "n/a (all equal)"
             else:
                 p = f"{stats.wilcoxon(d).pvalue:.3g}"
-            rows.append([label, f"{ref} - {other}", str(len(ids)), _g(float(np.median(d))),
-                         f"{100 * better:.1f} %", p])
+            rows.append(
+                [
+                    label,
+                    f"{ref} - {other}",
+                    str(len(ids)),
+                    _g(float(np.median(d))),
+                    f"{100 * better:.1f} %",
+                    p,
+                ]
+            )
     return rows
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header),
-            *("| " + " | ".join(r) + " |" for r in rows), ""]
+    return [
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+        *("| " + " | ".join(r) + " |" for r in rows),
+        "",
+    ]
 
 
-def _figures(cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, table: pa.Table,
-             out: Path) -> list[Path]:
+def _figures(
+    cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, table: pa.Table, out: Path
+) -> list[Path]:
     from matplotlib.figure import Figure
 
     out.mkdir(parents=True, exist_ok=True)
@@ -188,8 +217,10 @@ def _figures(cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, 
                     ax.text(0.5, 0.5, "no finite value", ha="center", transform=ax.transAxes)
             ax.set_title(AGGREGATES[name][0], fontsize=9)
             ax.grid(alpha=0.3)
-        fig.suptitle(f"{plan.describe}: {plan.n_runs} runs per controller "
-                     f"({'ECDF' if kind == 'ecdf' else 'box: median, quartiles, 1.5 IQR'})")
+        fig.suptitle(
+            f"{plan.describe}: {plan.n_runs} runs per controller "
+            f"({'ECDF' if kind == 'ecdf' else 'box: median, quartiles, 1.5 IQR'})"
+        )
         path = out / f"{kind}.png"
         fig.savefig(path, dpi=90)
         written.append(path)
@@ -202,8 +233,9 @@ def _figures(cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, 
     return written
 
 
-def _heatmaps(cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, table: pa.Table,
-              metric: str, out: Path) -> list[Path]:
+def _heatmaps(
+    cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, table: pa.Table, metric: str, out: Path
+) -> list[Path]:
     from matplotlib.figure import Figure
 
     ax0, ax1 = plan.grid_axes
@@ -212,8 +244,9 @@ def _heatmaps(cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan,
     written = []
     for c in plan.controllers:
         fig = Figure(figsize=(11, 4.5), layout="constrained")
-        for ax, (what, label) in zip(fig.subplots(1, 2), (("success", "success rate"),
-                                                          (metric, f"median {metric}")), strict=True):
+        for ax, (what, label) in zip(
+            fig.subplots(1, 2), (("success", "success rate"), (metric, f"median {metric}")), strict=True
+        ):
             z = np.full((len(ax0.args), len(ax1.args)), np.nan)
             for r, v0 in enumerate(ax0.args):
                 for k, v1 in enumerate(ax1.args):
@@ -223,14 +256,25 @@ def _heatmaps(cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan,
                     if x.size:
                         z[r, k] = np.mean(x) if what == "success" else np.median(x)
             im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis")
-            ax.set_xticks(range(len(ax1.args)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in ax1.args])
-            ax.set_yticks(range(len(ax0.args)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in ax0.args])
+            ax.set_xticks(
+                range(len(ax1.args)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in ax1.args]
+            )
+            ax.set_yticks(
+                range(len(ax0.args)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in ax0.args]
+            )
             ax.set_xlabel(ax1.key)
             ax.set_ylabel(ax0.key)
             ax.set_title(f"{c}: {label}")
             for (r, k), v in np.ndenumerate(z):
-                ax.text(k, r, "-" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center",
-                        color="w", fontsize=8)
+                ax.text(
+                    k,
+                    r,
+                    "-" if not math.isfinite(v) else f"{v:.3g}",
+                    ha="center",
+                    va="center",
+                    color="w",
+                    fontsize=8,
+                )
             fig.colorbar(im, ax=ax)
         path = out / f"heatmap_{c}.png"
         fig.savefig(path, dpi=90)
@@ -244,16 +288,22 @@ def write_summary(plan: CampaignPlan, table: pa.Table, out: Path) -> list[Path]:
     ctrl = np.array(table.column("controller").to_pylist())
     run_id = np.array(table.column("run_id").to_pylist())
     figures = _figures(cols, ctrl, plan, table, out / FIGURES)
-    lines = [f"# Campaign summary: {plan.describe}", "",
-             f"{plan.n_runs} runs x {len(plan.controllers)} controllers ({', '.join(plan.controllers)}); "
-             f"seed {plan.seed}, samples {plan.samples}, grid points {plan.grid_points}; varied: "
-             f"{', '.join(f'`{a.key}` ({a.kind})' for a in plan.axes) or 'nothing but the sea seed'}; "
-             f"fixed: {', '.join(f'`{f}`' for f in plan.fixed) or 'none'}.",
-             f"Run i again alone: `{plan.simulate_command(0, plan.controllers[0])}` (run 0; "
-             "`auv-sync campaign SPEC --out DIR --export i` writes its full trajectory and figures).", "",
-             "## Success rates (95 % Clopper-Pearson interval)", "",
-             "success = completed (not lost), envelope kept (|s_i| < rho_i throughout) and every DOF settled; "
-             "not saturated = the command never reached the wrench limit.", ""]
+    lines = [
+        f"# Campaign summary: {plan.describe}",
+        "",
+        f"{plan.n_runs} runs x {len(plan.controllers)} controllers ({', '.join(plan.controllers)}); "
+        f"seed {plan.seed}, samples {plan.samples}, grid points {plan.grid_points}; varied: "
+        f"{', '.join(f'`{a.key}` ({a.kind})' for a in plan.axes) or 'nothing but the sea seed'}; "
+        f"fixed: {', '.join(f'`{f}`' for f in plan.fixed) or 'none'}.",
+        f"Run i again alone: `{plan.simulate_command(0, plan.controllers[0])}` (run 0; "
+        "`auv-sync campaign SPEC --out DIR --export i` writes its full trajectory and figures).",
+        "",
+        "## Success rates (95 % Clopper-Pearson interval)",
+        "",
+        "success = completed (not lost), envelope kept (|s_i| < rho_i throughout) and every DOF settled; "
+        "not saturated = the command never reached the wrench limit.",
+        "",
+    ]
     rate_rows = []
     for c in plan.controllers:
         sel = ctrl == c
@@ -261,15 +311,28 @@ def write_summary(plan: CampaignPlan, table: pa.Table, out: Path) -> list[Path]:
         rate_rows.append([c, *(_rate(int(np.sum(cols[r][sel])), n) for r in RATES)])
     lines += _table(["controller", *RATES], rate_rows)
     lines += ["## Per controller (completed missions; aggregates: docs/campaigns.md)", ""]
-    lines += _table(["metric", "controller", "n", "median", "5 % / 95 %", "mean [95 % CI]", "max"],
-                    stats_rows(cols, ctrl, plan.controllers))
+    lines += _table(
+        ["metric", "controller", "n", "median", "5 % / 95 %", "mean [95 % CI]", "max"],
+        stats_rows(cols, ctrl, plan.controllers),
+    )
     if len(plan.controllers) > 1:
-        lines += [f"## Paired comparison per run (difference {plan.controllers[0]} - other; lower is better)", "",
-                  "Over the runs where both missions have the value (completed; settled for settling time).", ""]
-        lines += _table(["metric", "pair", "n", "median difference", f"{plan.controllers[0]} better in",
-                         "Wilcoxon p"], paired_rows(cols, ctrl, run_id, plan.controllers))
-    lost = [(int(r), c, m) for r, c, s, m in zip(run_id, ctrl, table.column("status").to_pylist(),
-                                                   table.column("message").to_pylist(), strict=True) if s == "lost"]
+        lines += [
+            f"## Paired comparison per run (difference {plan.controllers[0]} - other; lower is better)",
+            "",
+            "Over the runs where both missions have the value (completed; settled for settling time).",
+            "",
+        ]
+        lines += _table(
+            ["metric", "pair", "n", "median difference", f"{plan.controllers[0]} better in", "Wilcoxon p"],
+            paired_rows(cols, ctrl, run_id, plan.controllers),
+        )
+    lost = [
+        (int(r), c, m)
+        for r, c, s, m in zip(
+            run_id, ctrl, table.column("status").to_pylist(), table.column("message").to_pylist(), strict=True
+        )
+        if s == "lost"
+    ]
     if lost:
         lines += ["## Lost missions", "", f"{len(lost)} mission(s) left the model's domain; first ones:", ""]
         lines += [f"- run {r} {c}: {m}" for r, c, m in lost[:10]] + [""]

@@ -9,20 +9,36 @@ from pathlib import Path
 from auv_sync_ros.errors import ConfigError
 
 NAME = "campaign"
-HELP = ("run a campaign of missions (Monte Carlo draws and grids of any --set key, several controllers) "
-        "on all cores or a Dask cluster; writes runs.parquet, runs.csv, summary.md and figures")
+HELP = (
+    "run a campaign of missions (Monte Carlo draws and grids of any --set key, several controllers) "
+    "on all cores or a Dask cluster; writes runs.parquet, runs.csv, summary.md and figures"
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("spec", metavar="SPEC.yaml", help="campaign spec (docs/campaigns.md, config/campaigns/)")
-    parser.add_argument("--out", required=True, metavar="DIR",
-                        help="campaign directory; the same command again with the same DIR resumes")
-    parser.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
-                        help="run on a Dask cluster instead, e.g. tcp://host:8786 (dask scheduler / dask worker)")
-    parser.add_argument("--export", metavar="RUN_ID[:CONTROLLER]",
-                        help="instead: write run RUN_ID (all controllers, or one) in full: trajectory, metrics, "
-                        "figures and report, under DIR/export/")
+    parser.add_argument(
+        "spec", metavar="SPEC.yaml", help="campaign spec (docs/campaigns.md, config/campaigns/)"
+    )
+    parser.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="campaign directory; the same command again with the same DIR resumes",
+    )
+    parser.add_argument(
+        "--workers", type=int, metavar="N", help="local worker processes (default: every core)"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a Dask cluster instead, e.g. tcp://host:8786 (dask scheduler / dask worker)",
+    )
+    parser.add_argument(
+        "--export",
+        metavar="RUN_ID[:CONTROLLER]",
+        help="instead: write run RUN_ID (all controllers, or one) in full: trajectory, metrics, "
+        "figures and report, under DIR/export/",
+    )
     parser.add_argument("--yes", action="store_true", help="run a spec above the mission cap")
 
 
@@ -31,7 +47,9 @@ def _parse_export(text: str, controllers: tuple[str, ...]) -> tuple[int, tuple[s
     if not run.isdigit():
         raise ConfigError("--export", f"must be RUN_ID or RUN_ID:CONTROLLER, got {text!r}")
     if ctrl and ctrl not in controllers:
-        raise ConfigError("--export", f"controller {ctrl!r} is not in the campaign ({', '.join(controllers)})")
+        raise ConfigError(
+            "--export", f"controller {ctrl!r} is not in the campaign ({', '.join(controllers)})"
+        )
     return int(run), (ctrl,) if ctrl else controllers
 
 
@@ -88,23 +106,44 @@ def _run(plan: object, args: argparse.Namespace, client: object) -> int:
         eta = f"ETA {(total - done) / rate:.0f} s" if rate > 0 else "ETA -"
         bar(done, total, f"{done}/{total} runs, {rate:.2f} runs/s, {eta}")
 
-    where = f"Dask scheduler {args.scheduler}" if client is not None else f"{args.workers} local worker(s)" if args.workers else "every core"
-    print(f"auv-sync campaign: {plan.n_runs} runs x {len(plan.controllers)} controllers of {plan.describe} "
-          f"on {where}; out {args.out}", file=sys.stderr)
+    where = (
+        f"Dask scheduler {args.scheduler}"
+        if client is not None
+        else f"{args.workers} local worker(s)"
+        if args.workers
+        else "every core"
+    )
+    print(
+        f"auv-sync campaign: {plan.n_runs} runs x {len(plan.controllers)} controllers of {plan.describe} "
+        f"on {where}; out {args.out}",
+        file=sys.stderr,
+    )
     try:
-        ran = run_campaign(plan, store, workers=args.workers, client=client, progress=progress,
-                           log=lambda m: print(f"auv-sync campaign: {m}", file=sys.stderr))
+        ran = run_campaign(
+            plan,
+            store,
+            workers=args.workers,
+            client=client,
+            progress=progress,
+            log=lambda m: print(f"auv-sync campaign: {m}", file=sys.stderr),
+        )
     except KeyboardInterrupt:
         bar.close()
         n = len(store.done_runs())
-        print(f"auv-sync campaign: stopped: {n} of {plan.n_runs} runs are done and kept in {args.out}; "
-              "the same command again completes the rest", file=sys.stderr)
+        print(
+            f"auv-sync campaign: stopped: {n} of {plan.n_runs} runs are done and kept in {args.out}; "
+            "the same command again completes the rest",
+            file=sys.stderr,
+        )
         raise
     bar.close()
     table = store.assemble()
     files = write_summary(plan, table, Path(args.out))
     lost = table.column("status").to_pylist().count("lost")
-    print(f"auv-sync campaign: {ran} runs run now, {plan.n_runs - ran} found done; {table.num_rows} rows "
-          f"({lost} missions lost); wrote runs.parquet, runs.csv, {files[0].name} and {len(files) - 1} figures "
-          f"in {args.out}", file=sys.stderr)
+    print(
+        f"auv-sync campaign: {ran} runs run now, {plan.n_runs - ran} found done; {table.num_rows} rows "
+        f"({lost} missions lost); wrote runs.parquet, runs.csv, {files[0].name} and {len(files) - 1} figures "
+        f"in {args.out}",
+        file=sys.stderr,
+    )
     return 0
