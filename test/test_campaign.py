@@ -22,7 +22,7 @@ import pytest
 import yaml
 
 from auv_sync_ros.campaign import _engine, plan_from_dict
-from auv_sync_ros.campaign.runner import run_campaign
+from auv_sync_ros.campaign.runner import run_campaign, run_chunk
 from auv_sync_ros.campaign.spec import MAX_MISSIONS, format_value, load_plan
 from auv_sync_ros.campaign.store import CHUNKS, Store, read_table
 from auv_sync_ros.core import DOF_NAMES
@@ -173,7 +173,7 @@ def test_a_lost_mission_is_a_row_not_a_crash(monkeypatch: pytest.MonkeyPatch, tm
 
     monkeypatch.setattr(_engine, "ENGINE", lost)
     store = Store(tmp_path / "out", plan, columns)
-    run_campaign(plan, store, workers=1)
+    store.write_chunk([0], run_chunk(plan, [0]))  # in this process, where the engine is patched
     (row,) = store.assemble().to_pylist()
     assert row["status"] == "lost" and "theta" in row["message"] and row["settled"] is None
     assert row["max_sliding_ratio"] is None
@@ -330,7 +330,8 @@ def test_a_killed_worker_has_its_chunk_rerun(sized: tuple[Path, pa.Table]) -> No
         env=ENV,
     )
     _wait_for_chunks(out, 1, p)
-    workers = _children(p.pid)
+    # The pool's workers are forked by the forkserver, a child of the campaign process.
+    workers = [w for c in _children(p.pid) for w in _children(c)]
     assert workers, "no worker process"
     os.kill(workers[0], signal.SIGKILL)
     _, err = p.communicate(timeout=120)

@@ -13,6 +13,7 @@ worker that dies (``distributed.scheduler.allowed-failures``), and ``retries`` c
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import time
@@ -68,6 +69,14 @@ def _quiet_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _context() -> multiprocessing.context.BaseContext:
+    # forkserver, not fork: this process runs pyarrow's (and, under pytest, Dask's) threads, and a
+    # fork copies their locks; the server imports the engine once, so each worker still starts fast.
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["auv_sync_ros.campaign.runner"])
+    return ctx
+
+
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     """Cancel what has not started and end the workers now (a chunk in flight is re-run next time)."""
     pool.shutdown(wait=False, cancel_futures=True)
@@ -86,7 +95,7 @@ def local_results(
     pending = list(chunks)
     restarts = 0
     while pending:
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_quiet_worker)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_quiet_worker)
         futures: dict[Future[list[dict[str, Any]]], Chunk] = {
             pool.submit(run_chunk, plan, c): c for c in pending
         }
