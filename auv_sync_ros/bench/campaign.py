@@ -19,6 +19,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -54,6 +55,45 @@ def bench_plan(sc: Scenario, missions: int, seed: int = 1) -> CampaignPlan:
     return plan_from_dict(spec, base=scenario_to_dict(sc))
 
 
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = [int(x) for x in Path(f"/proc/{p}/task/{p}/children").read_text().split()]
+        except OSError:
+            continue
+        out += kids
+        todo += kids
+    return out
+
+
+def _hwm_mib(pid: int) -> float:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return 0.0
+
+
+class _WorkerPeak(threading.Thread):
+    """Polls the peak RSS (VmHWM) of this process's descendants: the pool's workers are forked by the
+    forkserver, so ``RUSAGE_CHILDREN`` never sees them."""
+
+    def __init__(self) -> None:
+        super().__init__(daemon=True)
+        self.peak = 0.0
+        self.stop = threading.Event()
+
+    def run(self) -> None:
+        me = os.getpid()
+        while not self.stop.wait(0.1):
+            for pid in _descendants(me):
+                self.peak = max(self.peak, _hwm_mib(pid))
+
+
 def _probe(sc_json: str, missions: int, workers: int) -> dict[str, Any]:
     """Run one campaign in this (fresh) process; wall time and peak RSS of this process and its workers."""
     sc_data = json.loads(sc_json)
@@ -62,16 +102,20 @@ def _probe(sc_json: str, missions: int, workers: int) -> dict[str, Any]:
     plan = bench_plan(scenario_from_dict(sc_data), missions)
     with tempfile.TemporaryDirectory(prefix="auv_sync_campaign_bench_") as d:
         store = Store(Path(d) / "out", plan, _engine.metric_columns())
+        peak = _WorkerPeak()
+        peak.start()
         t0 = time.perf_counter()
         run_campaign(plan, store, workers=workers)
         store.assemble()
         wall = time.perf_counter() - t0
+        peak.stop.set()
+        peak.join()
     return {
         "wall_s": wall,
         "missions": missions,
         "workers": workers,
         "rss_parent_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "rss_worker_mib": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+        "rss_worker_mib": peak.peak,
     }
 
 
@@ -187,7 +231,7 @@ def campaign_figures(sc: Scenario, budget: Budget, missions: int | None = None) 
             figure(
                 f"campaign.rss_worker_{label}",
                 GROUP,
-                f"peak RSS of the largest worker, {probe['missions']} missions",
+                f"peak RSS of the largest pool process (worker, forkserver), {probe['missions']} missions",
                 "MiB",
                 probe["rss_worker_mib"],
                 conditions=c,
