@@ -379,3 +379,36 @@ def test_cli_errors_on_bad_options(tmp_path: Path) -> None:
         load_plan(spec).values(99)
     r = cli("campaign", str(spec), "--out", str(tmp_path / "o"), "--export", "x")
     assert r.returncode == 2 and "--export: must be RUN_ID" in r.stderr
+
+
+def test_bench_section_measures_every_figure() -> None:
+    from auv_sync_ros.bench.budget import QUICK
+    from auv_sync_ros.bench.campaign import campaign_figures
+    from auv_sync_ros.bench.results import validate_report
+    from auv_sync_ros.core import Scenario
+
+    figs = {f["id"]: f for f in campaign_figures(Scenario(duration=2.0), QUICK, missions=4)}
+    for fid in (
+        "campaign.wall_s",
+        "campaign.missions_per_s",
+        "campaign.serial_missions_per_s",
+        "campaign.ratio",
+        "campaign.rtf_per_core",
+        "campaign.rss_parent_small",
+        "campaign.rss_worker_large",
+    ):
+        assert isinstance(figs[fid]["value"], float) and figs[fid]["value"] > 0, (fid, figs[fid])
+    ratio = figs["campaign.missions_per_s"]["value"] / figs["campaign.serial_missions_per_s"]["value"]
+    assert figs["campaign.ratio"]["value"] == pytest.approx(ratio)
+    assert figs["campaign.ratio"]["target"] == {"op": ">=", "value": 20.0}
+    report = {
+        "schema": "auv_sync_ros.bench/1",
+        "quick": True,
+        "date": "",
+        "machine": {},
+        "load_average": {},
+        "noise_note": "",
+        "figures": list(figs.values()),
+        "wall_time_s": 0.0,
+    }
+    assert validate_report(report) == []

@@ -145,6 +145,14 @@ def _axis(key: Any, body: Any) -> Axis:
     if form == "values":
         if not isinstance(args, list) or not args:
             raise ConfigError(f"{where}.values", "must be a non-empty list")
+        if kind == "vector" and not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in args
+        ):
+            # One table column holds one number per run: a list key's grid sets every element alike.
+            raise ConfigError(
+                f"{where}.values",
+                "a list key's grid takes numbers (each sets every element); use KEY[i] to vary one element",
+            )
         return Axis(key, "values", tuple(args))
     numeric = kind in ("float", "vector") or (form == "linspace" and kind == "float")
     if not numeric:
