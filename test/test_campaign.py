@@ -290,9 +290,14 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_completes(sized: tuple[Path, 
     ]
     p = subprocess.Popen(args, stderr=subprocess.PIPE, text=True, env=ENV)
     _wait_for_chunks(out, 2, p)
+    workers = [w for c in _children(p.pid) for w in _children(c)]
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=30)
     assert p.returncode == 130, err
+    t0 = time.monotonic()  # the workers are ended, not left to finish their chunk
+    while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() - t0 < 5:
+        time.sleep(0.05)
+    assert workers and not any(Path(f"/proc/{w}").exists() for w in workers)
     assert "the same command again completes the rest" in err and "Traceback" not in err
     done = sum(pq.read_table(f).num_rows for f in (out / CHUNKS).glob("runs-*.parquet")) // 2
     assert 2 <= done < reference.num_rows // 2

@@ -79,12 +79,12 @@ def _context() -> multiprocessing.context.BaseContext:
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     """Cancel what has not started and end the workers now (a chunk in flight is re-run next time)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown() forgets them
     pool.shutdown(wait=False, cancel_futures=True)
-    procs = getattr(pool, "_processes", None) or {}
-    for p in list(procs.values()):
+    for p in procs:
         if p.is_alive():
             p.kill()
-    for p in list(procs.values()):
+    for p in procs:
         p.join(timeout=5)
 
 
