@@ -34,6 +34,9 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- The compiled mission (core/fast.py, campaigns); the nodes never import it. -->
   <exec_depend>python3-numba</exec_depend>
+  <!-- Campaigns (docs/campaigns.md) need pyarrow, and dask + distributed for a cluster: rosdep has no
+       key for any of the three (rosdistro rosdep/python.yaml and base.yaml, checked 2026-12), so they
+       come from requirements.txt (pip), like the ROS wheels themselves. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
