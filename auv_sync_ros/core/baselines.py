@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from math import atanh, exp
+from math import exp
 from typing import Any
 
 from auv_sync_ros.core.controllers import (
@@ -25,7 +25,7 @@ from auv_sync_ros.core.controllers import (
     _errors,
     _finish,
 )
-from auv_sync_ros.core.performance import Z_MAX
+from auv_sync_ros.core.performance import map_surface
 from auv_sync_ros.core.schema import param, validate
 from auv_sync_ros.core.vehicle import Vec5
 from auv_sync_ros.errors import ConfigError
@@ -162,12 +162,8 @@ def envelope_dof(t: float, a: float, b: float, row: tuple[float, ...]) -> tuple[
     k, r0, ri, mu = row
     si = k * a + b
     rh = (r0 - ri) * exp(-mu * t) + ri
-    z = si / rh
-    reached = False
-    if z >= Z_MAX or z <= -Z_MAX:
-        z = Z_MAX if z > 0.0 else -Z_MAX
-        reached = True
-    return si, rh, atanh(z), reached
+    S, _, reached = map_surface(si, rh)
+    return si, rh, S, reached
 
 
 def pid_law(

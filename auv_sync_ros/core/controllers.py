@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from math import atanh, copysign, exp, log1p, tanh
 from typing import Any, Literal, NamedTuple, Protocol
 
-from auv_sync_ros.core.performance import Z_MAX
+from auv_sync_ros.core.performance import Z_MAX, map_surface
 from auv_sync_ros.core.schema import param, validate
 from auv_sync_ros.core.vehicle import (
     Vec5,
@@ -458,17 +458,11 @@ def osm_adp_dof(
     si = k * a + b
     decay = drho * exp(-mu * t)
     rh = decay + rinf
-    guard = False
     if mapping:
-        z = si / rh
-        if z >= Z_MAX or z <= -Z_MAX:
-            # Envelope guard (note §6): clamp z so artanh stays finite and the command bounded.
-            z = Z_MAX if z > 0.0 else -Z_MAX
-            guard = True
-        Si = atanh(z)
-        mi = 1.0 / (rh * (1.0 - z * z))
+        # Eqs. (19)-(20); the envelope guard clamps z so artanh stays finite (note §6).
+        Si, mi, guard = map_surface(si, rh)
     else:
-        Si, mi = si, 1.0
+        Si, mi, guard = si, 1.0, False
     th = mi * Si * wi * inv_gr
     # tanh rounds to exactly 1 past |x| ~ 19; capping keeps |tau| < gamma true in floating point.
     tt = tanh(th if -_THETA_CAP < th < _THETA_CAP else copysign(_THETA_CAP, th))
@@ -517,16 +511,10 @@ def sampled_dof(
     """One DOF of :class:`OsmAdpSampled`: ``(s, rho, S, tau, omega, U_i, J_i, H_i, guard_i)`` (as
     :func:`osm_adp_dof`; ``row`` its row of ``OsmAdpSampled._dof``)."""
     k, g, q, drho, rinf, mu, g2r, inv_gr, beta, half_k_dt2, decay_dt, rfloor = row
-    guard = False
     si = k * a + b
     decay = drho * exp(-mu * t)
     rh = decay + rinf
-    z = si / rh
-    if z >= Z_MAX or z <= -Z_MAX:
-        z = Z_MAX if z > 0.0 else -Z_MAX
-        guard = True
-    Si = atanh(z)
-    mi = 1.0 / (rh * (1.0 - z * z))
+    Si, mi, guard = map_surface(si, rh)
     hi = k * b + d
     # The implicit policy: F(z+) = rho+ z+ + beta g tanh(A Psi(z+)) - c = 0 with
     # Psi = artanh(z)/(1 - z^2), A = W / (g r rho+); F is increasing in z+ for W >= 0.
@@ -690,12 +678,8 @@ def adp_dof(
     # Diagnostics only: the OSM-ADP surface and bound, for drawing both methods alike.
     si = k * a + b
     rh = drho * exp(-mu * t) + rinf
-    z = si / rh
-    guard = False
-    if z >= Z_MAX or z <= -Z_MAX:
-        z = Z_MAX if z > 0.0 else -Z_MAX
-        guard = True
-    return (taui, a * b + b * bd, b * b + a * bd, si, rh, atanh(z), qa * a * a + qb * b * b + r * taui * taui,
+    S, _, guard = map_surface(si, rh)
+    return (taui, a * b + b * bd, b * b + a * bd, si, rh, S, qa * a * a + qb * b * b + r * taui * taui,
             wa * 0.5 * (a * a + b * b) + wb * a * b, guard)  # fmt: skip
 
 

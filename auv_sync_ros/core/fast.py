@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.core import baselines, conditions, controllers, vehicle
+from auv_sync_ros.core import baselines, conditions, controllers, performance, vehicle
 from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
 from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, make_sea, measured
 from auv_sync_ros.core.controllers import (
@@ -62,6 +62,7 @@ KERNELS: dict[types.ModuleType, tuple[str, ...]] = {
     vehicle: ("body_rhs", "rk4_step", "_relative", "integrate", "in_domain", "earth_terms", "input_gain",
               "body_input_for", "body_to_earth"),
     conditions: ("lag_step", "add_wrench", "measured"),
+    performance: ("map_surface",),
     controllers: ("errors_model", "errors_measured", "body_wrench", "weight_step", "osm_adp_law",
                   "osm_adp_dof", "sampled_law", "sampled_dof", "adp_law", "adp_dof"),
     baselines: ("envelope", "envelope_dof", "pid_law", "pid_dof", "smc_law", "smc_dof"),
