@@ -222,17 +222,18 @@ def test_bad_specs_exit_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFi
         assert len(lines) == 1 and want in lines[0], (want, lines)
         assert not (tmp_path / f"o{k}").exists()  # nothing written for a refused spec
     # End to end (no traceback from the process), and an unreachable scheduler: a closed loopback
-    # port refuses at once; the 10 s bound is the client's timeout.
+    # port refuses at once and the client retries until its timeout: the whole command within 10 s.
     spec = write_spec(tmp_path / "ok.yaml", SPEC)
     for args, want in (
         ([str(tmp_path / "bad0.yaml")], BAD[0][1]),
         (
             [str(spec), "--scheduler", "tcp://127.0.0.1:9"],
-            "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:9 within 10 s",
+            "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:9 within 7 s",
         ),
     ):
         t0 = time.monotonic()
         r = cli("campaign", *args, "--out", str(tmp_path / "o"))
+        # The 10 s target is a bench figure (campaign.unreachable_scheduler_s), not a timed assert.
         assert r.returncode == 2 and time.monotonic() - t0 < 30
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and want in lines[0] and "Traceback" not in r.stderr, r.stderr
@@ -401,6 +402,7 @@ def test_bench_section_measures_every_figure() -> None:
         "campaign.rtf_per_core",
         "campaign.rss_parent_small",
         "campaign.rss_worker_large",
+        "campaign.unreachable_scheduler_s",
     ):
         assert isinstance(figs[fid]["value"], float) and figs[fid]["value"] > 0, (fid, figs[fid])
     ratio = figs["campaign.missions_per_s"]["value"] / figs["campaign.serial_missions_per_s"]["value"]

@@ -237,7 +237,32 @@ def campaign_figures(sc: Scenario, budget: Budget, missions: int | None = None) 
                 conditions=c,
             )
         )
+    figs.append(unreachable_scheduler_figure())
     return figs
+
+
+SCHEDULER_TARGET_S = 10.0
+CLOSED_PORT = "tcp://127.0.0.1:9"
+"""A loopback port nothing listens on (discard): the client is refused and retries until it gives up."""
+
+
+def unreachable_scheduler_figure() -> Figure:
+    """Wall time of ``auv-sync campaign ... --scheduler`` against no scheduler, process start to exit 2."""
+    label = "unreachable --scheduler: command start to exit 2"
+    cond = {"address": CLOSED_PORT, "spec": "2 runs of 1 s (never run)"}
+    with tempfile.TemporaryDirectory(prefix="auv_sync_bench_sched_") as tmp:
+        spec = Path(tmp) / "spec.yaml"
+        spec.write_text("duration: 1\nsamples: 2\nvary:\n  slave.eta0[0]: {uniform: [-1.0, 3.0]}\n")
+        t0 = time.perf_counter()
+        p = subprocess.run([sys.executable, "-m", "auv_sync_ros", "campaign", str(spec), "--out",
+                            str(Path(tmp) / "out"), "--scheduler", CLOSED_PORT],
+                           capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+        wall = time.perf_counter() - t0
+    if p.returncode != 2 or "--scheduler" not in p.stderr:
+        return not_available("campaign.unreachable_scheduler_s", GROUP, label, "s",
+                             f"exit {p.returncode}: {p.stderr.strip()[-200:]}", conditions=cond)  # fmt: skip
+    return figure("campaign.unreachable_scheduler_s", GROUP, label, "s", wall,
+                  target=("<=", SCHEDULER_TARGET_S), conditions=cond)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,8 +30,9 @@ from auv_sync_ros.errors import AuvSyncError, ConfigError
 MAX_POOL_RESTARTS = 3
 """Local pool rebuilds after a worker died before the campaign gives up (its results kept)."""
 
-SCHEDULER_TIMEOUT_S = 10.0
-"""How long ``--scheduler`` may take to answer before the campaign stops with exit 2."""
+SCHEDULER_TIMEOUT_S = 7.0
+"""How long ``--scheduler`` may take to answer before the campaign stops with exit 2: with the
+process start (~1-2 s) the command ends within the 10 s a user is promised (issue 14)."""
 
 Chunk = tuple[int, ...]
 Progress = Callable[[int, int], None]
@@ -127,7 +128,8 @@ def local_results(
 
 
 def connect(address: str) -> Any:
-    """A ``distributed.Client`` of the scheduler at ``address``; ConfigError within 10 s if none answers."""
+    """A ``distributed.Client`` of the scheduler at ``address``; ConfigError after
+    :data:`SCHEDULER_TIMEOUT_S` if none answers."""
     try:
         from distributed import Client
     except ImportError:
