@@ -94,3 +94,22 @@ def test_the_compiled_code_is_the_core_code() -> None:
         assert d.py_func.__code__ is getattr(fast, n).__code__, n
     for d in c.missions.values():
         assert d.py_func.__code__ is fast._slave_run.__code__
+
+
+def test_missions_sharing_auv_m_reuse_its_mission_and_stay_simulate() -> None:
+    """AUV-M's side is kept for the next mission when nothing of AUV-M changed (a campaign of
+    offsets): the results are still simulate()'s, a changed AUV-M is recomputed, and a caller that
+    writes into its Trajectory does not reach the next mission."""
+    base = _mission("acoustic", SHORT)  # the link: the Python channel is the cached part's cost
+    first = fast.simulate_fast(base, "osm_adp")
+    first.eta_m[:] = 0.0
+    assert first.eta_m_seen is not None
+    first.eta_m_seen[:] = 0.0
+    moved = dataclasses.replace(base, eta0_slave=(0.5, -0.3, 0.2, 0.0, 0.1))
+    assert len(fast._master_memo) == 1
+    key, side = next(iter(fast._master_memo.items()))
+    assert_same(fast.simulate_fast(moved, "adp"), simulate(moved, "adp"))
+    assert fast._master_memo.get(key) is side  # reused, not recomputed
+    other = dataclasses.replace(moved, eta0_master=(2.5, 2.0, 2.0, 0.0, 0.0))
+    assert_same(fast.simulate_fast(other, "osm_adp"), simulate(other, "osm_adp"))
+    assert next(iter(fast._master_memo)) != key

@@ -409,23 +409,12 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     sea_m = make_sea(scenario.plant_conditions("master"), dt)
     sea_s = make_sea(scenario.plant_conditions("slave"), dt)
     noisy = (sea_m is not None and sea_m.noisy) or (sea_s is not None and sea_s.noisy)
-    tm = _OFF if sea_m is None else sea_m.tables(n)
     ts = _OFF if sea_s is None else sea_s.tables(n)
-    loop = compiled().loop
     pm, ps = scenario.master, scenario.slave
-    xm, ym = np.empty((n + 1, 10)), np.empty((n + 1, 10))
-    km, x, u, cur = loop["_master_run"](n, dt, sub, _floats(x0m), _floats(scenario.master_input),
-                                        VehicleConsts.of(pm), tm, xm, ym)  # fmt: skip
+    m = _master_side(scenario, sea_m)
+    km, x, u, cur, tm, xm, ym, seen = m.km, m.x, m.u, m.cur, m.tables, m.xm, m.ym, m.seen
     end = n if km < 0 else km
-    channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
-    seen = np.zeros((end + 1, 16))  # the master state given, its age, the acceleration estimate
-    if channel is not None:
-        rows = []
-        zero = (0.0,) * 5
-        for k, y in enumerate(ym[: end + 1].tolist()):
-            c = channel.step(k, y)
-            rows.append((*c.x, c.age, *(c.accel or zero)))
-        seen = np.array(rows)
+    channel = m.channel
     accel = seen[:, 11:]
     name, consts = controller_consts(ctrl)
     state = ctrl.initial_state()
@@ -441,14 +430,69 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
         _lost(ks, xs, us, curs, ps, dt, sub, ts.current_on)
     if km >= 0:
         _lost(km, x, u, cur, pm, dt, sub, tm.current_on)
-    cols = dict(zip(_COLUMNS, out, strict=True), xm=xm[: end + 1], ym=ym[: end + 1])
-    if not noisy:
-        del cols["ym"], cols["ys"]
+    # Copies: the memo keeps AUV-M's arrays for the next mission, the caller owns its Trajectory.
+    cols = dict(zip(_COLUMNS, out, strict=True), xm=xm[: end + 1].copy())
+    if noisy:
+        cols["ym"] = ym[: end + 1].copy()
+    else:
+        del cols["ys"]
     traj = trajectory_of(ctrl.name, dt, cols, noisy)
     if channel is None:
         return traj
     return replace(traj, eta_m_seen=seen[:, :5].copy(), master_age=seen[:, 10].copy(),
                    master_accel_est=accel.copy())  # fmt: skip
+
+
+class _MasterSide(NamedTuple):
+    """AUV-M's whole mission and what the controller is given of it (independent of AUV-S)."""
+
+    km: int
+    x: Any
+    u: Any
+    cur: Any
+    tables: SeaTables
+    xm: Any
+    ym: Any
+    seen: Any
+    channel: MasterChannel | None
+
+
+_master_memo: dict[tuple[Any, ...], _MasterSide] = {}
+
+
+def _master_side(scenario: Scenario, sea_m: Any) -> _MasterSide:
+    """AUV-M's mission (true and measured states; under a link, what the channel delivers).
+
+    AUV-M's input is fixed, so its mission depends only on the key below. A campaign's runs mostly
+    share it (random offsets of AUV-S, gain sweeps): the last one is kept and reused, the same
+    arrays, so the result is the one computed afresh. The arrays are never written after this.
+    """
+    n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
+    key = (n, dt, sub, scenario.x0_master, scenario.master_input, scenario.master,
+           scenario.plant_conditions("master"), scenario.link, scenario.master_estimator,
+           scenario.master_knowledge)  # fmt: skip
+    hit = _master_memo.get(key)
+    if hit is not None:
+        return hit
+    tm = _OFF if sea_m is None else sea_m.tables(n)
+    xm, ym = np.empty((n + 1, 10)), np.empty((n + 1, 10))
+    km, x, u, cur = compiled().loop["_master_run"](
+        n, dt, sub, _floats(scenario.x0_master), _floats(scenario.master_input),
+        VehicleConsts.of(scenario.master), tm, xm, ym,
+    )  # fmt: skip
+    end = n if km < 0 else km
+    channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
+    seen = np.zeros((end + 1, 16))  # the master state given, its age, the acceleration estimate
+    if channel is not None:
+        rows = []
+        zero = (0.0,) * 5
+        for k, y in enumerate(ym[: end + 1].tolist()):
+            c = channel.step(k, y)
+            rows.append((*c.x, c.age, *(c.accel or zero)))
+        seen = np.array(rows)
+    _master_memo.clear()
+    _master_memo[key] = side = _MasterSide(km, x, u, cur, tm, xm, ym, seen, channel)
+    return side
 
 
 def _lost(k: int, x: Any, u: Any, cur: Any, p: VehicleParams, dt: float, sub: int, current_on: bool) -> None:
