@@ -278,17 +278,7 @@ def _wait_for_chunks(out: Path, n: int, proc: subprocess.Popen[str], timeout: fl
 def test_ctrl_c_stops_cleanly_and_the_same_command_completes(sized: tuple[Path, pa.Table]) -> None:
     d, reference = sized
     out = d / "interrupted"
-    args = [
-        sys.executable,
-        "-m",
-        "auv_sync_ros",
-        "campaign",
-        str(d / "spec.yaml"),
-        "--out",
-        str(out),
-        "--workers",
-        "1",
-    ]
+    args = _campaign_cmd(d / "spec.yaml", out, workers=1)
     p = subprocess.Popen(args, stderr=subprocess.PIPE, text=True, env=ENV)
     _wait_for_chunks(out, 2, p)
     workers = [w for c in _children(p.pid) for w in _children(c)]
@@ -310,6 +300,11 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_completes(sized: tuple[Path, 
     assert read_table(out).equals(reference)
 
 
+def _campaign_cmd(spec: Path, out: Path, *, workers: int) -> list[str]:
+    return [sys.executable, "-m", "auv_sync_ros", "campaign", str(spec), "--out", str(out),
+            "--workers", str(workers)]  # fmt: skip
+
+
 def _children(pid: int) -> list[int]:
     text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
     return [int(x) for x in text.split()]
@@ -320,17 +315,7 @@ def test_a_killed_worker_has_its_chunk_rerun(sized: tuple[Path, pa.Table]) -> No
     d, reference = sized
     out = d / "killed"
     p = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "auv_sync_ros",
-            "campaign",
-            str(d / "spec.yaml"),
-            "--out",
-            str(out),
-            "--workers",
-            "2",
-        ],
+        _campaign_cmd(d / "spec.yaml", out, workers=2),
         stderr=subprocess.PIPE,
         text=True,
         env=ENV,

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from auv_sync_ros.core import baselines, conditions, controllers, performance, vehicle
 from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
-from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, make_sea, measured
+from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, measured
 from auv_sync_ros.core.controllers import (
     CONTROLLERS,
     Adp,
@@ -52,9 +52,9 @@ from auv_sync_ros.core.controllers import (
     weight_step,
 )
 from auv_sync_ros.core.link import MasterChannel, needs_channel
-from auv_sync_ros.core.scenario import Scenario, make_controller
-from auv_sync_ros.core.sim import Trajectory, trajectory_of
-from auv_sync_ros.core.vehicle import VehicleParams, check_state, in_domain, integrate, plant_step
+from auv_sync_ros.core.scenario import Scenario
+from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
+from auv_sync_ros.core.vehicle import VehicleParams, in_domain, integrate, plant_step
 
 Array = NDArray[np.float64]
 
@@ -401,14 +401,9 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     ModelError
         If a vehicle pitches to the model's theta limit (the run cannot continue).
     """
-    ctrl = make_controller(controller, scenario.controller_model())
-    x0m, x0s = scenario.x0_master, scenario.x0_slave
-    check_state(x0m, "master initial state")
-    check_state(x0s, "slave initial state")
+    ctrl, sea_m, sea_s, noisy = mission_setup(scenario, controller)
+    x0s = scenario.x0_slave
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
-    sea_m = make_sea(scenario.plant_conditions("master"), dt)
-    sea_s = make_sea(scenario.plant_conditions("slave"), dt)
-    noisy = (sea_m is not None and sea_m.noisy) or (sea_s is not None and sea_s.noisy)
     ts = _OFF if sea_s is None else sea_s.tables(n)
     pm, ps = scenario.master, scenario.slave
     m = _master_side(scenario, sea_m)

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.core.conditions import make_sea
+from auv_sync_ros.core.conditions import Sea, make_sea
+from auv_sync_ros.core.controllers import Controller
 from auv_sync_ros.core.link import MasterChannel, needs_channel
 from auv_sync_ros.core.scenario import Scenario, make_controller
 from auv_sync_ros.core.vehicle import check_state, plant_step
@@ -134,17 +135,11 @@ def simulate(
     ModelError
         If a vehicle pitches to the model's theta limit (the run cannot continue).
     """
-    ctrl = make_controller(controller, scenario.controller_model())
+    ctrl, sea_m, sea_s, noisy = mission_setup(scenario, controller)
     xm, xs = scenario.x0_master, scenario.x0_slave
-    check_state(xm, "master initial state")
-    check_state(xs, "slave initial state")
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
     um = scenario.master_input
     pm, ps = scenario.master, scenario.slave
-    # The plants' conditions (None: calm and exact, the paper's path at its old cost).
-    sea_m = make_sea(scenario.plant_conditions("master"), dt)
-    sea_s = make_sea(scenario.plant_conditions("slave"), dt)
-    noisy = (sea_m is not None and sea_m.noisy) or (sea_s is not None and sea_s.noisy)
     ym, ys = xm, xs
     state = ctrl.initial_state()
     nw = len(state.weights)
@@ -204,6 +199,20 @@ def simulate(
     m = np.frombuffer(seen, dtype=float).reshape(n + 1, 11)
     return replace(traj, eta_m_seen=m[:, :5].copy(), master_age=m[:, 5].copy(),
                    master_accel_est=m[:, 6:].copy())  # fmt: skip
+
+
+def mission_setup(scenario: Scenario, controller: str) -> tuple[Controller, Sea | None, Sea | None, bool]:
+    """What a mission starts from, for :func:`simulate` and the compiled ``core.fast.simulate_fast``:
+    the controller on the controller's model (mismatch applied), both plants' conditions (None: calm
+    and exact, the paper's path at its old cost) and whether odometry is noisy; the initial states
+    checked (ModelError)."""
+    ctrl = make_controller(controller, scenario.controller_model())
+    check_state(scenario.x0_master, "master initial state")
+    check_state(scenario.x0_slave, "slave initial state")
+    sea_m = make_sea(scenario.plant_conditions("master"), scenario.dt)
+    sea_s = make_sea(scenario.plant_conditions("slave"), scenario.dt)
+    noisy = (sea_m is not None and sea_m.noisy) or (sea_s is not None and sea_s.noisy)
+    return ctrl, sea_m, sea_s, noisy
 
 
 def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = False) -> Trajectory:
