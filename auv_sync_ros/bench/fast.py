@@ -40,7 +40,9 @@ def _timed(run: Callable[[Scenario, str], Trajectory], sc: Scenario, controller:
 
 def mission_pairs(sc: Scenario, controller: str, runs: int) -> tuple[list[float], list[float], list[float]]:
     """CPU times of ``runs`` alternating compiled and Python missions after 1-s warm-ups, and the wall
-    times of the compiled ones: ``(fast_cpu, sim_cpu, fast_wall)``."""
+    times of the compiled ones: ``(fast_cpu, sim_cpu, fast_wall)``. Every compiled mission starts
+    without the kept AUV-M side (a mission on its own; a campaign's reuse is the campaign bench's)."""
+    from auv_sync_ros.core import fast
     from auv_sync_ros.core.fast import simulate_fast
 
     short = dataclasses.replace(sc, duration=1.0)
@@ -48,6 +50,7 @@ def mission_pairs(sc: Scenario, controller: str, runs: int) -> tuple[list[float]
     _timed(simulate, short, controller)
     f_c, s_c, f_w = [], [], []
     for _ in range(runs):
+        fast._master_memo.clear()
         w, c = _timed(simulate_fast, sc, controller)
         f_c.append(c)
         f_w.append(w)
