@@ -303,9 +303,10 @@ _COLUMNS = ("xs", "e1", "e2", "tau", "wrench_s", "s", "rho", "S", "weights", "sc
 _LOOP = ("_row", "_sea_step", "_measure", "_master_run", "_errors", "_adapt", "_osm_adp", "_sampled", "_adp",
          "_pid", "_smc", "_put")  # fmt: skip
 _STEPS = ("_osm_adp", "_sampled", "_adp", "_pid", "_smc")
-_INLINE = ("rk4_step",)
-"""Kernels taking a kernel as argument, inlined into their callers: a function value cannot be
-cached (numba), a call after inlining can."""
+_INLINE = ("rk4_step", "map_surface")
+"""Kernels inlined into their callers: ``rk4_step`` takes a kernel as argument (a function value
+cannot be cached by numba, a call after inlining can); ``map_surface``, the mapping of every DOF of
+every law, costs ~8 % of a mission as a call."""
 
 
 def _step(*args: Any) -> Any:  # pragma: no cover - replaced by a compiled step in each loop
@@ -463,9 +464,10 @@ def _master_side(scenario: Scenario, sea_m: Any) -> _MasterSide:
     arrays, so the result is the one computed afresh. The arrays are never written after this.
     """
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
-    key = (n, dt, sub, scenario.x0_master, scenario.master_input, scenario.master,
-           scenario.plant_conditions("master"), scenario.link, scenario.master_estimator,
-           scenario.master_knowledge)  # fmt: skip
+    # A calm, exact AUV-M (no Sea) does not depend on the sea seed, which a campaign draws per run.
+    cond = None if sea_m is None else scenario.plant_conditions("master")
+    key = (n, dt, sub, scenario.x0_master, scenario.master_input, scenario.master, cond, scenario.link,
+           scenario.master_estimator, scenario.master_knowledge)  # fmt: skip
     hit = _master_memo.get(key)
     if hit is not None:
         return hit
