@@ -39,6 +39,21 @@ class ModelError(AuvSyncError, ValueError):
     """A state or input cannot be used by the model (non-finite, or |theta| too close to 90 deg)."""
 
 
+class UnsupportedError(AuvSyncError):
+    """An engine does not support a feature the scenario uses (the message names the feature and what to use).
+
+    Parameters
+    ----------
+    feature : str
+        The scenario key of the feature, e.g. ``navigation.mode``.
+    message : str
+    """
+
+    def __init__(self, feature: str, message: str) -> None:
+        self.feature = feature
+        super().__init__(message)
+
+
 class BagError(AuvSyncError):
     """A path is not a readable rosbag2 bag, or a bag lacks what the analysis needs."""
 

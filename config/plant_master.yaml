@@ -41,4 +41,23 @@
       pose_bias: [0.0, 0.0, 0.0, 0.0, 0.0]
       twist_std: [0.0, 0.0, 0.0, 0.0, 0.0]
       twist_bias: [0.0, 0.0, 0.0, 0.0, 0.0]
+    sensors:
+      imu: {enabled: false, rate: 100.0, pitch_std: 0.0035, yaw_std: 0.0175, gyro_noise_density: 0.00012,
+        gyro_bias_std: 0.0005, gyro_bias_walk: 2.0e-05}
+      dvl:
+        enabled: false
+        rate: 5.0
+        velocity_std: [0.003, 0.003, 0.003]
+        scale_factor: 0.001
+        dropout: 0.02
+      depth: {enabled: false, rate: 10.0, std: 0.01, fluid_density: 1025.0, atmospheric_pressure: 101325.0}
+      usbl:
+        enabled: false
+        rate: 1.0
+        std: 0.1
+        range_std: 0.01
+        latency: 0.5
+        outlier: 0.02
+        outlier_std: 3.0
+        head: [0.0, 0.0, 0.0]
     use_sim_time: false

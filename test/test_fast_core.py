@@ -10,7 +10,7 @@ import pytest
 
 from auv_sync_ros.config import load_scenario, scenario_names
 from auv_sync_ros.core import CONTROLLERS, Scenario, Trajectory, fast, simulate
-from auv_sync_ros.errors import ModelError
+from auv_sync_ros.errors import ModelError, UnsupportedError
 
 SHORT = 12.0  # s: every condition has acted (the link's first losses, the lag, waves, noise)
 HARSH = 60.0  # s: the harsh sea's current and waves have pushed every controller for a while
@@ -37,6 +37,10 @@ def _mission(name: str, duration: float) -> Scenario:
 @pytest.mark.parametrize("name", scenario_names())
 def test_every_controller_in_every_sea_is_simulate(name: str) -> None:
     sc = _mission(name, HARSH if name == "harsh" else SHORT)
+    if sc.navigation.on:  # not compiled yet (docs/navigation.md): refused by name, never run wrong
+        with pytest.raises(UnsupportedError, match=r"navigation\.mode"):
+            fast.simulate_fast(sc, "osm_adp")
+        return
     for controller in CONTROLLERS:
         assert_same(fast.simulate_fast(sc, controller), simulate(sc, controller))
 

@@ -15,7 +15,8 @@ from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import protocol
 from auv_sync_ros.ros.histogram import DurationHistogram
 
-GRAPH = (*T.NODES, T.RECORDER)
+CLASSIC = tuple(n for n in T.NODES if n not in T.ESTIMATORS.values())
+GRAPH = (*CLASSIC, T.RECORDER)
 
 
 def test_every_view_of_the_topic_table_agrees() -> None:
@@ -26,7 +27,8 @@ def test_every_view_of_the_topic_table_agrees() -> None:
         assert qos.qos_for(name) == qos.PROFILES[t.qos] and qos.qos_for(name) is not qos.qos_for(name)
         assert T.message_class(t.type_name).__name__ == t.type_name.rsplit("/", 1)[1]
         assert t.publishers, name
-    assert set(T.NODES) == {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor", "markers", "link"}
+    assert set(T.NODES) == {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor", "markers", "link",
+                            "auv_m_estimator", "auv_s_estimator"}
 
 
 def test_the_docs_topic_table_is_the_code_table() -> None:
@@ -37,7 +39,7 @@ def test_the_docs_topic_table_is_the_code_table() -> None:
 def test_expected_peers_follow_the_graph_and_the_mode() -> None:
     # The command reaches the slave plant and the recorder; without a recorder only the plant.
     assert T.expected_peers("controller", GRAPH, True)[("pub", T.WRENCH_CMD)] == 2
-    assert T.expected_peers("controller", T.NODES, True)[("pub", T.WRENCH_CMD)] == 1
+    assert T.expected_peers("controller", CLASSIC, True)[("pub", T.WRENCH_CMD)] == 1
     # The clock reads the monitor's progress in lockstep only.
     assert T.expected_peers("monitor", GRAPH, True)[("pub", T.SYNC_PROGRESS)] == 2
     assert T.expected_peers("monitor", GRAPH, False)[("pub", T.SYNC_PROGRESS)] == 1
@@ -47,6 +49,22 @@ def test_expected_peers_follow_the_graph_and_the_mode() -> None:
     assert {topic for kind, topic in rec if kind == "sub"} == set(T.TOPICS)
     assert rec[("sub", T.DIAGNOSTICS)] == 5
     assert not any(kind == "pub" for kind, _ in rec)
+
+
+def test_expected_peers_of_an_estimator_graph() -> None:
+    """With the estimators the controller (and the link) read them, not the plants' odometry."""
+    nav = (*GRAPH, *T.ESTIMATORS.values())
+    ctrl = T.expected_peers("controller", nav, True)
+    assert ctrl[("sub", T.FILTERED["slave"])] == ctrl[("sub", T.MASTER_LINK)] == 1  # AUV-M over the link
+    assert ("sub", T.FILTERED["master"]) not in ctrl
+    no_link = tuple(n for n in nav if n != T.LINK)
+    assert T.expected_peers("controller", no_link, True)[("sub", T.FILTERED["master"])] == 1
+    assert ("sub", T.ODOM_MASTER) not in ctrl and ctrl[("pub", T.WRENCH_CMD)] == 3  # plant, estimator, recorder
+    assert T.expected_peers("auv_m_plant", nav, True)[("pub", T.ODOM_MASTER)] == 3  # monitor, markers, recorder
+    assert T.expected_peers("auv_s_estimator", nav, True)[("sub", T.IMU["slave"])] == 1
+    link = T.expected_peers(T.LINK, nav, True)
+    assert link[("sub", T.FILTERED["master"])] == 1 and ("sub", T.ODOM_MASTER) not in link
+    assert T.expected_peers("auv_m_estimator", nav, True)[("pub", T.FILTERED["master"])] == 2  # link, recorder
 
 
 def test_ready_and_stats_lines_round_trip(tmp_path: Path) -> None:

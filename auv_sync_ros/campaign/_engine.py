@@ -7,16 +7,27 @@ else in :mod:`auv_sync_ros.campaign` is engine-agnostic.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from auv_sync_ros.core import DOF_NAMES, compute_metrics
-from auv_sync_ros.core.fast import simulate_fast, warm_up
+from auv_sync_ros.core.fast import check_supported, simulate_fast, warm_up
 from auv_sync_ros.core.scenario import Scenario
-from auv_sync_ros.errors import ModelError
+from auv_sync_ros.core.sim import Trajectory, simulate
+from auv_sync_ros.errors import ModelError, UnsupportedError
 
 ENGINE = simulate_fast
 """``(scenario, controller) -> Trajectory``: the mission engine (same signature as ``core.sim.simulate``)."""
+
+
+def engine_for(scenario: Scenario) -> tuple[Callable[[Scenario, str], Trajectory], str | None]:
+    """The engine of ``scenario``'s missions: :data:`ENGINE`, or the Python ``simulate()`` when the
+    compiled core cannot run it; then also the one-line reason (the campaign command prints it)."""
+    try:
+        check_supported(scenario)
+    except UnsupportedError as exc:
+        return simulate, f"{exc}: missions run on the Python engine (core.sim.simulate, ~20x slower)"
+    return ENGINE, None
 
 
 def prepare(controllers: Sequence[str]) -> float:
@@ -55,8 +66,9 @@ def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
     mission that leaves the model's domain (:class:`~auv_sync_ros.errors.ModelError`) is a result:
     ``status = "lost"`` with its ``message``, every metric and flag null.
     """
+    engine, _ = engine_for(scenario)
     try:
-        traj = ENGINE(scenario, controller)
+        traj = engine(scenario, controller)
     except ModelError as exc:
         return {"status": STATUS_LOST, "message": str(exc)}
     m = compute_metrics(traj)

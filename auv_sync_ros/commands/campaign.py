@@ -125,6 +125,9 @@ def _run(plan: object, args: argparse.Namespace, client: object) -> int:
         f"on {where}; out {args.out}",
         file=sys.stderr,
     )
+    _, fallback = _engine.engine_for(plan.scenario(0))
+    if fallback is not None:
+        print(f"auv-sync campaign: {fallback}", file=sys.stderr)
     try:
         ran = run_campaign(
             plan,

@@ -55,6 +55,7 @@ from auv_sync_ros.core.link import MasterChannel, needs_channel
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
 from auv_sync_ros.core.vehicle import VehicleParams, in_domain, integrate, plant_step
+from auv_sync_ros.errors import UnsupportedError
 
 Array = NDArray[np.float64]
 
@@ -391,6 +392,17 @@ def controller_consts(ctrl: Controller) -> tuple[str, Consts]:
     raise TypeError(f"simulate_fast: no compiled step for {type(ctrl).__name__}")
 
 
+def check_supported(scenario: Scenario) -> None:
+    """:class:`~auv_sync_ros.errors.UnsupportedError` naming the feature if the compiled core cannot
+    run ``scenario``: the navigation chain (``navigation.mode: estimator``) is not compiled yet."""
+    if scenario.navigation.on:
+        raise UnsupportedError(
+            "navigation.mode",
+            "the compiled core does not run navigation.mode: estimator (sensors and estimators, "
+            "core/navigation/); use the Python engine (core.sim.simulate)",
+        )
+
+
 def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory:
     """:func:`~auv_sync_ros.core.sim.simulate` of ``scenario`` with ``controller``, compiled.
 
@@ -401,7 +413,10 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     ------
     ModelError
         If a vehicle pitches to the model's theta limit (the run cannot continue).
+    UnsupportedError
+        If the scenario uses a feature the compiled core lacks (:func:`check_supported`).
     """
+    check_supported(scenario)
     ctrl, sea_m, sea_s, noisy = mission_setup(scenario, controller)
     x0s = scenario.x0_slave
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps

@@ -30,6 +30,7 @@ from auv_sync_ros.core.controllers import (
     Plants,
 )
 from auv_sync_ros.core.link import KNOWLEDGE, LinkParams, MasterEstimatorParams
+from auv_sync_ros.core.navigation import Navigation, Sensors, check_navigation
 from auv_sync_ros.core.schema import param, validate
 from auv_sync_ros.core.vehicle import THETA_LIMIT, State, Vec5, VehicleParams
 from auv_sync_ros.errors import ConfigError
@@ -140,9 +141,14 @@ class Scenario(ControllerConfig):
     noise: SensorNoise = field(default_factory=SensorNoise)
     thruster_lag: ThrusterLag = field(default_factory=ThrusterLag)
     mismatch: Mismatch = field(default_factory=Mismatch)
+    # Navigation (core/navigation/, docs/navigation.md): sensors and each vehicle's estimator, off by default.
+    sensors: Sensors = field(default_factory=Sensors)
+    navigation: Navigation = field(default_factory=Navigation)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        check_navigation(self.navigation, self.sensors,
+                         {"master": self.noise.master.on, "slave": self.noise.slave.on}, self.dt)  # fmt: skip
         n = self.duration / self.dt
         if abs(n - round(n)) > 1e-6 * max(1.0, n):
             raise ConfigError("duration", f"must be a whole number of dt ({self.dt} s), got {self.duration}")

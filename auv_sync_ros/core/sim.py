@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from auv_sync_ros.core.conditions import Sea, make_sea
 from auv_sync_ros.core.controllers import Controller
 from auv_sync_ros.core.link import MasterChannel, needs_channel
+from auv_sync_ros.core.navigation.loop import NavigationLoop
 from auv_sync_ros.core.scenario import Scenario, make_controller
 from auv_sync_ros.core.vehicle import check_state, plant_step
 from auv_sync_ros.errors import AuvSyncError
@@ -64,6 +65,9 @@ class Trajectory:
         What the controller was given of AUV-M (``core/link.py``): its pose (held or predicted),
         the age of the delivered state it came from (s), the acceleration estimate (``measured``;
         else zeros). None when the controller saw AUV-M's state and model directly (the paper).
+    nees_m, nees_s, nav_std_m, nav_std_s : (N+1,), (N+1, 10) arrays or None
+        With ``navigation.mode: estimator`` (``*_meas`` then hold the estimates): each vehicle's
+        NEES of the 10-state against the true state and the estimate's standard deviations.
     """
 
     controller: str
@@ -92,6 +96,10 @@ class Trajectory:
     eta_m_seen: Array | None = None
     master_age: Array | None = None
     master_accel_est: Array | None = None
+    nees_m: Array | None = None
+    nees_s: Array | None = None
+    nav_std_m: Array | None = None
+    nav_std_s: Array | None = None
 
     def save_npz(self, path: str | Path) -> None:
         """Write every field to ``path`` (``numpy.savez``; strings as 0-d arrays; None fields left out)."""
@@ -150,10 +158,15 @@ def simulate(
     every = max(1, n // 100)
     channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
     seen = array("d")  # per row: the master pose the controller was given, its age, the estimate
+    nav = NavigationLoop(scenario) if scenario.navigation.on else None
+    measured = noisy or nav is not None  # the controller is fed something other than the true states
+    us = (0.0,) * 5  # AUV-S's command over the previous sample (its estimator's model input)
     for k in range(n + 1):
         t = k * dt
         # True states -> measured (odometry noise) -> [AUV-M over the link] -> controller -> plants.
-        if noisy:
+        if nav is not None:  # sensors -> each vehicle's estimator (core/navigation/)
+            ym, ys = nav.feed(k, xm, xs, um, us)
+        elif noisy:
             ym = xm if sea_m is None else sea_m.measure(k, xm)
             ys = xs if sea_s is None else sea_s.measure(k, xs)
         if channel is None:
@@ -173,7 +186,7 @@ def simulate(
         ext(res.S)
         ext(state.weights)
         ext((res.cost, res.critic, res.hjb, 1.0 if res.guard else 0.0))
-        if noisy:
+        if measured:
             ext(ym)
             ext(ys)
         if k == n:
@@ -186,14 +199,18 @@ def simulate(
             xs = plant_step(t, xs, res.wrench, ps, dt, sub)
         else:
             xs = sea_s.step(k, xs, res.wrench, ps, sub)
-        if not noisy:
+        if not measured:
             ym, ys = xm, xs
+        us = res.wrench
         state = res.state
         if progress is not None and k % every == 0:
             progress(k, n)
     if progress is not None:
         progress(n, n)
-    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, noisy)
+    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, measured)
+    if nav is not None:
+        nm, sm, ns, ss = nav.columns()
+        traj = replace(traj, nees_m=nm, nav_std_m=sm, nees_s=ns, nav_std_s=ss)
     if channel is None:
         return traj
     m = np.frombuffer(seen, dtype=float).reshape(n + 1, 11)

@@ -44,6 +44,23 @@ LINK = "link"
 """The link node (core/link.py): in the graph when the controller is not given AUV-M's odometry and
 model directly; it then reads ``/auv_m/odom`` in the controller's place."""
 
+# Navigation (core/navigation/, docs/navigation.md): each plant's sensors, each vehicle's estimator.
+ESTIMATORS = {"master": "auv_m_estimator", "slave": "auv_s_estimator"}
+"""The estimator node of each vehicle (in the graph with ``navigation.mode: estimator``)."""
+_NAV = {"master": "/auv_m", "slave": "/auv_s"}
+IMU = {r: f"{p}/imu/data" for r, p in _NAV.items()}
+DVL = {r: f"{p}/dvl/twist" for r, p in _NAV.items()}
+DEPTH = {r: f"{p}/depth/pose" for r, p in _NAV.items()}
+PRESSURE = {r: f"{p}/depth/pressure" for r, p in _NAV.items()}
+USBL = {r: f"{p}/usbl/pose" for r, p in _NAV.items()}
+SENSOR_SAMPLE = {r: f"{p}/sensors/sample" for r, p in _NAV.items()}
+FILTERED = {r: f"{p}/odometry/filtered" for r, p in _NAV.items()}
+"""The estimator's odometry (robot_localization's output name); the controller's odometry inputs are
+remapped to it in an estimator graph."""
+NAV_TOPICS = frozenset(t for d in (IMU, DVL, DEPTH, PRESSURE, USBL, SENSOR_SAMPLE, FILTERED)
+                       for t in d.values())  # fmt: skip
+"""Topics that exist only when the sensors or the estimators are on (the recorder records them then)."""
+
 FRAME_WORLD = "world_ned"
 FRAME_MASTER = "auv_m/base_link_frd"
 FRAME_SLAVE = "auv_s/base_link_frd"
@@ -121,6 +138,32 @@ class Topic:
 
 _SYNC_DOC = "monitor's {}, std_msgs/Float64MultiArray of the 5 DOF (x, y, z, theta, psi)"
 
+
+def _navigation_topics() -> list[Topic]:
+    """Per vehicle: the plant's sensor messages (read by the vehicle's estimator) and the estimate."""
+    out = []
+    for role, plant in (("master", "auv_m_plant"), ("slave", "auv_s_plant")):
+        est = ESTIMATORS[role]
+        out += [
+            Topic(IMU[role], "sensor_msgs/msg/Imu", "STATE_QOS", (plant,), (est,),
+                  doc="AHRS/IMU: orientation (pitch, yaw) and gyro rates with covariances, no acceleration"),
+            Topic(DVL[role], "geometry_msgs/msg/TwistWithCovarianceStamped", "STATE_QOS", (plant,), (est,),
+                  doc="DVL bottom-track velocity in the body frame, with covariance (none while lost)"),
+            Topic(DEPTH[role], "geometry_msgs/msg/PoseWithCovarianceStamped", "STATE_QOS", (plant,), (est,),
+                  doc="depth as a pose carrying z (x, y, attitude with variance 1e6: not measured)"),
+            Topic(PRESSURE[role], "sensor_msgs/msg/FluidPressure", "STATE_QOS", (plant,), (),
+                  doc="the pressure sensor itself: p_atm + rho g z (Pa), with variance"),
+            Topic(USBL[role], "geometry_msgs/msg/PoseWithCovarianceStamped", "STATE_QOS", (plant,), (est,),
+                  doc="USBL fix: position with covariance, stamped at the fix's instant (delivered later)"),
+            Topic(SENSOR_SAMPLE[role], "sensor_msgs/msg/TimeReference", "STATE_QOS", (plant,), (est,),
+                  doc="per sample, after its readings: stamp t_k, source = the readings published "
+                      "(imu,dvl,depth,usbl), time_ref = the USBL fix's stamp (lockstep pacing)"),
+            Topic(FILTERED[role], "nav_msgs/msg/Odometry", "STATE_QOS", (est,),
+                  ("controller", *((LINK,) if role == "master" else ())),
+                  doc="the estimator's odometry with covariance, every sample (the controller's input)"),
+        ]
+    return out
+
 TOPICS: dict[str, Topic] = {
     t.name: t
     for t in (
@@ -138,7 +181,8 @@ TOPICS: dict[str, Topic] = {
         Topic(MASTER_LINK, "std_msgs/msg/Float64MultiArray", "STATE_QOS", (LINK,), ("controller",),
               doc="AUV-M as the controller is given it over the acoustic link: state, acceleration "
                   "estimate, age, packets (interface/link.py)"),
-        Topic(WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", "COMMAND_QOS", ("controller",), ("auv_s_plant",),
+        Topic(WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", "COMMAND_QOS", ("controller",),
+              ("auv_s_plant", "auv_s_estimator"),
               doc="body wrench of AUV-S, stamped with the states it was computed from"),
         Topic(CONTROLLER_STATUS, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("controller",),
               ("monitor",), doc="labelled fields: t, s, rho, S, tau, wrench, cost, J, H, flags, weights"),
@@ -155,9 +199,11 @@ TOPICS: dict[str, Topic] = {
         Topic(SYNC_PROGRESS, "rosgraph_msgs/msg/Clock", "STATUS_QOS", ("monitor",), (),
               lockstep_subscribers=("clock",), doc="latest t_k the monitor has checked (lockstep pacing)"),
         Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS_QOS",
-              ("monitor", "controller", *_PLANTS, LINK), (), doc="OK/WARN/ERROR of every node, about 1 Hz"),
+              ("monitor", "controller", *_PLANTS, LINK, *ESTIMATORS.values()), (),
+              doc="OK/WARN/ERROR of every node, about 1 Hz"),
         Topic(MARKERS, "visualization_msgs/msg/MarkerArray", "STATUS_QOS", ("markers",), (),
               doc="3-D view: both hulls, their trails, the E1 arrow; one per 0.1 s of sim time"),
+        *_navigation_topics(),
     )
 }  # fmt: skip
 """Every topic the graph publishes; the recorder records all of them by default."""
@@ -175,8 +221,13 @@ def graph_readers(t: Topic, graph: Iterable[str], lockstep: bool) -> set[str]:
     """The nodes of ``graph`` (node names) that read ``t``, the recorder included if it is there."""
     members = set(graph)
     readers = set(t.readers(lockstep)) | ({RECORDER} if RECORDER in members else set())
+    # With the estimators, the controller (and the link) read them in place of the plants' odometry.
+    nav = ESTIMATORS["master"] in members
+    if nav and t.name in (ODOM_MASTER, ODOM_SLAVE):
+        readers -= {"controller", LINK}
     # The controller reads AUV-M from the link node when there is one, else from its odometry.
-    if t.name == (ODOM_MASTER if LINK in members else MASTER_LINK):
+    master = FILTERED["master"] if nav else ODOM_MASTER
+    if t.name == (master if LINK in members else MASTER_LINK):
         readers.discard("controller")
     return readers & members
 

@@ -65,6 +65,28 @@ STALL_TIMEOUT_S = 30.0
 RUN_DIR_SUFFIX = ".launch"
 
 
+def navigation_topics(sc: Scenario) -> set[str]:
+    """The navigation topics a graph of ``sc`` has: each enabled sensor's, the estimators' outputs."""
+    out: set[str] = set()
+    for role in ("master", "slave"):
+        vs = getattr(sc.sensors, role)
+        if vs.on:
+            out.add(T.SENSOR_SAMPLE[role])
+        for on, topics in ((vs.imu.enabled, (T.IMU,)), (vs.dvl.enabled, (T.DVL,)),
+                           (vs.depth.enabled, (T.DEPTH, T.PRESSURE)),
+                           (vs.usbl.enabled, (T.USBL,))):  # fmt: skip
+            out.update(t[role] for t in topics if on)
+        if sc.navigation.on:
+            out.add(T.FILTERED[role])
+    return out
+
+
+def estimator_remaps(roles: tuple[str, ...]) -> tuple[str, ...]:
+    """``--ros-args`` remaps of a node's odometry inputs of ``roles`` to the estimators' outputs."""
+    odom = {"master": T.ODOM_MASTER, "slave": T.ODOM_SLAVE}
+    return tuple(a for r in roles for a in ("-r", f"{T.rel(odom[r])}:={T.rel(T.FILTERED[r])}"))
+
+
 @dataclass
 class Progress:
     """What the launcher knows about the running mission (from the monitor's diagnostics)."""
@@ -279,18 +301,22 @@ class Graph:
         # AUV-M's odometry in the controller's place), so the overrides are written for that graph.
         self._members = {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor",
                          *((T.LINK,) if needs_channel(sc) else ()), *(("markers",) if self.markers else ()),
-                         *((T.RECORDER,) if self.record_dir is not None else ())}  # fmt: skip
+                         *((T.RECORDER,) if self.record_dir is not None else ()),
+                         *(T.ESTIMATORS.values() if sc.navigation.on else ())}  # fmt: skip
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
+            remap = kw.pop("remap", ())
             prio = node_priority(name, self.mode, self.rt_priority)
             params = self._write_params(name, values, sim_time=sim_time)
             log = self.log_dir / f"{name}.log"
             ns = ("-r", f"__ns:={self.namespace}", *T.clock_remap(self.namespace)) if self.namespace else ()
-            self.nodes[name] = NodeProcess(name, module, params, log, rt_priority=prio, ros_args=ns, **kw)
+            self.nodes[name] = NodeProcess(name, module, params, log, rt_priority=prio,
+                                           ros_args=(*ns, *remap), **kw)  # fmt: skip
 
         if self.record_dir is not None:
-            add(T.RECORDER, "recorder", {"bag_path": str(self.record_dir), "topics": list(T.TOPICS),
+            topics = [t for t in T.TOPICS if t not in T.NAV_TOPICS or t in navigation_topics(sc)]
+            add(T.RECORDER, "recorder", {"bag_path": str(self.record_dir), "topics": topics,
                                          "custom_data": [f"controller={self.controller}"]},
                 stop_last=True)  # fmt: skip
         clock = P.scenario_values(sc, "clock")
@@ -305,9 +331,15 @@ class Graph:
             add(name, "plant", v)
         ctrl = P.scenario_values(sc, "controller")
         ctrl["controller"] = self.controller
-        add("controller", "controller", ctrl)
+        # With the estimators (docs/navigation.md) the controller, and the link, read their odometry.
+        nav = sc.navigation.on
+        add("controller", "controller", ctrl, remap=estimator_remaps(("master", "slave")) if nav else ())
         if needs_channel(sc):  # AUV-M reaches the controller over the link node (core/link.py)
-            add(T.LINK, "link", P.scenario_values(sc, "link"))
+            add(T.LINK, "link", P.scenario_values(sc, "link"),
+                remap=estimator_remaps(("master",)) if nav else ())
+        if nav:
+            for role, name in T.ESTIMATORS.items():
+                add(name, "estimator", P.scenario_values(sc, "estimator", role=role))
         add("monitor", "monitor", P.scenario_values(sc, "monitor"))
         if self.markers:  # the 3-D view: a leaf reader of both odometries
             add("markers", "markers", P.scenario_values(sc, "markers"))

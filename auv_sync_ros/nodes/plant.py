@@ -46,6 +46,7 @@ from rosgraph_msgs.msg import Clock
 
 from auv_sync_ros.core import Scenario, check_state, plant_step
 from auv_sync_ros.core.conditions import make_sea
+from auv_sync_ros.core.navigation import make_sensors
 from auv_sync_ros.errors import ModelError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
@@ -60,6 +61,7 @@ from auv_sync_ros.ros.conversions import (
     swap_pose_twist,
     wrench_problem,
 )
+from auv_sync_ros.ros.navigation import SensorPublisher
 from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = "plant"
@@ -122,6 +124,10 @@ class PlantNode:
         # Always created (one graph shape); published on only while the odometry is noisy.
         self.truth_pub = qos.create_publisher(self.node, Odometry, self.truth_topic)
         self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
+        # Navigation sensors (core/navigation/sensors.py), sampled as simulate() samples them; None: off.
+        suite = make_sensors(P.plant_sensors(v, role), role, v["seed"], self.dt)
+        self.sensors = None if suite is None else SensorPublisher(
+            self.node, role, suite, v["frame_id"], v["child_frame_id"], self.odom_enu, self.stats)
         # Raw subscriptions and publications (interface.cdr): message objects cost more than the physics.
         qos.create_subscription(self.node, Clock, T.CLOCK, self._on_clock)
         if not self.master:
@@ -214,6 +220,11 @@ class PlantNode:
             y = self.x
         self.pub.publish(self.encoder.encode(t_k, *self._pose_twist(y)))
         self.stats.published[self.topic] += 1
+        if self.sensors is not None:  # the true state on ground_truth, the sensors' messages
+            if not self.noisy:
+                self.truth_pub.publish(self.truth_encoder.encode(t_k, *self._pose_twist(self.x)))
+                self.stats.published[self.truth_topic] += 1
+            self.sensors.publish(self.k, t_k, self.x)
         self.published_k = self.k
         if t_k >= self._next_diag_ns:
             self._diagnose()

@@ -39,6 +39,7 @@ from rclpy.node import Node
 
 from auv_sync_ros.core import CONTROLLERS, OsmAdpParams, Scenario, VehicleParams
 from auv_sync_ros.core.conditions import PlantConditions
+from auv_sync_ros.core.navigation import EstimatorParams, VehicleSensors
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
 from auv_sync_ros.errors import ConfigError, ParameterError
@@ -321,7 +322,22 @@ def plant_specs(sc: Scenario, role: str) -> list[NodeParam]:
         _select(sc, "body_input", "master.input"),  # used by the master only
         _select(sc, "wrench_limit", "wrench_limit"),  # the slave refuses larger commands
         *_conditions(sc, role),
+        *_sensors(sc, role),
     ]
+
+
+def _sensors(sc: Scenario, role: str) -> list[NodeParam]:
+    """The vehicle's navigation sensors (core/navigation/sensors.py) as ``sensors.<sensor>.*``."""
+    src = f"sensors.{role}."
+    return [_select(sc, "sensors." + p[len(src) :], p) for p in _SCENARIO if p.startswith(src)]
+
+
+def plant_sensors(values: dict[str, Any], role: str) -> VehicleSensors:
+    """The VehicleSensors of a plant (or estimator) node from its declared values."""
+    sources = {s.name: s.source for s in _sensors(Scenario(), role)}
+    attrs = {_SCENARIO[sources[k]].attrs: v for k, v in values.items() if k in sources}
+    sensors: VehicleSensors = getattr(_build(Scenario, attrs, None).sensors, role)
+    return sensors
 
 
 def _conditions(sc: Scenario, role: str) -> list[NodeParam]:
@@ -395,13 +411,59 @@ def link_specs(sc: Scenario) -> list[NodeParam]:
     ]
 
 
-NODES = ("plant", "controller", "monitor", "clock", "markers", "link")
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Parameters of the estimator node that are not the scenario's (robot_localization's names)."""
+
+    role: str = param("master", "which vehicle's sensors it fuses: master (AUV-M) or slave (AUV-S)",
+                      choices=("master", "slave"), read_only=True)  # fmt: skip
+    world_frame: str = param(T.FRAME_WORLD, "header.frame_id of the odometry (the earth frame)",
+                             read_only=True)  # fmt: skip
+    base_link_frame: str = param(T.FRAME_MASTER, "child_frame_id of the odometry: the body frame (per role)",
+                                 read_only=True)  # fmt: skip
+    odom_convention: str = param("ned_frd", f"axes of the published odometry ({_CONV})", choices=CONVENTIONS,
+                                 read_only=True)  # fmt: skip
+    sensor_convention: str = param("ned_frd", f"axes of the sensor messages ({_CONV})", choices=CONVENTIONS,
+                                   read_only=True)  # fmt: skip
+    wrench_convention: str = param("ned_frd", f"axes of the wrench command, slave ({_CONV})",
+                                   choices=CONVENTIONS, read_only=True)  # fmt: skip
+
+
+def estimator_specs(sc: Scenario, role: str) -> list[NodeParam]:
+    """Parameters of the estimator node of ``role``: its filter (``navigation.<role>.*`` under their
+    robot_localization names), its sensors, its model (the controller's copy), its start."""
+    model = sc.controller_model()
+    src = f"navigation.{role}."
+    return [
+        *_settings(EstimatorSettings, role=role, base_link_frame=_BODY_FRAME[role]),
+        _select(sc, "dt", "dt"),
+        *[_select(sc, p[len(src) :], p) for p in _SCENARIO if p.startswith(src)],
+        *_sensors(sc, role),
+        *_vehicle(model, "vehicle.", role),
+        _select(sc, "initial_eta", f"{role}.eta0"),
+        _select(sc, "initial_nu", f"{role}.nu0"),
+        _select(sc, "body_input", "master.input"),  # AUV-M's own command (model-aided)
+        _select(sc, "seed", "seed"),
+    ]
+
+
+def estimator_params(values: dict[str, Any], role: str) -> EstimatorParams:
+    """The EstimatorParams of an estimator node from its declared values (messages name the ROS names)."""
+    src = f"navigation.{role}."
+    names = {p[len(src) :] for p in _SCENARIO if p.startswith(src)}
+    est: EstimatorParams = _build(EstimatorParams, {(k,): v for k, v in values.items() if k in names}, None)
+    return est
+
+
+NODES = ("plant", "controller", "monitor", "clock", "markers", "link", "estimator")
 
 
 def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]:
     """Parameters of ``node`` (one of :data:`NODES`) for scenario ``sc``."""
     if node == "plant":
         return plant_specs(sc, role)
+    if node == "estimator":
+        return estimator_specs(sc, role)
     tables = {"controller": controller_specs, "monitor": monitor_specs, "clock": clock_specs,
               "markers": markers_specs, "link": link_specs}  # fmt: skip
     if node not in tables:
@@ -411,6 +473,7 @@ def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]
 
 PLANT_ROLE = plant_specs(Scenario(), "master")[0]
 """The plant's ``role``, declared before the rest (whose defaults depend on it)."""
+ESTIMATOR_ROLE = estimator_specs(Scenario(), "master")[0]
 
 _CONTROLLER_SOURCES = {s.name: s.source for s in controller_specs(Scenario()) if s.source}
 
@@ -515,6 +578,8 @@ PARAMS_FILES: dict[str, tuple[str, str]] = {
     "clock.yaml": ("clock", ""),
     "markers.yaml": ("markers", ""),
     "link.yaml": ("link", ""),
+    "estimator_master.yaml": ("estimator", "master"),
+    "estimator_slave.yaml": ("estimator", "slave"),
 }
 """The ROS 2 parameter files shipped in ``config/``: file name -> (node, role)."""
 

@@ -1,0 +1,547 @@
+"""The navigation filter of one vehicle: a multi-rate EKF with delayed-fix re-fusion and gating.
+
+State (12): ``s = (x, y, z, theta, psi, u, v, w, q, r, b_q, b_r)``: the vehicle's 10-state (NED
+pose, FRD body velocity; psi unwrapped, as the controller wants it) and the gyro biases of q, r.
+Derivation, and why an EKF rather than a UKF: ``docs/navigation.md``.
+
+* **Prediction** over ``[t_k-1, t_k)`` (:func:`ekf_predict`): model-aided, one RK4 step of the
+  vehicle's own model, Eq. (1) (:func:`~auv_sync_ros.core.vehicle.body_rhs`), under the body
+  wrench the vehicle commanded over the sample (AUV-S: its controller's command; AUV-M: its fixed
+  input); or kinematic, ``eta_dot = R(eta) nu``, ``nu_dot = 0``. Biases are random walks.
+  Covariance ``P <- F P F^T + Q dt``, ``F = I + A dt``, ``A = df/ds`` (:func:`process_jacobian`).
+* **Measurements** are linear in the state (AHRS pitch/yaw, gyro ``q + b_q``, ``r + b_r``, DVL
+  ``u v w``, depth ``z``, USBL ``x y z``): ``z = H s + v``; yaw innovations are wrapped to
+  (-pi, pi]. Each sensor's rows are fused jointly (:func:`ekf_update`, Joseph form), gated by its
+  squared Mahalanobis distance ``y^T S^-1 y >= threshold^2`` (robot_localization's rule).
+* **Delayed USBL fixes** (stamped ``t_j``, arriving at ``t_k``): the filter keeps its history
+  (posterior, input and readings of each sample, ``history_length`` seconds), goes back to the
+  posterior at ``t_j``, fuses the fix there and re-runs ``j+1 .. k`` (robot_localization's
+  ``smooth_lagged_data``). The result is exactly the filter that had the fix at ``t_j``.
+* **Bad readings**: NaN/Inf, a negative variance or an absurd value (:data:`MAX_SPEED` and its
+  neighbours) is refused
+  and counted, never fused.
+
+The numerical steps are module-level functions on ndarrays/tuples of floats (the style of the
+kernels of :mod:`auv_sync_ros.core.vehicle`); :class:`Estimator` holds the state and history.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auv_sync_ros.core.navigation.sensors import (
+    Readings,
+    UsblReading,
+    VehicleSensors,
+    wrap,
+)
+from auv_sync_ros.core.schema import param, validate
+from auv_sync_ros.core.vehicle import THETA_LIMIT, VehicleParams, body_rhs, rk4_step
+from auv_sync_ros.errors import ConfigError, ModelError
+
+Array = NDArray[np.float64]
+N = 12
+"""State dimension."""
+
+SENSORS = ("imu0", "twist0", "pose0", "pose1")
+"""robot_localization names of the inputs: AHRS/IMU, DVL (twist), depth (pose z), USBL (pose x y z)."""
+
+RL_LAYOUT = (
+    "x",
+    "y",
+    "z",
+    "roll",
+    "pitch",
+    "yaw",
+    "vx",
+    "vy",
+    "vz",
+    "vroll",
+    "vpitch",
+    "vyaw",
+    "ax",
+    "ay",
+    "az",
+)
+"""robot_localization's 15-element ``*_config`` layout."""
+
+_SUPPORTED = {
+    "imu0": ("pitch", "yaw", "vpitch", "vyaw"),
+    "twist0": ("vx", "vy", "vz"),
+    "pose0": ("z",),
+    "pose1": ("x", "y", "z"),
+}
+"""What each input can fuse in this 5-DOF model (no roll, no accelerations)."""
+
+_STATE_OF = {"x": 0, "y": 1, "z": 2, "pitch": 3, "yaw": 4, "vx": 5, "vy": 6, "vz": 7, "vpitch": 8, "vyaw": 9}
+
+MAX_ANGLE, MAX_RATE, MAX_SPEED, MAX_POSITION, DEPTH_RANGE = 10.0, 10.0, 20.0, 1e6, (-1e3, 1.2e4)
+"""Readings beyond these are absurd and refused: |pitch| < THETA_LIMIT and |yaw| <= 10 rad, |q|, |r|
+<= 10 rad/s, |u|, |v|, |w| <= 20 m/s, |x|, |y|, |z| <= 1e6 m, depth in [-1e3, 1.2e4] m."""
+
+_VAR_FLOOR = 1e-12
+_EYE = np.eye(N)
+
+
+def _mask(*names: str) -> tuple[float, ...]:
+    return tuple(1.0 if n in names else 0.0 for n in RL_LAYOUT)
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    """The navigation filter of one vehicle (``navigation.<vehicle>.*``; robot_localization names)."""
+
+    name: str = field(default="", compare=False)
+    frequency: float = param(100.0, "output rate of the odometry; must be the controller rate 1/dt",
+                             unit="Hz", lo=0.0, lo_open=True, hi=1000.0, read_only=True)  # fmt: skip
+    sensor_timeout: float = param(
+        2.0, "an input silent longer than this is reported (WARN; every input silent: ERROR)", unit="s",
+        lo=0.0, lo_open=True, hi=3600.0, read_only=True,
+    )  # fmt: skip
+    history_length: float = param(
+        2.0, "how far back a delayed measurement is re-fused (older ones are refused)", unit="s", lo=0.0,
+        hi=60.0, read_only=True,
+    )  # fmt: skip
+    model_aided: bool = param(True, "predict with the vehicle's model under its own command (else "
+                              "kinematic: constant body velocity)", read_only=True)  # fmt: skip
+    process_noise_covariance: tuple[float, ...] = param(
+        (1e-8, 1e-8, 1e-8, 1e-8, 1e-8, 1e-7, 1e-7, 1e-7, 1e-7, 1e-7, 4e-10, 4e-10),
+        "diagonal of the process noise spectral density Q of x y z theta psi u v w q r b_q b_r "
+        "(Q dt per sample)", unit="state unit^2/s", length=12, lo=0.0, hi=1e6, read_only=True,
+    )  # fmt: skip
+    initial_estimate_covariance: tuple[float, ...] = param(
+        (0.01, 0.01, 0.01, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6, 2.5e-7, 2.5e-7),
+        "diagonal of the initial covariance P0 of x y z theta psi u v w q r b_q b_r", unit="state unit^2",
+        length=12, lo=0.0, lo_open=True, hi=1e6, read_only=True,
+    )  # fmt: skip
+    imu0_config: tuple[float, ...] = param(
+        _mask("pitch", "yaw", "vpitch", "vyaw"), "AHRS/IMU: which of robot_localization's 15 variables to "
+        "fuse (1/0; pitch yaw vpitch vyaw supported)", unit="1", length=15, lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
+    twist0_config: tuple[float, ...] = param(
+        _mask("vx", "vy", "vz"), "DVL: which of the 15 variables to fuse (vx vy vz supported)", unit="1",
+        length=15, lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
+    pose0_config: tuple[float, ...] = param(
+        _mask("z"), "depth: which of the 15 variables to fuse (z supported)", unit="1", length=15, lo=0.0,
+        hi=1.0, read_only=True,
+    )  # fmt: skip
+    pose1_config: tuple[float, ...] = param(
+        _mask("x", "y", "z"), "USBL: which of the 15 variables to fuse (x y z supported)", unit="1",
+        length=15,
+        lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
+    imu0_pose_rejection_threshold: float = param(
+        1e6, "Mahalanobis gate of the AHRS attitude (reject if d^2 >= threshold^2)", unit="1", lo=0.0,
+        lo_open=True, read_only=True,
+    )  # fmt: skip
+    imu0_twist_rejection_threshold: float = param(1e6, "Mahalanobis gate of the gyro rates", unit="1", lo=0.0,
+                                                  lo_open=True, read_only=True)  # fmt: skip
+    twist0_rejection_threshold: float = param(1e6, "Mahalanobis gate of the DVL", unit="1", lo=0.0,
+                                              lo_open=True, read_only=True)  # fmt: skip
+    pose0_rejection_threshold: float = param(1e6, "Mahalanobis gate of the depth", unit="1", lo=0.0,
+                                             lo_open=True, read_only=True)  # fmt: skip
+    pose1_rejection_threshold: float = param(1e6, "Mahalanobis gate of the USBL fix", unit="1", lo=0.0,
+                                             lo_open=True, read_only=True)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        p = f"{self.name}." if self.name else ""
+        validate(self, p)
+        for s in SENSORS:
+            cfg = getattr(self, f"{s}_config")
+            for i, v in enumerate(cfg):
+                if v not in (0.0, 1.0):
+                    raise ConfigError(f"{p}{s}_config[{i}]", f"must be 0 or 1, got {v:g}")
+                if v and RL_LAYOUT[i] not in _SUPPORTED[s]:
+                    raise ConfigError(f"{p}{s}_config[{i}]",
+                                      f"{RL_LAYOUT[i]} cannot be fused from {s} in the "
+                                      f"5-DOF model (supported: {', '.join(_SUPPORTED[s])})")  # fmt: skip
+
+    def fused(self, sensor: str) -> tuple[str, ...]:
+        """The variables of ``sensor`` this filter fuses, in robot_localization's order."""
+        cfg = getattr(self, f"{sensor}_config")
+        return tuple(n for n, v in zip(RL_LAYOUT, cfg, strict=True) if v)
+
+
+def _estimator_params(v: str) -> EstimatorParams:
+    return EstimatorParams(name=f"navigation.{v}")
+
+
+MODES = ("odometry", "estimator")
+
+
+@dataclass(frozen=True)
+class Navigation:
+    """What the controller is fed: ``odometry`` (the plants' odometry, today's behaviour) or
+    ``estimator`` (each vehicle's sensors through its filter); the filters of both vehicles."""
+
+    mode: str = param("odometry", "what the controller is fed: odometry (the plants' odometry, noisy if "
+                      "noise.* says so) or estimator (sensors.* through each vehicle's EKF)", choices=MODES,
+                      read_only=True)  # fmt: skip
+    master: EstimatorParams = field(default_factory=lambda: _estimator_params("master"))
+    slave: EstimatorParams = field(default_factory=lambda: _estimator_params("slave"))
+
+    def __post_init__(self) -> None:
+        validate(self, "navigation.")
+
+    @property
+    def on(self) -> bool:
+        return self.mode == "estimator"
+
+
+# -- the numerical steps ------------------------------------------------------------------------
+
+
+def _kinematic_rhs(
+    t: float, x: Sequence[float], u: Sequence[float], params: VehicleParams
+) -> tuple[float, ...]:
+    """``eta_dot = R(eta) nu``, ``nu_dot = 0`` (the constant-velocity process model)."""
+    th, ps, uu, vv, ww, rr = x[3], x[4], x[5], x[6], x[7], x[9]
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ps), math.sin(ps)
+    return (cp * ct * uu - sp * vv + cp * st * ww, sp * ct * uu + cp * vv + sp * st * ww, -st * uu + ct * ww,
+            x[8], rr / ct, 0.0, 0.0, 0.0, 0.0, 0.0)  # fmt: skip
+
+
+def process_jacobian(x: Sequence[float], params: VehicleParams, aided: bool) -> Array:
+    """``A = df/ds`` (12 x 12) of the process model at ``x`` (the 10-state; the biases do not enter).
+
+    Kinematics ``eta_dot = R(eta) nu`` (rows 0-4); kinetics of Eq. (1) for diagonal M and D
+    (rows 5-9, ``d(n |v| v)/dv = 2 n |v|``) when ``aided``; zero rows for the biases.
+    """
+    th, ps, uu, vv, ww, qq, rr = x[3], x[4], x[5], x[6], x[7], x[8], x[9]
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ps), math.sin(ps)
+    a = np.zeros((N, N))
+    a[0, 3] = -cp * st * uu + cp * ct * ww
+    a[0, 4] = -sp * ct * uu - cp * vv - sp * st * ww
+    a[0, 5], a[0, 6], a[0, 7] = cp * ct, -sp, cp * st
+    a[1, 3] = -sp * st * uu + sp * ct * ww
+    a[1, 4] = cp * ct * uu - sp * vv + cp * st * ww
+    a[1, 5], a[1, 6], a[1, 7] = sp * ct, cp, sp * st
+    a[2, 3] = -ct * uu - st * ww
+    a[2, 5], a[2, 7] = -st, ct
+    a[3, 8] = 1.0
+    a[4, 3] = rr * st / (ct * ct)
+    a[4, 9] = 1.0 / ct
+    if aided:
+        m11, m22, m33, _, _ = params.inertia
+        i1, i2, i3, i4, i5 = params.inv_inertia
+        l1, l2, l3, l4, l5 = params.linear_damping
+        n1, n2, n3, n4, n5 = params.quadratic_damping
+        a[5, 5] = -(l1 + 2.0 * n1 * abs(uu)) * i1
+        a[5, 6], a[5, 7], a[5, 8], a[5, 9] = m22 * rr * i1, -m33 * qq * i1, -m33 * ww * i1, m22 * vv * i1
+        a[6, 5], a[6, 6], a[6, 9] = -m11 * rr * i2, -(l2 + 2.0 * n2 * abs(vv)) * i2, -m11 * uu * i2
+        a[7, 5], a[7, 7], a[7, 8] = m11 * qq * i3, -(l3 + 2.0 * n3 * abs(ww)) * i3, m11 * uu * i3
+        a[8, 3] = -params.bg * params.weight * ct * i4
+        a[8, 5], a[8, 7], a[8, 8] = (
+            -(m11 - m33) * ww * i4,
+            -(m11 - m33) * uu * i4,
+            -(l4 + 2.0 * n4 * abs(qq)) * i4,
+        )
+        a[9, 5], a[9, 6], a[9, 9] = (
+            -(m22 - m11) * vv * i5,
+            -(m22 - m11) * uu * i5,
+            -(l5 + 2.0 * n5 * abs(rr)) * i5,
+        )
+    return a
+
+
+def ekf_predict(
+    s: Array, p: Array, u: Sequence[float], params: VehicleParams, dt: float, q: Array, aided: bool
+) -> tuple[Array, Array]:
+    """One prediction over ``[t, t + dt)`` under the held body wrench ``u``: ``(s, P)`` at ``t + dt``.
+
+    Mean: one RK4 step of Eq. (1) (``aided``) or of the kinematics; covariance
+    ``F P F^T + diag(q) dt`` with ``F = I + A(s) dt``.
+
+    Raises
+    ------
+    ModelError
+        If the predicted state is non-finite or pitched to the model's limit (the filter diverged).
+    """
+    x10 = tuple(s[:10].tolist())
+    f = body_rhs if aided else _kinematic_rhs
+    try:
+        xn = rk4_step(f, 0.0, x10, u, dt, params)
+    except (ValueError, OverflowError):
+        xn = (math.nan,) * 10
+    if not (abs(xn[3]) < THETA_LIMIT and math.isfinite(sum(xn))):
+        raise ModelError(f"{params.name} estimator: the predicted state left the model's domain (diverged)")
+    fm = process_jacobian(x10, params, aided)
+    fm *= dt
+    fm += _EYE
+    sn = s.copy()
+    sn[:10] = xn
+    return sn, fm @ p @ fm.T + q * dt
+
+
+Scalar = tuple[int, int, float, float, bool]
+"""One scalar measurement ``z = s[i] (+ s[j] if j >= 0) + v``, ``v ~ N(0, r)``: ``(i, j, z, r, angle)``;
+an ``angle``'s innovation is wrapped to (-pi, pi]."""
+
+
+def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple[Array, Array, float, bool]:
+    """Fuse one reading (its scalar ``rows``, independent noises): ``(s, P, d2, accepted)``.
+
+    The rows are processed one after the other (each innovation from the state updated by the
+    previous rows), which for a diagonal R is the joint update ``K = P H^T S^-1`` exactly, at a
+    fraction of its cost; and the sum of the scalar ``y_i^2 / S_i`` is the joint squared
+    Mahalanobis distance ``d2 = y^T S^-1 y``, ``S = H P H^T + R`` (the chain rule of the Gaussian
+    likelihood). The reading is rejected, state untouched, when ``d2 >= gate^2``
+    (robot_localization's rule).
+    """
+    s2 = s.copy()
+    p2 = p.copy()
+    d2 = 0.0
+    for i, j, z, r, angle in rows:
+        if j < 0:
+            ph = p2[:, i].copy()
+            y = z - s2[i]
+            sv = ph[i] + r
+        else:
+            ph = p2[:, i] + p2[:, j]
+            y = z - s2[i] - s2[j]
+            sv = ph[i] + ph[j] + r
+        if angle:
+            y = wrap(y)
+        if not sv > 0.0:
+            return s, p, math.inf, False
+        d2 += y * y / sv
+        k = ph / sv
+        s2 += k * y
+        p2 -= np.outer(k, ph)
+    if not d2 < gate * gate:
+        return s, p, d2, False
+    return s2, p2, d2, True
+
+
+# -- the filter ---------------------------------------------------------------------------------
+
+
+class Estimate(NamedTuple):
+    """The filter's output at one sample: the 10-state the controller is fed and the covariance."""
+
+    x: tuple[float, ...]
+    """(x, y, z, theta, psi, u, v, w, q, r): NED pose (psi unwrapped), FRD body velocity."""
+    cov: Array
+    """12 x 12 covariance of the state (the last two: gyro biases); the filter's own array, do not modify."""
+
+
+@dataclass
+class Counts:
+    """Per input: readings received, fused, rejected by the gate, refused as invalid, too old."""
+
+    received: int = 0
+    fused: int = 0
+    rejected: int = 0
+    refused: int = 0
+    too_old: int = 0
+    last_k: int = -1
+    """Sample of the last reading received (valid or not), -1 before the first."""
+
+
+@dataclass
+class _Record:
+    k: int
+    u: tuple[float, ...]
+    readings: Readings
+    delayed: list[UsblReading]
+    s: Array
+    p: Array
+
+
+class Estimator:
+    """One vehicle's EKF over the readings of its :class:`~.sensors.SensorSuite`.
+
+    Parameters
+    ----------
+    params : EstimatorParams
+    model : VehicleParams
+        The vehicle's own model (the controller's copy: mismatch applied).
+    dt : float
+        Controller sample period (s); the filter outputs at every sample.
+    x0 : 10 floats
+        Initial estimate (the vehicle's start state).
+    """
+
+    def __init__(self, params: EstimatorParams, model: VehicleParams, dt: float, x0: Sequence[float]) -> None:
+        self.params = params
+        self.model = model
+        self.dt = dt
+        self.aided = params.model_aided
+        self.q = np.diag(np.array(params.process_noise_covariance, dtype=float))
+        self.s = np.zeros(N)
+        self.s[:10] = x0
+        self.p = np.diag(np.array(params.initial_estimate_covariance, dtype=float))
+        self.k = -1
+        self.counts = {s: Counts() for s in SENSORS}
+        self.history: deque[_Record] = deque(maxlen=max(1, round(params.history_length / dt)) + 1)
+        self.gates = {
+            "imu0_pose": params.imu0_pose_rejection_threshold,
+            "imu0_twist": params.imu0_twist_rejection_threshold,
+            "twist0": params.twist0_rejection_threshold, "pose0": params.pose0_rejection_threshold,
+            "pose1": params.pose1_rejection_threshold,
+        }  # fmt: skip
+        self.fused = {s: params.fused(s) for s in SENSORS}
+        self._blocks = {
+            sensor: [(self.gates[g], spec) for g, spec in _blocks(sensor, self.fused[sensor], params) if spec]
+            for sensor in SENSORS
+        }
+
+    # -- per sample ---------------------------------------------------------------------------
+
+    def step(self, k: int, readings: Readings, u: Sequence[float]) -> Estimate:
+        """The estimate at sample k from the readings delivered at k.
+
+        ``u`` is the body wrench the vehicle commanded over ``[t_k-1, t_k)`` (ignored at k = 0 and
+        when not model-aided). Call for k = 0, 1, 2, ... in order.
+        """
+        if k != self.k + 1:
+            raise ValueError(f"estimator stepped at k = {k}, expected {self.k + 1}")
+        u = tuple(u)
+        delayed: list[UsblReading] = []
+        usbl = readings.usbl
+        if usbl is not None and usbl.k != k:
+            readings = readings._replace(usbl=None)
+        if k > 0:
+            self.s, self.p = ekf_predict(self.s, self.p, u, self.model, self.dt, self.q, self.aided)
+        self.k = k
+        self._fuse(readings, k, count=True)
+        self.history.append(_Record(k, u, readings, delayed, self.s, self.p))
+        if usbl is not None and usbl.k != k:
+            self._delayed(usbl, k)
+        return Estimate(tuple(self.s[:10].tolist()), self.p)
+
+    def silent(self, k: int) -> list[str]:
+        """The inputs configured to fuse something, silent longer than ``sensor_timeout`` at k."""
+        limit = self.params.sensor_timeout / self.dt
+        return [s for s in SENSORS if self.fused[s] and k - max(self.counts[s].last_k, 0) > limit]
+
+    # -- internals ----------------------------------------------------------------------------
+
+    def _delayed(self, fix: UsblReading, k: int) -> None:
+        c = self.counts["pose1"]
+        first = self.history[0].k
+        if fix.k < first or fix.k > k:
+            c.received += 1
+            c.last_k = k
+            c.too_old += 1
+            return
+        i = fix.k - first
+        rec = self.history[i]
+        rec.delayed.append(fix)
+        s, p = rec.s, rec.p
+        s, p = self._fuse_usbl(fix, s, p, count=True, at=k)
+        rec.s, rec.p = s, p
+        for j in range(i + 1, len(self.history)):
+            r = self.history[j]
+            s, p = ekf_predict(s, p, r.u, self.model, self.dt, self.q, self.aided)
+            s, p = self._apply(r.readings, s, p, count=False)
+            for d in r.delayed:
+                s, p = self._fuse_usbl(d, s, p, count=False, at=k)
+            r.s, r.p = s, p
+        self.s, self.p = s, p
+
+    def _fuse(self, readings: Readings, k: int, count: bool) -> None:
+        self.s, self.p = self._apply(readings, self.s, self.p, count, k)
+
+    def _apply(self, rd: Readings, s: Array, p: Array, count: bool, k: int = -1) -> tuple[Array, Array]:
+        if rd.imu is not None:
+            m = rd.imu
+            ok = (abs(m.pitch) < THETA_LIMIT and abs(m.yaw) <= MAX_ANGLE
+                  and max(abs(m.q), abs(m.r)) <= MAX_RATE)  # fmt: skip
+            s, p = self._reading("imu0", (m.pitch, m.yaw, m.q, m.r), m.var, ok, s, p, count, k)
+        if rd.dvl is not None:
+            d = rd.dvl
+            ok = max(abs(d.u), abs(d.v), abs(d.w)) <= MAX_SPEED
+            s, p = self._reading("twist0", (d.u, d.v, d.w), d.var, ok, s, p, count, k)
+        if rd.depth is not None:
+            lo, hi = DEPTH_RANGE
+            z = rd.depth.z
+            s, p = self._reading("pose0", (z,), (rd.depth.var,), lo <= z <= hi, s, p, count, k)
+        if rd.usbl is not None:
+            s, p = self._fuse_usbl(rd.usbl, s, p, count, k)
+        return s, p
+
+    def _fuse_usbl(self, m: UsblReading, s: Array, p: Array, count: bool, at: int) -> tuple[Array, Array]:
+        ok = max(abs(m.x), abs(m.y), abs(m.z)) <= MAX_POSITION
+        return self._reading("pose1", (m.x, m.y, m.z), m.var, ok, s, p, count, at)
+
+    def _reading(self, sensor: str, values: Sequence[float], var: Sequence[float], plausible: bool, s: Array,
+                 p: Array, count: bool, k: int) -> tuple[Array, Array]:  # fmt: skip
+        """Fuse one reading of ``sensor`` block by block (its configured variables), or refuse it:
+        NaN/Inf, a negative variance or an implausible value (``plausible`` False). Variances are
+        floored at 1e-12 (a zero covariance would make the filter certain)."""
+        valid = plausible and math.isfinite(sum(values)) and math.isfinite(sum(var)) and min(var) >= 0.0
+        c = self.counts[sensor]
+        if count:
+            c.received += 1
+            c.last_k = k
+            if not valid:
+                c.refused += 1
+        if not valid:
+            return s, p
+        for gate, spec in self._blocks[sensor]:
+            rows = [(i, j, values[f], max(var[f], _VAR_FLOOR), angle) for f, i, j, angle in spec]
+            s2, p2, _, ok = ekf_update(s, p, rows, gate)
+            if count:
+                if ok:
+                    c.fused += 1
+                else:
+                    c.rejected += 1
+            s, p = s2, p2
+        return s, p
+
+
+_READING = {
+    "imu0": (("pitch", 0, 3, -1, False), ("yaw", 1, 4, -1, True), ("vpitch", 2, 8, 10, False),
+             ("vyaw", 3, 9, 11, False)),
+    "twist0": (("vx", 0, 5, -1, False), ("vy", 1, 6, -1, False), ("vz", 2, 7, -1, False)),
+    "pose0": (("z", 0, 2, -1, False),),
+    "pose1": (("x", 0, 0, -1, False), ("y", 1, 1, -1, False), ("z", 2, 2, -1, False)),
+}  # fmt: skip
+"""Per input: variable, its index in the reading's values, the state index (and the gyro bias's), angle."""
+
+
+def _blocks(
+    sensor: str, fused: tuple[str, ...], params: EstimatorParams
+) -> list[tuple[str, list[tuple[int, int, int, bool]]]]:
+    """The gated blocks of an input: (gate name, [(value index, i, j, angle)]) of the fused variables;
+    the AHRS has two (attitude, rates), as robot_localization gates imu0's pose and twist apart."""
+    spec = [(f, i, j, a) for n, f, i, j, a in _READING[sensor] if n in fused]
+    if sensor == "imu0":
+        return [
+            ("imu0_pose", [r for r in spec if r[1] in (3, 4)]),
+            ("imu0_twist", [r for r in spec if r[1] in (8, 9)]),
+        ]
+    return [(sensor, spec)]
+
+
+def check_estimator(params: EstimatorParams, sensors: VehicleSensors, dt: float) -> None:
+    """ConfigError (naming the key) if the filter cannot work with these sensors at this rate:
+    ``frequency`` other than ``1/dt``, ``history_length`` shorter than the USBL's latency, or no
+    sensor enabled."""
+    key = f"{params.name}." if params.name else ""
+    if abs(params.frequency * dt - 1.0) > 1e-9:
+        raise ConfigError(f"{key}frequency", f"must be the controller rate 1/dt = {1.0 / dt:g} Hz, got "
+                          f"{params.frequency:g}")  # fmt: skip
+    if sensors.usbl.enabled and params.history_length + 1e-12 < sensors.usbl.latency:
+        raise ConfigError(f"{key}history_length", f"must be >= the USBL latency ({sensors.usbl.latency:g} s) "
+                          f"so delayed fixes can be re-fused, got {params.history_length:g}")  # fmt: skip
+    if not sensors.on:
+        raise ConfigError("navigation.mode", "estimator needs a sensor of each vehicle enabled "
+                          "(sensors.<vehicle>.<sensor>.enabled)")  # fmt: skip
+
+
+def make_estimator(
+    params: EstimatorParams, sensors: VehicleSensors, model: VehicleParams, dt: float, x0: Sequence[float]
+) -> Estimator:
+    """The :class:`Estimator` of one vehicle, after :func:`check_estimator`."""
+    check_estimator(params, sensors, dt)
+    return Estimator(params, model, dt, x0)

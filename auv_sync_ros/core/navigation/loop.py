@@ -1,0 +1,81 @@
+"""The navigation chain of an offline mission: both vehicles' sensors -> their estimators.
+
+:func:`~auv_sync_ros.core.sim.simulate` calls :meth:`NavigationLoop.feed` at every sample with
+the true states; the estimates it returns are what the controller (and, over the acoustic link,
+AUV-S of AUV-M) is given. It also keeps what the consistency checks need: each vehicle's NEES of
+the 10-state and the estimate's standard deviations.
+"""
+
+from __future__ import annotations
+
+import math
+from array import array
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from auv_sync_ros.core.navigation import nees
+from auv_sync_ros.core.navigation.estimator import Estimator, make_estimator
+from auv_sync_ros.core.navigation.sensors import SensorSuite, initial_estimate
+
+if TYPE_CHECKING:
+    from auv_sync_ros.core.scenario import Scenario
+
+State = tuple[float, ...]
+
+
+class NavigationLoop:
+    """Both vehicles' :class:`~.sensors.SensorSuite` and :class:`~.estimator.Estimator` over a mission.
+
+    The estimators run on the controller's model of each vehicle (``Scenario.controller_model()``:
+    mismatch applied), start from the scenario's initial states and are fed each vehicle's own
+    command over the previous sample (AUV-M: its fixed input; AUV-S: its controller's wrench).
+    Each starts from the true initial state plus an error drawn from its initial covariance
+    (:func:`~.sensors.initial_estimate`).
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        model = scenario.controller_model()
+        sc, nav, dt = scenario, scenario.navigation, scenario.dt
+        self.suites = (SensorSuite(sc.sensors.master, "master", sc.seed, dt),
+                       SensorSuite(sc.sensors.slave, "slave", sc.seed, dt))  # fmt: skip
+        x0m = initial_estimate(sc.x0_master, nav.master.initial_estimate_covariance, "master", sc.seed)
+        x0s = initial_estimate(sc.x0_slave, nav.slave.initial_estimate_covariance, "slave", sc.seed)
+        self.estimators: tuple[Estimator, Estimator] = (
+            make_estimator(nav.master, sc.sensors.master, model.master, dt, x0m),
+            make_estimator(nav.slave, sc.sensors.slave, model.slave, dt, x0s),
+        )
+        self.rows = array("d")
+
+    def feed(
+        self, k: int, xm: Sequence[float], xs: Sequence[float], um: Sequence[float], us: Sequence[float]
+    ) -> tuple[State, State]:
+        """The estimates of AUV-M and AUV-S at sample k from their true states at ``t_k``; ``um``,
+        ``us``: their commands over ``[t_k-1, t_k)``."""
+        out = []
+        for suite, est, x, u in zip(self.suites, self.estimators, (xm, xs), (um, us), strict=True):
+            e = est.step(k, suite.sample(k, x), u)
+            self.rows.append(nees(x, e))
+            self.rows.extend(np.sqrt(np.diag(e.cov)[:10]).tolist())
+            out.append(e.x)
+        return out[0], out[1]
+
+    def columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``nees_m``, ``nav_std_m``, ``nees_s``, ``nav_std_s`` of the samples fed: (n,), (n, 10), ..."""
+        m = np.frombuffer(self.rows, dtype=float).reshape(-1, 22)
+        return m[:, 0].copy(), m[:, 1:11].copy(), m[:, 11].copy(), m[:, 12:22].copy()
+
+
+def chi2_band(dof: int, level: float = 0.95) -> tuple[float, float]:
+    """The two-sided ``level`` band of the chi-square law with ``dof`` degrees of freedom (Wilson-Hilferty,
+    within 1 % of the exact quantiles for dof >= 10; scipy is not a core dependency)."""
+    from statistics import NormalDist
+
+    z = NormalDist().inv_cdf(0.5 + level / 2.0)
+    c = 2.0 / (9.0 * dof)
+
+    def q(zz: float) -> float:
+        return float(dof * (1.0 - c + zz * math.sqrt(c)) ** 3)
+
+    return q(-z), q(z)

@@ -1,0 +1,264 @@
+"""``estimator`` node: one vehicle's navigation filter (``core/navigation/estimator.py``) in the graph.
+
+Subscribes to the vehicle's sensor messages (``<vehicle>/imu/data``, ``dvl/twist``, ``depth/pose``,
+``usbl/pose``; ``ros/navigation.py``), AUV-S's also to ``/auv_s/wrench_cmd`` (its model-aided
+prediction), and publishes ``nav_msgs/Odometry`` with covariance on ``<vehicle>/odometry/filtered``
+at every sample of the controller (``frequency`` = 1/dt), stamped t_k: the odometry the controller
+is fed in an estimator graph (the launcher remaps its inputs). Parameter names are
+robot_localization's where one exists (``frequency``, ``sensor_timeout``, ``imu0_config``,
+``pose1_rejection_threshold``, ...; docs/navigation.md), so ``ekf_node`` can take its place by a remap.
+
+When it steps (lockstep and realtime alike): the plant publishes, after the readings of sample k,
+a marker (``<vehicle>/sensors/sample``, sensor_msgs/TimeReference) listing them. The filter steps
+to t_k once it holds the marker of t_k, every reading it lists and (AUV-S, model-aided, k > 0) the
+command stamped t_k-1 — exactly the inputs ``simulate()`` gives it at k, whatever order DDS delivers
+them in.
+
+Bad input: NaN/Inf or absurd readings are refused and counted (the core's checks), a reading in
+another frame convention is the user's choice (``sensor_convention``); counts, gate rejections
+and inputs silent longer than ``sensor_timeout`` are reported on ``/diagnostics`` (WARN; ERROR when
+every input is silent). A bad parameter exits 2 with one line.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, TimeReference
+
+from auv_sync_ros.core import Scenario
+from auv_sync_ros.core.navigation import make_estimator
+from auv_sync_ros.core.navigation.estimator import SENSORS
+from auv_sync_ros.core.navigation.sensors import Readings, initial_estimate
+from auv_sync_ros.errors import ConfigError, ModelError
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
+from auv_sync_ros.ros import diagnostics as D
+from auv_sync_ros.ros import navigation as N
+from auv_sync_ros.ros import params as P
+from auv_sync_ros.ros import qos
+from auv_sync_ros.ros.conversions import (
+    force_torque_to_wrench,
+    seconds_to_ns,
+    stamp_to_ns,
+    state_to_pose_twist,
+    swap_force_torque,
+    swap_pose_twist,
+)
+from auv_sync_ros.ros.runtime import Stats, run_node
+
+NODE_NAME = "estimator"
+DIAG_PERIOD_NS = 1_000_000_000
+_SOURCE = {"imu": "imu0", "dvl": "twist0", "depth": "pose0", "usbl": "pose1"}
+
+
+class EstimatorNode:
+    """The estimator's logic bound to an rclpy node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        role = _given_role()
+        self.node = Node(T.ESTIMATORS[role])
+        P.declare(self.node, [P.ESTIMATOR_ROLE])
+        v = P.declare(self.node, P.estimator_specs(Scenario(), role))
+        self.role = role
+        self.dt: float = v["dt"]
+        self.dt_ns = seconds_to_ns(self.dt)
+        params = P.estimator_params(v, role)
+        sensors = P.plant_sensors(v, role)
+        model = P.vehicle(v, "vehicle.")
+        x0 = tuple(v["initial_eta"]) + tuple(v["initial_nu"])
+        try:
+            start = initial_estimate(x0, params.initial_estimate_covariance, role, v["seed"])
+            self.est = make_estimator(params, sensors, model, self.dt, start)
+        except ConfigError as exc:
+            raise P.ParameterError(exc.key.removeprefix(f"navigation.{role}."), exc.constraint) from None
+        self.master = role == "master"
+        self.aided = params.model_aided and not self.master
+        self.u: tuple[float, ...] = tuple(v["body_input"]) if self.master else (0.0,) * 5
+        self.enu_in = v["sensor_convention"] == "enu_flu"
+        self.enu_out = v["odom_convention"] == "enu_flu"
+        self.wrench_flu = v["wrench_convention"] == "enu_flu"
+        self.stats = Stats(self.node.get_name())
+        self.topic = T.FILTERED[role]
+        self.encoder = _OdometryOut(v["world_frame"], v["base_link_frame"], self.enu_out)
+        self.pub = qos.create_publisher(self.node, Odometry, self.topic)
+        self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
+        self.k = 0  # next sample to estimate
+        self.markers: dict[int, tuple[set[str], int]] = {}
+        self.readings: dict[tuple[str, int], Any] = {}
+        self.wrench: dict[int, tuple[float, ...]] = {}
+        self._next_diag_ns = 0
+        self._last = {s: (0, 0, 0) for s in SENSORS}
+        self.finished: int | None = None
+        subs = ((T.IMU, Imu, "imu"), (T.DVL, TwistWithCovarianceStamped, "dvl"),
+                (T.DEPTH, PoseWithCovarianceStamped, "depth"),
+                (T.USBL, PoseWithCovarianceStamped, "usbl"))  # fmt: skip
+        enabled = {"imu": sensors.imu.enabled, "dvl": sensors.dvl.enabled, "depth": sensors.depth.enabled,
+                   "usbl": sensors.usbl.enabled}  # fmt: skip
+        for table, mtype, key in subs:
+            if enabled[key]:  # the plant publishes only the sensors it has
+                qos.create_subscription(self.node, mtype, table[role], self._reader(key, table[role]),
+                                        raw=False)  # fmt: skip
+        qos.create_subscription(self.node, TimeReference, T.SENSOR_SAMPLE[role], self._on_sample, raw=False)
+        if not self.master:
+            qos.create_subscription(self.node, WrenchStamped, T.WRENCH_CMD, self._on_wrench)
+
+    # -- inputs --------------------------------------------------------------------------------
+
+    def _reader(self, key: str, topic: str) -> Any:
+        def on_msg(msg: Any) -> None:
+            self.stats.received[topic] += 1
+            if key == "usbl":  # keyed by its delivery: the marker of that sample names its stamp
+                self.readings[(key, stamp_to_ns(msg.header.stamp))] = N.usbl_reading(
+                    msg, self.enu_in, self.dt_ns
+                )
+            else:
+                self.readings[(key, stamp_to_ns(msg.header.stamp))] = self._decode(key, msg)
+            self._progress()
+
+        return on_msg
+
+    def _decode(self, key: str, msg: Any) -> Any:
+        if key == "imu":
+            return N.imu_reading(msg, self.enu_in)
+        if key == "dvl":
+            return N.dvl_reading(msg, self.enu_in)
+        return N.depth_reading(msg, self.enu_in)
+
+    def _on_sample(self, msg: TimeReference) -> None:
+        self.stats.received[T.SENSOR_SAMPLE[self.role]] += 1
+        sources = {s for s in msg.source.split(",") if s}
+        self.markers[stamp_to_ns(msg.header.stamp)] = (sources, stamp_to_ns(msg.time_ref))
+        self._progress()
+
+    def _on_wrench(self, data: bytes) -> None:
+        self.stats.received[T.WRENCH_CMD] += 1
+        ns, ft = cdr.decode_wrench(data)
+        self.wrench[ns] = force_torque_to_wrench(swap_force_torque(ft) if self.wrench_flu else ft)
+        self._progress()
+
+    # -- stepping ------------------------------------------------------------------------------
+
+    def _progress(self) -> None:
+        while self.finished is None:
+            t_k = self.k * self.dt_ns
+            mark = self.markers.get(t_k)
+            if mark is None:
+                return
+            sources, usbl_ns = mark
+            keys = {s: (s, usbl_ns if s == "usbl" else t_k) for s in sources}
+            if any(key not in self.readings for key in keys.values()):
+                return
+            u = self.u
+            if self.aided and self.k > 0:
+                w = self.wrench.get(t_k - self.dt_ns)
+                if w is None:
+                    return
+                u = w
+            got = {s: self.readings.pop(key) for s, key in keys.items()}
+            del self.markers[t_k]
+            self.wrench.pop(t_k - self.dt_ns, None)
+            readings = Readings(got.get("imu"), got.get("dvl"), got.get("depth"), got.get("usbl"))
+            try:
+                e = self.est.step(self.k, readings, u)
+            except ModelError as exc:
+                print(f"{self.node.get_name()}: error: {exc}", file=sys.stderr, flush=True)
+                self.finished = 1
+                return
+            self.pub.publish(self.encoder.odometry(t_k, e.x, e.cov))
+            self.stats.published[self.topic] += 1
+            if t_k >= self._next_diag_ns:
+                self._diagnose(t_k)
+            self.k += 1
+
+    # -- diagnostics ---------------------------------------------------------------------------
+
+    def _diagnose(self, t_ns: int) -> None:
+        self._next_diag_ns = (t_ns // DIAG_PERIOD_NS + 1) * DIAG_PERIOD_NS
+        c = self.est.counts
+        silent = self.est.silent(self.k)
+        configured = [s for s in SENSORS if self.est.fused[s]]
+        bad = {s: (c[s].refused, c[s].rejected, c[s].too_old) for s in SENSORS}
+        new = [s for s in SENSORS if bad[s] != self._last[s]]
+        self._last = bad
+        if configured and len(silent) == len(configured):
+            level, message = D.ERROR, f"every input silent longer than sensor_timeout: {', '.join(silent)}"
+        elif silent:
+            level, message = (
+                D.WARN,
+                f"silent longer than sensor_timeout: {', '.join(silent)}; covariance growing",
+            )
+        elif new:
+            level = D.WARN
+            message = "readings refused or gated: " + ", ".join(
+                f"{s} ({c[s].refused} refused, {c[s].rejected} rejected, {c[s].too_old} too old)" for s in new
+            )
+        else:
+            level, message = D.OK, "fusing"
+        values: dict[str, Any] = {"t": t_ns * 1e-9}
+        for s in SENSORS:
+            values.update(
+                {f"{s}.fused": c[s].fused, f"{s}.rejected": c[s].rejected, f"{s}.refused": c[s].refused}
+            )
+        values["position_std"] = float(self.est.p[0, 0] + self.est.p[1, 1] + self.est.p[2, 2]) ** 0.5
+        self.diagnostics.publish(t_ns, [D.status(self.node, "filter", self.role, level, message, values)])
+
+
+class _OdometryOut:
+    """nav_msgs/Odometry of an estimate: pose and twist with their covariances (ROS order: x y z
+    roll pitch yaw, u v w p q r; roll and p, not in the model, variance 0)."""
+
+    _POSE, _TWIST = (0, 1, 2, -1, 3, 4), (5, 6, 7, -1, 8, 9)
+
+    def __init__(self, frame: str, child: str, enu: bool) -> None:
+        self.frame, self.child, self.enu = frame, child, enu
+
+    def odometry(self, t_ns: int, x: Sequence[float], cov: Any) -> Odometry:
+        pose, twist = state_to_pose_twist(x)
+        pidx, tidx = self._POSE, self._TWIST
+        if self.enu:
+            pose, twist = swap_pose_twist(pose, twist)
+            pidx = (1, 0, 2, -1, 3, 4)
+        m = Odometry()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        m.header.frame_id = self.frame
+        m.child_frame_id = self.child
+        p = m.pose.pose
+        p.position.x, p.position.y, p.position.z = pose[0], pose[1], pose[2]
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = pose[3:7]
+        tw = m.twist.twist
+        tw.linear.x, tw.linear.y, tw.linear.z = twist[0], twist[1], twist[2]
+        tw.angular.x, tw.angular.y, tw.angular.z = twist[3], twist[4], twist[5]
+        m.pose.covariance = _block(cov, pidx)
+        m.twist.covariance = _block(cov, tidx)
+        return m
+
+
+def _block(cov: Any, idx: Sequence[int]) -> list[float]:
+    c = cov.tolist()
+    return [c[i][j] if i >= 0 and j >= 0 else 0.0 for i in idx for j in idx]
+
+
+def _given_role() -> str:
+    """The ``role`` given on the command line or in a ``/**`` parameters file (default master): the
+    node's name depends on it (as the plant's, ``nodes/plant.py``)."""
+    probe = Node("auv_estimator_role", start_parameter_services=False, enable_rosout=False)
+    try:
+        given = probe._parameter_overrides.get("role")
+        return str(P.ESTIMATOR_ROLE.check(given.value)) if given is not None else "master"
+    finally:
+        probe.destroy_node()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``estimator`` (``ros2 run auv_sync_ros estimator --ros-args -p role:=slave``)."""
+    return run_node(NODE_NAME, EstimatorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

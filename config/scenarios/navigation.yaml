@@ -1,0 +1,23 @@
+# Navigation in the loop (docs/navigation.md): calm sea, exact models, and each vehicle fed its own
+# EKF of realistic sensors instead of the plants' odometry. Sensor levels are the datasheet defaults
+# of sensors.* (Xsens MTi-630-class AHRS at 100 Hz, Nortek DVL1000 / Teledyne Pathfinder-class DVL at
+# 5 Hz with 2 % dropouts, Bar30-class depth at 10 Hz, Micro-Ranger 2 / S2C-class USBL at 1 Hz, 1 % of
+# slant range, 0.5 s latency, 2 % outliers); the USBL transceiver hangs 2 m under a surface vessel.
+seed: 5
+sensors:
+  master:
+    imu: {enabled: true}
+    dvl: {enabled: true}
+    depth: {enabled: true}
+    usbl: {enabled: true, head: [0.0, 0.0, 2.0]}
+  slave:
+    imu: {enabled: true}
+    dvl: {enabled: true}
+    depth: {enabled: true}
+    usbl: {enabled: true, head: [0.0, 0.0, 2.0]}
+navigation:
+  mode: estimator
+  master:
+    pose1_rejection_threshold: 4.0   # USBL outliers: sqrt(chi2_3(0.999)) = 4.0
+  slave:
+    pose1_rejection_threshold: 4.0
