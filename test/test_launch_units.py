@@ -55,16 +55,19 @@ def test_expected_peers_of_an_estimator_graph() -> None:
     """With the estimators the controller (and the link) read them, not the plants' odometry."""
     nav = (*GRAPH, *T.ESTIMATORS.values())
     ctrl = T.expected_peers("controller", nav, True)
-    assert ctrl[("sub", T.FILTERED["slave"])] == ctrl[("sub", T.MASTER_LINK)] == 1  # AUV-M over the link
+    assert ctrl[("sub", T.FILTERED["slave"])] == ctrl[("sub", T.MASTER_LINK)] == 1  # AUV-M: over the link
     assert ("sub", T.FILTERED["master"]) not in ctrl
     no_link = tuple(n for n in nav if n != T.LINK)
     assert T.expected_peers("controller", no_link, True)[("sub", T.FILTERED["master"])] == 1
-    assert ("sub", T.ODOM_MASTER) not in ctrl and ctrl[("pub", T.WRENCH_CMD)] == 3  # plant, estimator, recorder
-    assert T.expected_peers("auv_m_plant", nav, True)[("pub", T.ODOM_MASTER)] == 3  # monitor, markers, recorder
+    assert ("sub", T.ODOM_MASTER) not in ctrl
+    assert ctrl[("pub", T.WRENCH_CMD)] == 3  # plant, estimator, recorder
+    # readers: monitor, markers, recorder
+    assert T.expected_peers("auv_m_plant", nav, True)[("pub", T.ODOM_MASTER)] == 3
     assert T.expected_peers("auv_s_estimator", nav, True)[("sub", T.IMU["slave"])] == 1
     link = T.expected_peers(T.LINK, nav, True)
     assert link[("sub", T.FILTERED["master"])] == 1 and ("sub", T.ODOM_MASTER) not in link
-    assert T.expected_peers("auv_m_estimator", nav, True)[("pub", T.FILTERED["master"])] == 2  # link, recorder
+    est = T.expected_peers("auv_m_estimator", nav, True)
+    assert est[("pub", T.FILTERED["master"])] == 2  # link, recorder
 
 
 def test_ready_and_stats_lines_round_trip(tmp_path: Path) -> None:

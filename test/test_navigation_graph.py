@@ -1,0 +1,76 @@
+"""Sensors and estimators in the lockstep graph: graph == offline to 1e-9 (issue 20).
+
+One launcher run (5 s of ``navigation``: every sensor on both vehicles, each vehicle's EKF feeding
+the controller, USBL fixes 0.5 s late) against ``simulate()`` of the same scenario: both plants'
+true states, every wrench and both estimators' odometry (state and covariance), sample by sample;
+the sensor messages counted end to end.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
+
+from auv_sync_ros.config import load_scenario
+from auv_sync_ros.core import simulate
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
+from auv_sync_ros.ros.conversions import force_torque_to_wrench
+from test.conftest import GraphRun, run_lockstep, tapped_states
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(scope="module")
+def nav_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
+    sc = load_scenario(scenario="navigation", overrides=["duration=5.0"])
+    capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.FILTERED["master"], T.FILTERED["slave"])
+    return run_lockstep(sc, capture, tmp_path_factory.mktemp("nav") / "bag")
+
+
+def test_the_estimator_graph_ran_with_zero_loss(nav_run: GraphRun) -> None:
+    assert nav_run.error is None, nav_run.error
+    assert set(T.ESTIMATORS.values()) <= set(nav_run.graph.nodes)
+    assert all(rc == 0 for rc in nav_run.graph.exit_codes.values()), nav_run.graph.exit_codes
+    n = nav_run.scenario.steps + 1
+    st = nav_run.graph.stats
+    for role, plant in (("master", "auv_m_plant"), ("slave", "auv_s_plant")):
+        est = st[T.ESTIMATORS[role]]
+        assert est["published"][T.FILTERED[role]] == n
+        for topic in (T.IMU[role], T.DVL[role], T.DEPTH[role], T.USBL[role], T.SENSOR_SAMPLE[role]):
+            assert st[plant]["published"][topic] == est["received"][topic] > 0, topic
+        assert st[plant]["published"][T.SENSOR_SAMPLE[role]] == n
+        assert st[plant]["published"][T.USBL[role]] == 5  # fixes of 0..4 s, delivered at 0.5..4.5 s
+    # The controller counts under its own input's name (remapped to the estimators' outputs), and
+    # the plants' odometry reaches the monitor only: the controller reads the estimates.
+    assert st["controller"]["received"][T.ODOM_MASTER] == st["controller"]["received"][T.ODOM_SLAVE] == n
+    assert st["auv_s_estimator"]["received"][T.WRENCH_CMD] == n
+
+
+def test_estimator_graph_equals_offline(nav_run: GraphRun) -> None:
+    traj = simulate(nav_run.scenario, "osm_adp")
+    checks = ((T.ODOM_MASTER, traj.eta_m, traj.nu_m), (T.ODOM_SLAVE, traj.eta_s, traj.nu_s),
+              (T.FILTERED["master"], traj.eta_m_meas, traj.nu_m_meas),
+              (T.FILTERED["slave"], traj.eta_s_meas, traj.nu_s_meas))  # fmt: skip
+    for topic, eta, nu in checks:
+        assert eta is not None and nu is not None
+        x = tapped_states(nav_run, topic)
+        ref = np.hstack([eta, nu])
+        assert x.shape == ref.shape
+        diff = float(np.abs(x - ref).max())
+        print(f"{topic}: max |graph - offline| = {diff:.3g}")
+        assert diff <= 1e-9, f"{topic}: graph differs from simulate() by {diff:.3g}"
+    w = np.array([force_torque_to_wrench(cdr.decode_wrench(d)[1]) for _, d in nav_run.captured[T.WRENCH_CMD]])
+
+    scale = max(1.0, float(np.abs(traj.wrench_s).max()))
+    diff = float(np.abs(w - traj.wrench_s).max())
+    print(f"wrench: max |graph - offline| = {diff:.3g} N")
+    assert diff <= 1e-9 * scale
+    # The covariance is filled and is the filter's: x variance = the offline std squared.
+    for role, std in (("master", traj.nav_std_m), ("slave", traj.nav_std_s)):
+        assert std is not None
+        msgs = [deserialize_message(d, Odometry) for _, d in nav_run.captured[T.FILTERED[role]]]
+        var_x = np.array([m.pose.covariance[0] for m in msgs])
+        assert np.all(var_x > 0) and float(np.abs(var_x - std[:, 0] ** 2).max()) <= 1e-12
