@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from nav_msgs.msg import Odometry
-from rclpy.serialization import deserialize_message
 
 from auv_sync_ros.config import load_scenario
 from auv_sync_ros.core import simulate
@@ -50,6 +48,9 @@ def test_the_estimator_graph_ran_with_zero_loss(nav_run: GraphRun) -> None:
 
 
 def test_estimator_graph_equals_offline(nav_run: GraphRun) -> None:
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
     traj = simulate(nav_run.scenario, "osm_adp")
     checks = ((T.ODOM_MASTER, traj.eta_m, traj.nu_m), (T.ODOM_SLAVE, traj.eta_s, traj.nu_s),
               (T.FILTERED["master"], traj.eta_m_meas, traj.nu_m_meas),

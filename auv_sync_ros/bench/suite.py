@@ -71,6 +71,10 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     figs += graph.graph_figures(sc, budget, domain_id, log)
     log("lockstep graph with the link node, beside the nominal one")
     figs += link.link_figures(sc, budget, domain_id, log)
+    log("navigation: estimator step beside the controller step, the estimator graph beside the nominal")
+    from auv_sync_ros.bench import navigation
+
+    figs += navigation.navigation_figures(sc, budget, domain_id, log)
     log("recorder and analyze")
     figs += bagfigs.bag_figures(sc, budget, domain_id, log)
     return {

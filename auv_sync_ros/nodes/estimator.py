@@ -76,7 +76,10 @@ class EstimatorNode:
             start = initial_estimate(x0, params.initial_estimate_covariance, role, v["seed"])
             self.est = make_estimator(params, sensors, model, self.dt, start)
         except ConfigError as exc:
-            raise P.ParameterError(exc.key.removeprefix(f"navigation.{role}."), exc.constraint) from None
+            if exc.key == "navigation.mode":  # no sensor: the node's own parameters say so
+                raise P.ParameterError("sensors", "enable at least one sensor (sensors.<sensor>.enabled)") \
+                    from None
+            raise P.ParameterError(exc.key, exc.constraint) from None
         self.master = role == "master"
         self.aided = params.model_aided and not self.master
         self.u: tuple[float, ...] = tuple(v["body_input"]) if self.master else (0.0,) * 5
@@ -182,7 +185,7 @@ class EstimatorNode:
         self._next_diag_ns = (t_ns // DIAG_PERIOD_NS + 1) * DIAG_PERIOD_NS
         c = self.est.counts
         silent = self.est.silent(self.k)
-        configured = [s for s in SENSORS if self.est.fused[s]]
+        configured = [s for s in SENSORS if self.est.fused[s]]  # of the sensors the vehicle has
         bad = {s: (c[s].refused, c[s].rejected, c[s].too_old) for s in SENSORS}
         new = [s for s in SENSORS if bad[s] != self._last[s]]
         self._last = bad

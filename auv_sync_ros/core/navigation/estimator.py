@@ -368,9 +368,12 @@ class Estimator:
         Controller sample period (s); the filter outputs at every sample.
     x0 : 10 floats
         Initial estimate (the vehicle's start state).
+    inputs : sequence of str
+        The inputs (:data:`SENSORS`) the vehicle has: only those are expected (``silent``).
     """
 
-    def __init__(self, params: EstimatorParams, model: VehicleParams, dt: float, x0: Sequence[float]) -> None:
+    def __init__(self, params: EstimatorParams, model: VehicleParams, dt: float, x0: Sequence[float],
+                 inputs: Sequence[str] = SENSORS) -> None:  # fmt: skip
         self.params = params
         self.model = model
         self.dt = dt
@@ -388,7 +391,7 @@ class Estimator:
             "twist0": params.twist0_rejection_threshold, "pose0": params.pose0_rejection_threshold,
             "pose1": params.pose1_rejection_threshold,
         }  # fmt: skip
-        self.fused = {s: params.fused(s) for s in SENSORS}
+        self.fused = {s: params.fused(s) if s in inputs else () for s in SENSORS}
         self._blocks = {
             sensor: [(self.gates[g], spec) for g, spec in _blocks(sensor, self.fused[sensor], params) if spec]
             for sensor in SENSORS
@@ -544,4 +547,5 @@ def make_estimator(
 ) -> Estimator:
     """The :class:`Estimator` of one vehicle, after :func:`check_estimator`."""
     check_estimator(params, sensors, dt)
-    return Estimator(params, model, dt, x0)
+    on = (sensors.imu.enabled, sensors.dvl.enabled, sensors.depth.enabled, sensors.usbl.enabled)
+    return Estimator(params, model, dt, x0, [s for s, e in zip(SENSORS, on, strict=True) if e])
