@@ -26,7 +26,8 @@ def engine_for(scenario: Scenario) -> tuple[Callable[[Scenario, str], Trajectory
     try:
         check_supported(scenario)
     except UnsupportedError as exc:
-        return simulate, f"{exc}: missions run on the Python engine (core.sim.simulate, ~20x slower)"
+        return simulate, (f"{exc.feature} of this scenario is not compiled (core/fast.py): its missions run "
+                          "on the Python engine (core.sim.simulate), about 20x slower")
     return ENGINE, None
 
 
