@@ -182,3 +182,18 @@ def test_what_the_controller_saw_is_saved_with_the_trajectory(tmp_path: Path) ->
     assert back.master_age is not None and np.array_equal(back.master_age, traj.master_age)
     simulate(Scenario(duration=1.0)).save_npz(tmp_path / "p.npz")  # the paper's: no such fields
     assert Trajectory.load_npz(tmp_path / "p.npz").eta_m_seen is None
+
+
+@pytest.mark.parametrize("knowledge", ["measured", "model"])
+def test_under_the_link_e1_and_e2_are_against_the_true_master(knowledge: str) -> None:
+    """The controller's E1 is against the pose it was given (``eta_m_seen``); the Trajectory's, which
+    every metric reads, must be against AUV-M's true pose, as the bag's analysis computes it."""
+    from auv_sync_ros.core.sim import earth_rates
+
+    sc = load_scenario(ROOT / "config" / "scenarios" / "acoustic.yaml",
+                       ["duration=3.0", f"master_knowledge={knowledge}"])  # fmt: skip
+    traj = simulate(sc, "osm_adp")
+    assert traj.eta_m_seen is not None and not np.allclose(traj.eta_m_seen, traj.eta_m)
+    assert np.array_equal(traj.e1, traj.eta_s - traj.eta_m)
+    xm, xs = np.hstack([traj.eta_m, traj.nu_m]), np.hstack([traj.eta_s, traj.nu_s])
+    assert np.array_equal(traj.e2, earth_rates(xs) - earth_rates(xm))

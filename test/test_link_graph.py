@@ -96,3 +96,19 @@ def test_the_bag_reads_back_what_the_controller_was_given(link_run: GraphRun) ->
     assert float(np.abs(got.master_age - traj.master_age).max()) <= 1e-12
     assert float(np.abs(got.master_accel_est - traj.master_accel_est).max()) <= 1e-9
     assert float(np.abs(got.master_accel_est).max()) > 0.0  # the estimate is there, not zeros
+
+
+def test_offline_metrics_equal_the_bag_metrics(link_run: GraphRun) -> None:
+    """Under the link both sides judge the pair by AUV-M's true pose (issue 19.1): every metric of
+    ``simulate()`` is the bag's (the controller's own E1, against the pose it was given, is not)."""
+    from auv_sync_ros.analysis.read import read_trajectory
+    from auv_sync_ros.core import compute_metrics
+
+    assert link_run.error is None and link_run.bag is not None, link_run.error
+    traj = simulate(link_run.scenario, "osm_adp")
+    got, _ = read_trajectory(link_run.bag)
+    assert float(np.abs(got.e1 - traj.e1).max()) <= 1e-9
+    assert float(np.abs(got.e2 - traj.e2).max()) <= 1e-9
+    off, bag = compute_metrics(traj), compute_metrics(got)
+    for key in ("steady_state_abs_error", "settling_time_s", "settling_time_fine_s"):
+        np.testing.assert_allclose(bag[key], off[key], rtol=1e-9, atol=1e-12, err_msg=key)

@@ -432,7 +432,7 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
         cols["ym"] = ym[: end + 1].copy()
     else:
         del cols["ys"]
-    traj = trajectory_of(ctrl.name, dt, cols, noisy)
+    traj = trajectory_of(ctrl.name, dt, cols, noisy, linked=channel is not None)
     if channel is None:
         return traj
     return replace(traj, eta_m_seen=seen[:, :5].copy(), master_age=seen[:, 10].copy(),

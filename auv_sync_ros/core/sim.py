@@ -59,7 +59,8 @@ class Trajectory:
         Envelope guard active.
     eta_m_meas, nu_m_meas, eta_s_meas, nu_s_meas : (N+1, 5) arrays or None
         The odometry the controller received, when sensor noise makes it differ from the true
-        states above (None otherwise). ``e1``/``e2`` and the metrics are always the true ones.
+        states above (None otherwise). ``e1``/``e2`` and the metrics are always the true ones
+        (also under the acoustic link, where the controller's E1 is against ``eta_m_seen``).
     eta_m_seen, master_age, master_accel_est : (N+1, 5), (N+1,), (N+1, 5) arrays or None
         What the controller was given of AUV-M (``core/link.py``): its pose (held or predicted),
         the age of the delivered state it came from (s), the acceleration estimate (``measured``;
@@ -193,7 +194,8 @@ def simulate(
             progress(k, n)
     if progress is not None:
         progress(n, n)
-    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, noisy)
+    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, noisy,
+                          linked=channel is not None)  # fmt: skip
     if channel is None:
         return traj
     m = np.frombuffer(seen, dtype=float).reshape(n + 1, 11)
@@ -215,7 +217,8 @@ def mission_setup(scenario: Scenario, controller: str) -> tuple[Controller, Sea 
     return ctrl, sea_m, sea_s, noisy
 
 
-def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = False) -> Trajectory:
+def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = False, *,
+                   linked: bool = False) -> Trajectory:  # fmt: skip
     """Split the row buffer of :func:`simulate` into the Trajectory's arrays (copies, so they own memory)."""
     cols = {}
     i = 0
@@ -224,19 +227,24 @@ def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = Fal
                        *((("ym", 10), ("ys", 10)) if measured else ())):  # fmt: skip
         cols[key] = m[:, i : i + width].copy()
         i += width
-    return trajectory_of(name, dt, cols, measured)
+    return trajectory_of(name, dt, cols, measured, linked=linked)
 
 
-def trajectory_of(name: str, dt: float, cols: dict[str, Array], measured: bool = False) -> Trajectory:
+def trajectory_of(name: str, dt: float, cols: dict[str, Array], measured: bool = False, *,
+                  linked: bool = False) -> Trajectory:  # fmt: skip
     """The Trajectory of the per-row arrays of :func:`_to_trajectory` (``xm``, ``xs``, ``scalars``,
-    the vectors and, if ``measured``, ``ym``, ``ys``), taken over as they are (``cols`` is consumed)."""
+    the vectors and, if ``measured``, ``ym``, ``ys``), taken over as they are (``cols`` is consumed).
+    ``measured`` or ``linked`` (AUV-M given over the link): the controller's ``e1``/``e2`` are of
+    what it was given, so the Trajectory's are recomputed from the true states."""
     sc = cols.pop("scalars")
     xm, xs = cols.pop("xm"), cols.pop("xs")
-    if measured:
-        # The controller's E1/E2 are of the measured states; the trajectory's are the true ones.
-        ym, ys = cols.pop("ym"), cols.pop("ys")
+    if measured or linked:
+        # The controller's E1/E2 are of the states it was given; the trajectory's are the true ones
+        # (what the bag's analysis computes, analysis/read.py), so every metric is of the truth.
         cols["e1"] = xs[:, :5] - xm[:, :5]
         cols["e2"] = earth_rates(xs) - earth_rates(xm)
+    if measured:
+        ym, ys = cols.pop("ym"), cols.pop("ys")
         cols.update(eta_m_meas=ym[:, :5], nu_m_meas=ym[:, 5:], eta_s_meas=ys[:, :5], nu_s_meas=ys[:, 5:])
     return Trajectory(
         controller=name,
