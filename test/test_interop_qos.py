@@ -116,3 +116,42 @@ def test_compatibility_table(domain: int, tmp_path: Path) -> None:
     assert sub_matched["sensor_data"] == 1 and got["sensor_data"] > 0
     # A transient-local reader asks for more than a volatile writer offers: no match, nothing received.
     assert sub_matched["transient_local"] == 0 and got["transient_local"] == 0
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_a_sensor_data_publisher_in_the_launchers_graph(domain: int, tmp_path: Path, mode: str) -> None:
+    """Issue 19.3, live: in realtime the graph's subscriptions keep their best-effort default, so an
+    outside ``qos_profile_sensor_data`` writer of ``/auv_m/odom`` reaches the controller (its NaN
+    states refused and counted); in lockstep they are reliable (that writer is not matched) and the
+    loop loses nothing."""
+    from nav_msgs.msg import Odometry
+
+    from auv_sync_ros.launch import Graph
+
+    duration = 8.0 if mode == "realtime" else 3.0
+    g = Graph(duration=duration, mode=mode, domain_id=domain, work_dir=tmp_path / "graph", markers=False)
+    with Outside(domain) as out:
+        pub = out.publisher(Odometry, T.ODOM_MASTER, "sensor_data")
+        try:
+            g.start()
+            g.wait_ready(60.0)
+            matched = wait_matched(pub, 2, timeout=10.0 if mode == "realtime" else 3.0)
+            for k in range(N_BAD):
+                pub.publish(odometry_msg(NAN_STATE, k * 10_000_000, T.FRAME_WORLD, T.FRAME_MASTER))
+                time.sleep(0.01)
+            matched = max(matched, pub.get_subscription_count())
+            g.wait(timeout=120.0)
+        finally:
+            codes = g.stop()
+    assert all(rc == 0 for rc in codes.values()), codes
+    ctrl, plant = g.stats["controller"], g.stats["auv_m_plant"]
+    assert ctrl is not None and plant is not None
+    refused = ctrl.get("rejected", {}).get(T.ODOM_MASTER, 0)
+    print(f"{mode}: sensor-data writer matched {matched} readers; controller refused {refused} NaN states")
+    if mode == "realtime":
+        assert matched == 2  # the controller and the monitor
+        assert refused >= N_BAD - 2
+    else:
+        assert matched == 0 and refused == 0
+        n = round(duration / 0.01) + 1
+        assert plant["published"][T.ODOM_MASTER] == n == ctrl["received"][T.ODOM_MASTER]

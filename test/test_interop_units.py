@@ -44,7 +44,9 @@ def test_graph_overrides_make_every_table_subscription_reliable() -> None:
                     "qos_overrides./clock.subscription.reliability": "reliable"}  # fmt: skip
     # The clock reads the monitor's progress in lockstep only.
     assert "qos_overrides./sync/progress.subscription.reliability" in graph_overrides("clock", "/", True)
-    assert graph_overrides("clock", "/", False) == {}
+    # Realtime: every subscription keeps its best-effort default (an outside sensor-data writer matches).
+    for node in (*T.NODES, T.RECORDER):
+        assert graph_overrides(node, "/", False, graph=(*T.NODES, T.RECORDER)) == {}, node
     old = graph_overrides("auv_s_plant", "/", True, durability="transient_local")
     assert old["qos_overrides./auv_s/odom.publisher.durability"] == "transient_local"
     assert old["qos_overrides./auv_s/wrench_cmd.subscription.durability"] == "transient_local"

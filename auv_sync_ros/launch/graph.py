@@ -264,8 +264,8 @@ class Graph:
     # -- parameter files -----------------------------------------------------------------------
 
     def _write_params(self, name: str, values: dict[str, Any], *, sim_time: bool = True) -> Path:
-        # Every subscription the table names RELIABLE (zero loss); the nodes' own default is best
-        # effort, which matches any outside publisher (ros/qos.py).
+        # Lockstep: every subscription the table names RELIABLE (zero loss). Realtime: the nodes' own
+        # best-effort default, which matches any outside publisher, sensor-data ones too (ros/qos.py).
         qos_overrides = graph_overrides(name, self.namespace or "/", self.mode == "lockstep",
                                         graph=self._members)  # fmt: skip
         values = {**values, **qos_overrides, **self.node_params.get(name, {})}

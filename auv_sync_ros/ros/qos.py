@@ -16,11 +16,12 @@ Why these choices
   publisher of any reliability, so states, commands and ``/clock`` from the default QoS, the
   sensor-data QoS (``qos_profile_sensor_data``) or the clock QoS (``ros2 bag play --clock``:
   best effort, keep last 1) all get in, and bad messages reach the fault handling.
-* In the graph the launcher starts, every subscription is made RELIABLE through the same
-  ``qos_overrides`` parameters (:func:`graph_overrides`): zero loss in lockstep. Durability is no
-  longer needed for that: each node reports ready only once its writers have matched their
-  readers (``Readiness``), and nothing is published before the clock is unpaused, after every node
-  is ready, so no sample is ever sent before its reader exists.
+* In the lockstep graph the launcher starts, every subscription is made RELIABLE through the same
+  ``qos_overrides`` parameters (:func:`graph_overrides`): zero loss. In realtime they stay best
+  effort: a sensor driver's ``qos_profile_sensor_data`` publisher still reaches the nodes.
+  Durability is not needed for lockstep's zero loss: each node reports ready only once its
+  writers have matched their readers (``Readiness``), and nothing is published before the clock
+  is unpaused, after every node is ready, so no sample is ever sent before its reader exists.
 * KEEP_LAST with a deep history (:data:`HISTORY_DEPTH` samples, 100 s at 100 Hz) instead of
   KEEP_ALL: a stalled reader can never block a publisher (which would stall the simulation), and
   any reader that keeps within 100 s of sim time of the writer loses nothing (why not shallower:
@@ -164,13 +165,15 @@ def unused_overrides(node: Node) -> list[str]:
 def graph_overrides(node: str, namespace: str, lockstep: bool, *, graph: Iterable[str] | None = None,
                     durability: str | None = None) -> dict[str, str]:  # fmt: skip
     """The ``qos_overrides`` the launcher gives ``node`` in a graph of ``graph`` nodes (default: the
-    table's readers, no link node): every subscription the table names for it RELIABLE (zero loss);
-    ``durability`` also sets every endpoint's (the bench's old profile)."""
+    table's readers, no link node): in lockstep every subscription the table names for it RELIABLE
+    (zero loss); in realtime none, so the subscriptions keep their best-effort default and match an
+    outside sensor-data publisher (the recorder reads reliable by itself); ``durability`` also sets
+    every endpoint's (the bench's old profile)."""
     members = set(topics.NODES) - {topics.LINK} if graph is None else set(graph) | {node}
     out: dict[str, str] = {}
     for t in topics.TOPICS.values():
         name = topics.in_namespace(t.name, namespace)
-        if node in topics.graph_readers(t, members, lockstep):
+        if lockstep and node in topics.graph_readers(t, members, lockstep):
             out[override_name(name, "subscription", "reliability")] = "reliable"
             if durability:
                 out[override_name(name, "subscription", "durability")] = durability
