@@ -1,12 +1,13 @@
 """ament_python build of auv_sync_ros (colcon) and the editable install of the dev venv (pip)."""
 
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = "auv_sync_ros"
 
-# One console script per node (ros2 run auv_sync_ros <node>) plus the user-facing CLI.
+# Every node, by name (ros2 run auv_sync_ros <node>, auv-sync node <node>).
 NODES = {
     "plant": "auv_sync_ros.nodes.plant:main",
     "controller": "auv_sync_ros.nodes.controller:main",
@@ -16,6 +17,14 @@ NODES = {
     "markers": "auv_sync_ros.nodes.markers:main",
     "link": "auv_sync_ros.nodes.link:main",
 }
+
+# The node executables are console scripts only for colcon's ament_python build, which runs
+# `setup.py install|develop` and puts them in lib/auv_sync_ros (setup.cfg), where `ros2 run` looks.
+# A pip install (a PEP 517 wheel, editable or not: the dev venv) would put them on PATH under
+# generic names (`link`, `clock`, ...), so it installs `auv-sync` only. Both list every node in the
+# entry-point group `auv_sync_ros.nodes`, which `auv-sync node NAME` reads.
+AMENT_BUILD = bool({"install", "develop"} & set(sys.argv[1:]))
+NODE_ENTRY_POINTS = [f"{name} = {target}" for name, target in NODES.items()]
 
 setup(
     name=package_name,
@@ -39,7 +48,7 @@ setup(
     # keeps ``tests_require`` (colcon would see none and run unittest: 0 tests), the ``test`` extra it reads too.
     extras_require={"test": ["pytest"]},
     entry_points={
-        "console_scripts": [f"{name} = {target}" for name, target in NODES.items()]
-        + ["auv-sync = auv_sync_ros.cli:main"],
+        "console_scripts": (NODE_ENTRY_POINTS if AMENT_BUILD else []) + ["auv-sync = auv_sync_ros.cli:main"],
+        "auv_sync_ros.nodes": NODE_ENTRY_POINTS,
     },
 )

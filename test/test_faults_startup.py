@@ -29,8 +29,8 @@ def env() -> Iterator[dict[str, str]]:
 
 
 def _run(node: str, args: list[str], env: dict[str, str]) -> tuple[int, list[str]]:
-    p = subprocess.run([str(BIN / node), "--ros-args", *args], env=env, capture_output=True, text=True,
-                       timeout=30, check=False)  # fmt: skip
+    p = subprocess.run([str(BIN / "auv-sync"), "node", node, "--ros-args", *args], env=env,
+                       capture_output=True, text=True, timeout=30, check=False)  # fmt: skip
     return p.returncode, [ln for ln in p.stderr.splitlines() if ln.strip()]
 
 

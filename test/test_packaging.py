@@ -21,7 +21,20 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
-NODES = ("plant", "controller", "monitor", "clock", "recorder", "markers")
+
+
+
+def _setup_nodes() -> tuple[str, ...]:
+    """The ``NODES`` dict of setup.py (the one list of the nodes), read without running setup()."""
+    import ast
+
+    tree = ast.parse((ROOT / "setup.py").read_text())
+    nodes = next(n.value for n in tree.body
+                 if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "NODES")  # fmt: skip
+    return tuple(ast.literal_eval(nodes))
+
+
+NODES = _setup_nodes()
 # The recorder writes with the mcap library (package.xml: mcap-ros2-support, docs/bags.md): the one
 # pip-only package a node may load.
 PIP_ONLY = ("scipy", "matplotlib", "rosbags", "mcap_ros2", "hypothesis", "pytest")
@@ -185,3 +198,75 @@ def test_installed_nodes_run(install: Path, ros_env: dict[str, str], tmp_path: P
     # 3 s at dt = 0.01: t = 0..3 s, 301 states, none missed (the clock's history is transient-local,
     # so even ticks sent before the plant matched the clock arrive).
     assert body["published"].get("/auv_m/odom") == 301, body
+
+
+def test_the_venv_puts_no_node_on_path() -> None:
+    """Issue 19.7: a pip install (the dev venv) has ``auv-sync`` on PATH and no generic node name
+    (``link`` would shadow coreutils); every node is listed for ``auv-sync node``."""
+    from auv_sync_ros.commands.node import nodes
+
+    assert (VENV_BIN / "auv-sync").is_file()
+    on_path = [n for n in NODES if (VENV_BIN / n).exists()]
+    assert on_path == [], f"node executables on the venv's PATH: {on_path}"
+    assert set(nodes()) == set(NODES)
+
+
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_every_node_answers_help_with_its_parameters(flag: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from auv_sync_ros.cli import main
+    from auv_sync_ros.core import Scenario
+    from auv_sync_ros.ros import params as P
+
+    for node in NODES:
+        assert main(["node", node, flag]) == 0, node
+        out = capsys.readouterr().out
+        assert out.startswith(f"usage: ros2 run auv_sync_ros {node} "), out[:200]
+        assert f"auv-sync node {node}" in out
+        want = [s.name for s in P.node_specs(Scenario(), node)] if node in P.NODES else ["bag_path", "topics"]
+        missing = [n for n in want if f"\n  {n} (" not in out]
+        assert want and not missing, (node, missing)
+
+
+def test_auv_sync_node_starts_a_node_and_refuses_an_unknown_one(tmp_path: Path) -> None:
+    exe = str(VENV_BIN / "auv-sync")
+    bad = subprocess.run([exe, "node", "plant", "--ros-args", "-p", "dt:=5.0"], capture_output=True,
+                         text=True, timeout=60, check=False)  # fmt: skip
+    assert bad.returncode == 2 and bad.stderr.strip().startswith("plant: error: dt:"), bad.stderr
+    unknown = subprocess.run([exe, "node", "linkk"], capture_output=True, text=True, timeout=60, check=False)
+    assert unknown.returncode == 2, unknown.stderr
+    assert unknown.stderr.strip() == ("auv-sync node: error: NAME: no node 'linkk' (the nodes: "
+                                      f"{', '.join(sorted(NODES))})")  # fmt: skip
+
+
+def test_setup_venv_removes_the_old_node_scripts(tmp_path: Path) -> None:
+    """A reused venv loses the generic node scripts an older install left in its bin/."""
+    import hashlib
+
+    for name in ("requirements.txt", "setup.py"):
+        shutil.copy2(ROOT / name, tmp_path / name)
+    (tmp_path / "tools").mkdir()
+    shutil.copy2(ROOT / "tools" / "setup-venv.sh", tmp_path / "tools" / "setup-venv.sh")
+    venv_bin = tmp_path / ".venv" / "bin"
+    venv_bin.mkdir(parents=True)
+    (venv_bin / "python").symlink_to(sys.executable)
+    want = hashlib.sha256((ROOT / "requirements.txt").read_bytes() + (ROOT / "setup.py").read_bytes())
+    (tmp_path / ".venv" / ".auv_sync_ros-installed").write_text(want.hexdigest() + "\n")
+    old = "#!/usr/bin/python\nimport sys\nfrom auv_sync_ros.nodes.link import main\nsys.exit(main())\n"
+    (venv_bin / "link").write_text(old)
+    (venv_bin / "other").write_text("#!/bin/sh\necho from auv_sync_ros.nodes.link import main\n")
+    proc = subprocess.run(["bash", str(tmp_path / "tools" / "setup-venv.sh")], capture_output=True, text=True,
+                          timeout=60, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "installing" not in proc.stderr  # the stamp matched: nothing reinstalled
+    assert not (venv_bin / "link").exists() and (venv_bin / "other").exists(), proc.stderr
+
+
+def test_installed_nodes_answer_help(install: Path, ros_env: dict[str, str], tmp_path: Path) -> None:
+    """On the colcon install, ``ros2 run``'s executable and ``auv-sync node`` answer --help, exit 0."""
+    lib = install / "auv_sync_ros" / "lib" / "auv_sync_ros"
+    env = _env(install, ros_env)
+    for cmd in ([str(lib / "link"), "--help"], [str(lib / "auv-sync"), "node", "link", "-h"]):
+        proc = subprocess.run([BASE_PYTHON, "-s", *cmd], env=env, capture_output=True, text=True, timeout=60,
+                              cwd=tmp_path, check=False)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout.startswith("usage: ros2 run auv_sync_ros link "), proc.stdout[:300]

@@ -17,3 +17,11 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   "$venv/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$root"
   echo "$want" > "$stamp"
 fi
+# The node executables are not on the venv's PATH (`auv-sync node NAME`; setup.py): an older
+# install's generic `link`, `clock`, ... (pip console scripts importing our nodes) are removed.
+for f in "$venv"/bin/*; do
+  if [ -f "$f" ] && grep -q "^from auv_sync_ros\.nodes\." "$f" 2>/dev/null; then
+    echo "setup: removing the old node script $f" >&2
+    rm -f "$f"
+  fi
+done

@@ -61,7 +61,7 @@ from auv_sync_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, Rosbag2Wri
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError, BagError, ParameterError
 from auv_sync_ros.interface import topics as topic_table
 from auv_sync_ros.ros.protocol import stats_line
-from auv_sync_ros.ros.runtime import Readiness
+from auv_sync_ros.ros.runtime import Readiness, help_requested, node_help
 
 NODE_NAME = "recorder"
 WILDCARD = "*"
@@ -362,13 +362,18 @@ def drain(executor: Any, recorder: Recorder, quiet_s: float = 0.3, max_s: float 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Console script ``recorder`` (``ros2 run auv_sync_ros recorder --ros-args -p bag_path:=...``)."""
+    args = list(sys.argv if argv is None else argv)
+    if help_requested(args):
+        rows = [(n, f"{type(d).__name__}, default {d!r}", f"{m}; {r}") for n, d, m, r, _ in _PARAMS]
+        print(node_help(NODE_NAME, __doc__ or "", rows), flush=True)
+        return 0
     stop = {"flag": False}
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
         stop["flag"] = True
 
     # Our own handlers: rclpy's would tear the context down before we could drain and close the bag.
-    rclpy.init(args=list(sys.argv if argv is None else argv), signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     node = Node(NODE_NAME)

@@ -119,6 +119,36 @@ class Readiness:
         return self.ready
 
 
+def help_requested(argv: Sequence[str]) -> bool:
+    """``-h`` or ``--help`` among a node's own arguments (those before ``--ros-args``)."""
+    own = list(argv[1:])
+    if "--ros-args" in own:
+        own = own[: own.index("--ros-args")]
+    return "-h" in own or "--help" in own
+
+
+def node_help(name: str, doc: str, params: Sequence[tuple[str, str, str]] | None = None) -> str:
+    """A node's ``--help``: usage, the first paragraph of its module docstring, its parameters.
+
+    ``params``: ``(name, type and default, description)`` rows; default: the schema's declaration
+    of node ``name`` (:func:`auv_sync_ros.ros.params.node_specs`, the paper's scenario).
+    """
+    if params is None:
+        from auv_sync_ros.core import Scenario
+        from auv_sync_ros.ros import params as P
+
+        specs = P.node_specs(Scenario(), name) if name in P.NODES else []
+        params = [(s.name, f"{s.param.type_text()}, default {s.default!r}",
+                   s.descriptor().description + (f"; {c}" if (c := s.param.constraint()) else ""))
+                  for s in specs]  # fmt: skip
+    summary = doc.strip().split("\n\n", 1)[0].replace("\n", " ")
+    lines = [f"usage: ros2 run auv_sync_ros {name} [--ros-args -p NAME:=VALUE ... --params-file FILE]",
+             f"       auv-sync node {name} [--ros-args ...]", "", summary, "",
+             "parameters (-p NAME:=VALUE; the paper's scenario's defaults; docs/parameters.md):"]  # fmt: skip
+    lines += [f"  {n} ({t}): {d}" for n, t, d in params] or ["  (none)"]
+    return "\n".join(lines)
+
+
 def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
     """Init rclpy, build the node with ``factory()``, spin until stopped, print stats; return the exit code.
 
@@ -128,6 +158,9 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
     exception raised inside a callback would be logged by the executor as FATAL with a traceback.
     """
     args = list(sys.argv if argv is None else argv)
+    if help_requested(args):
+        print(node_help(name, sys.modules[factory.__module__].__doc__ or ""), flush=True)
+        return 0
     stop: list[int] = []
 
     def on_signal(signum: int, frame: FrameType | None) -> None:

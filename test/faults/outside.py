@@ -3,8 +3,8 @@
 :class:`Outside` is what a user's own stack looks like to our nodes: an ordinary rclpy node (its
 own :class:`rclpy.context.Context`, spun on a thread) whose publishers and subscriptions use the
 standard profiles (:data:`PROFILES`: rclpy's default, ``qos_profile_sensor_data``, the clock QoS of
-``ros2 bag play --clock``), never ours. :func:`start_node` runs one of the installed node
-executables alone (no launcher) in the harness's loopback-only environment.
+``ros2 bag play --clock``), never ours. :func:`start_node` runs one of our
+nodes alone (``auv-sync node``, no launcher) in the harness's loopback-only environment.
 """
 
 from __future__ import annotations
@@ -142,18 +142,18 @@ class NodeRun:
 
 
 def start_node(executable: str, domain_id: int, log: Path, *ros_args: str) -> NodeRun:
-    """Start the installed console script ``executable`` (``controller``, ``plant``) alone.
+    """Start the node ``executable`` (``controller``, ``plant``) alone, by ``auv-sync node``.
 
     Loopback-only DDS on ``domain_id`` (the harness's environment); no launcher, so no readiness
     protocol and ``use_sim_time`` at its ROS default.
     """
-    exe = str(Path(sys.executable).parent / executable)
+    exe = str(Path(sys.executable).parent / "auv-sync")
     env = dds.graph_env(domain_id)
     env.pop(protocol.GRAPH_NODES_VAR, None)
     out = open(log, "wb")
     try:
-        proc = subprocess.Popen([exe, "--ros-args", *ros_args], stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env)  # fmt: skip
+        proc = subprocess.Popen([exe, "node", executable, "--ros-args", *ros_args], stdout=out,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)  # fmt: skip
     finally:
         out.close()
     return NodeRun(proc, log)
