@@ -61,12 +61,17 @@ def test_two_namespaced_graphs_in_one_domain(domain: int, tmp_path: Path) -> Non
         assert all(rc == 0 for rc in g.exit_codes.values()), (ns, g.exit_codes)
         bag = tmp_path / ns / "bag"
         chk = check_bag(bag)
-        # Only its own pair: the table's topics, each message once (a cross-talking pair would double them).
-        assert set(chk.counts_rosbags) <= set(T.TOPICS), (ns, chk.counts_rosbags)
+        # Only its own pair, under the names on the wire (the namespace's; its clock remapped into
+        # it), each message once (a cross-talking pair would double them).
+        wire = {T.in_namespace(t, f"/{ns}") for t in T.TOPICS} - {T.CLOCK} | {f"/{ns}{T.CLOCK}"}
+        assert set(chk.counts_rosbags) <= wire, (ns, chk.counts_rosbags)
         for topic in (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS, T.SYNC_E1):
-            assert chk.counts_rosbags[topic] == n, (ns, topic, chk.counts_rosbags[topic])
+            name = f"/{ns}{topic}"
+            assert chk.counts_rosbags[name] == n, (ns, name, chk.counts_rosbags.get(name))
+        assert chk.counts_rosbags[f"/{ns}{T.CLOCK}"] > 0
         assert f"namespace: /{ns}" in (bag / "metadata.yaml").read_text()
-        traj, _ = read_trajectory(bag)
+        traj, info = read_trajectory(bag)  # the pair found under its namespace
+        assert info.namespace == f"/{ns}" and info.counts[T.ODOM_MASTER] == n
         ref = simulate(scenarios[ns], "osm_adp")
         diff = max(float(np.abs(traj.eta_s - ref.eta_s).max()), float(np.abs(traj.eta_m - ref.eta_m).max()),
                    float(np.abs(traj.wrench_s - ref.wrench_s).max()))  # fmt: skip
@@ -78,6 +83,53 @@ def test_two_namespaced_graphs_in_one_domain(domain: int, tmp_path: Path) -> Non
     # The two runs really differ (equal runs would hide a cross-talk).
     a, b = (simulate(sc, "osm_adp") for sc in scenarios.values())
     assert float(np.abs(a.eta_m - b.eta_m).max()) > 1e-3
+    _one_bag_with_two_pairs(tmp_path, {ns: tmp_path / ns / "bag" for ns in graphs}, n)
+
+
+def _one_bag_with_two_pairs(tmp_path: Path, bags: dict[str, Path], n: int) -> None:
+    """A bag holding both pairs (as a wildcard recorder of the domain would): analyze, compare and
+    replay name the namespaces found and take ``--namespace``."""
+    from auv_sync_ros.analysis.compare import read_bag_runs
+    from auv_sync_ros.analysis.read import read_trajectory
+    from auv_sync_ros.bag.reader import read_raw
+    from auv_sync_ros.bag.writer import Rosbag2Writer
+    from auv_sync_ros.cli import main
+    from auv_sync_ros.errors import BagError
+    from auv_sync_ros.nodes import replay
+
+    both = tmp_path / "both"
+    w = Rosbag2Writer(both)
+    for bag in bags.values():
+        raw = read_raw(bag)
+        for topic, msgs in raw.raw.items():
+            w.add_topic(topic, raw.reader.topics[topic], raw.reader.offered_qos(topic))
+            for data, t in zip(msgs, raw.log_times[topic], strict=True):
+                w.write(topic, t, data)
+    w.close()
+    with pytest.raises(BagError, match=r"pairs under several namespaces \(/team_a, /team_b\): choose one "
+                                       "with --namespace"):  # fmt: skip
+        read_trajectory(both)
+    traj, info = read_trajectory(both, "team_b")
+    alone, _ = read_trajectory(bags["team_b"])
+    assert info.namespace == "/team_b" and np.array_equal(traj.eta_m, alone.eta_m)
+    with pytest.raises(BagError, match=r"no pair under the namespace /team_c \(found: /team_a, /team_b\)"):
+        read_trajectory(both, "/team_c")
+    runs, _ = read_bag_runs([both, bags["team_a"]], "team_a")
+    team_a, _ = read_trajectory(bags["team_a"])
+    assert len(runs) == 2 and all(np.array_equal(r.eta_m, team_a.eta_m) for r in runs.values())
+    # The command line: one line naming the namespaces, exit 2; --namespace picks one.
+    assert main(["analyze", str(both), "--out", str(tmp_path / "an_x"), "--no-figures"]) == 2
+    assert main(["analyze", str(both), "--out", str(tmp_path / "an_a"), "--no-figures",
+                 "--namespace", "team_a"]) == 0  # fmt: skip
+    # Replay: the pair chosen, published under its recorded names, with its own clock.
+    with pytest.raises(BagError, match="several namespaces"):
+        replay.plan(both)
+    plan = replay.plan(both, namespace="team_a")
+    assert plan.namespace == "/team_a" and plan.clock_topic == "/team_a/clock" and plan.bag_clock
+    assert plan.topics and all(t.startswith("/team_a/") for t in plan.topics)
+    assert int((plan.order[:, 0] == plan.topics.index("/team_a/auv_m/odom")).sum()) == n
+    single = replay.plan(bags["team_b"])  # one pair: found without --namespace
+    assert single.namespace == "/team_b" and single.clock_topic == "/team_b/clock"
 
 
 ENU = {"odom_convention": "enu_flu", "wrench_convention": "enu_flu", "frame_id": "odom"}

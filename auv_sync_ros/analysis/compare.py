@@ -101,18 +101,19 @@ def write_comparison(
     return [*figures, report, path]
 
 
-def read_bag_runs(bags: Sequence[str | os.PathLike[str]]) -> RunsAndMetrics:
+def read_bag_runs(bags: Sequence[str | os.PathLike[str]], namespace: str | None = None) -> RunsAndMetrics:
     """Read recorded runs and compute their metrics.
 
     Runs are keyed by their controller name; a second run of the same controller gets
-    ``<controller>:<bag name>`` so both stay in the comparison.
+    ``<controller>:<bag name>`` so both stay in the comparison. ``namespace``: the pair's, in
+    every bag (default: the one each bag holds; :func:`~auv_sync_ros.analysis.read.read_trajectory`).
     """
     from auv_sync_ros.analysis.read import read_trajectory
     from auv_sync_ros.core import compute_metrics
 
     runs: dict[str, Trajectory] = {}
     for bag in bags:
-        traj, info = read_trajectory(Path(bag))
+        traj, info = read_trajectory(Path(bag), namespace)
         for warning in info.warnings:
             print(f"auv-sync compare: warning: {bag}: {warning}", file=sys.stderr)
         name = traj.controller if traj.controller not in runs else f"{traj.controller}:{Path(bag).name}"
@@ -120,7 +121,8 @@ def read_bag_runs(bags: Sequence[str | os.PathLike[str]]) -> RunsAndMetrics:
     return runs, {name: compute_metrics(traj) for name, traj in runs.items()}
 
 
-def analyze_bag(bag_dir: str | Path, out_dir: str | Path, *, figures: bool = True) -> dict[str, Any]:
+def analyze_bag(bag_dir: str | Path, out_dir: str | Path, *, figures: bool = True,
+                namespace: str | None = None) -> dict[str, Any]:  # fmt: skip
     """Read a bag, compute its metrics and write ``metrics.json``, ``report.md`` and the figures.
 
     Parameters
@@ -131,13 +133,16 @@ def analyze_bag(bag_dir: str | Path, out_dir: str | Path, *, figures: bool = Tru
         Output directory (created).
     figures : bool
         Draw the figure set (the slow part); False writes metrics and report only.
+    namespace : str, optional
+        The pair's namespace, for a bag that holds several (default: the one it holds).
 
     Returns
     -------
     dict
         ``controller``, ``metrics`` (compute_metrics of the run), ``warnings`` (list of str),
         ``partial`` (True if the bag was damaged, e.g. a truncated MCAP read up to its last
-        complete chunk), ``samples``, ``files`` (written paths as str), ``report``,
+        complete chunk), ``namespace`` (the pair's, empty for none), ``samples``, ``files``
+        (written paths as str), ``report``,
         ``metrics_path`` and ``timings_s`` (read, metrics, write).
 
     Raises
@@ -150,7 +155,7 @@ def analyze_bag(bag_dir: str | Path, out_dir: str | Path, *, figures: bool = Tru
 
     bag = Path(bag_dir)
     t0 = time.perf_counter()
-    traj, contents = read_trajectory(bag)
+    traj, contents = read_trajectory(bag, namespace)
     t1 = time.perf_counter()
     metrics = compute_metrics(traj)
     t2 = time.perf_counter()
@@ -170,6 +175,7 @@ def analyze_bag(bag_dir: str | Path, out_dir: str | Path, *, figures: bool = Tru
         "metrics": metrics,
         "warnings": list(contents.warnings),
         "partial": contents.truncated,
+        "namespace": contents.namespace,
         "samples": len(traj.t),
         "files": [str(p) for p in written],
         "report": str(report),

@@ -51,6 +51,8 @@ class ReadInfo:
     custom_data: dict[str, str]
     warnings: list[str] = field(default_factory=list)
     truncated: bool = False
+    namespace: str = ""
+    """The namespace the pair was recorded under (``/pair_a``; empty: none)."""
 
 
 class _Columns:
@@ -279,22 +281,34 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
     )
 
 
-def read_trajectory(bag: str | Path) -> tuple[Any, ReadInfo]:
+def read_trajectory(bag: str | Path, namespace: str | None = None) -> tuple[Any, ReadInfo]:
     """Trajectory of a recorded run and what was read (counts, custom data, warnings).
+
+    The pair's topics are found under whatever namespace they were recorded in (a bag names the
+    topics as they were on the wire, ``/pair_a/auv_m/odom``); ``namespace`` chooses one when the
+    bag holds several pairs. ``ReadInfo.counts`` are by the table's names.
 
     Raises
     ------
     BagError
-        Not a bag, a bag missing a topic the trajectory needs (named), or bad contents.
+        Not a bag, a bag missing a topic the trajectory needs (named), several pairs and no
+        ``namespace`` (the namespaces named), or bad contents.
     """
     path = Path(bag)
     reader = BagReader(path)
-    counts = reader.counts
+    try:
+        ns = T.pair_namespace(reader.counts, REQUIRED_TOPICS, namespace)
+    except ValueError as exc:
+        raise BagError(f"{path}: {exc}") from None
+    ns = ns or ""
+    wire = {T.in_namespace(t, ns): t for t in T.TOPICS}
+    counts = {wire[t]: n for t, n in reader.counts.items() if t in wire}
     absent = [t for t in REQUIRED_TOPICS if t not in counts]
     if absent:
         raise BagError(f"{path}: missing topic(s) {', '.join(absent)} (needs {', '.join(REQUIRED_TOPICS)})")
-    info = ReadInfo(path, counts, reader.custom_data, list(reader.warnings), reader.truncated)
+    info = ReadInfo(path, counts, reader.custom_data, list(reader.warnings), reader.truncated, ns)
     wanted = REQUIRED_TOPICS + tuple(t for t in (*TRUTH_TOPICS, T.MASTER_LINK) if counts.get(t))
-    messages = ((topic, data) for topic, _, data in reader.messages(wanted))
+    on_wire = [T.in_namespace(t, ns) for t in wanted]
+    messages = ((wire[topic], data) for topic, _, data in reader.messages(on_wire))
     traj = trajectory_from_messages(messages, path, info.custom_data, info.warnings, counts)
     return traj, info

@@ -21,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", metavar="BAG", type=Path, help="rosbag2 MCAP bag (directory or .mcap)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory (created)")
     parser.add_argument("--no-figures", action="store_true", help="write metrics.json and report.md only")
+    parser.add_argument("--namespace", metavar="NS",
+                        help="the pair's namespace in the bag (needed when it holds several pairs)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -28,10 +30,11 @@ def run(args: argparse.Namespace) -> int:
     from auv_sync_ros.analysis.figures import check_out_dir
 
     check_out_dir(args.out)
-    result = analyze_bag(args.bag, args.out, figures=not args.no_figures)
+    result = analyze_bag(args.bag, args.out, figures=not args.no_figures, namespace=args.namespace)
     for w in result["warnings"]:
         print(f"auv-sync analyze: warning: {w}", file=sys.stderr)
-    print(f"bag: {args.bag}  ({result['controller']}, {result['samples']} samples)")
+    where = f", namespace {result['namespace']}" if result["namespace"] else ""
+    print(f"bag: {args.bag}  ({result['controller']}, {result['samples']} samples{where})")
     print(summary_table(result["metrics"]))
     print(f"report: {result['report']}")
     print(f"metrics: {result['metrics_path']}")

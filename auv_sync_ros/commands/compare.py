@@ -68,6 +68,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"(default: {','.join(CONTROLLERS)}); any of the --controller choices")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="simulated duration in s (default: the scenario's, 200 s in the paper)")
+    parser.add_argument("--namespace", metavar="NS",
+                        help="with two bags: the pair's namespace in them (needed when a bag holds several)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR",
                         help="output directory (created): report.md, metrics.json, figures/*.png")
 
@@ -133,9 +135,11 @@ def run(args: argparse.Namespace) -> int:
                               "apply to the offline simulation, not to bags")
         if args.controllers != ",".join(CONTROLLERS):
             raise ConfigError("--controllers", "applies to the offline simulation, not to bags")
-        runs, metrics = read_bag_runs(args.bags)
+        runs, metrics = read_bag_runs(args.bags, args.namespace)
         source = "recorded bags: " + ", ".join(str(Path(b)) for b in args.bags)
     else:
+        if args.namespace is not None:
+            raise ConfigError("--namespace", "applies to bags, not to the offline simulation")
         names = parse_controllers(args.controllers)
         scenario = _load_scenario(args)
         lost: dict[str, str] = {}

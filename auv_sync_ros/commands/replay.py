@@ -26,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics (+ /clock)")
     parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
                         help="skip the first S seconds of the bag")
+    parser.add_argument("--namespace", metavar="NS",
+                        help="replay only the pair under NS (needed when the bag holds several pairs)")
     parser.add_argument("--loop", action="store_true", help="start over at the end until Ctrl-C")
     parser.add_argument("--domain-id", type=int, metavar="ID", help="ROS_DOMAIN_ID (default: environment)")
     parser.add_argument("--network", action="store_true", help="allow DDS traffic beyond loopback")
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--rate", f"must be a positive number, got {args.rate}")
     if not (args.start_offset >= 0 and math.isfinite(args.start_offset)):
         raise ConfigError("--start-offset", f"must be >= 0 s, got {args.start_offset}")
-    p = rp.plan(args.bag, args.topics, args.start_offset)
+    p = rp.plan(args.bag, args.topics, args.start_offset, args.namespace)
     for w in p.contents.warnings:
         print(f"auv-sync replay: warning: {w}", file=sys.stderr)
     _graph_env(args.network, args.domain_id)
@@ -75,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     try:
         n = len(p.log_times)
-        print(f"auv-sync replay: {n} messages on {len(p.topics)} topics, "
+        print(f"auv-sync replay: {n} messages on {len(p.topics)} topics"
+              + (f" (the pair under {p.namespace})" if p.namespace else "") + ", "
               f"{(p.end_ns - p.start_ns) / 1e9:.2f} s of bag time at rate {args.rate:g}"
               + (", looping" if args.loop else ""), file=sys.stderr)
         stats = rp.replay(p, args.rate, args.loop, args.wait_subscribers, lambda: stop["flag"], args.settle)

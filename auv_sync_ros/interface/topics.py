@@ -21,7 +21,7 @@ convention rclpy's time source subscribes to; the launcher of a namespaced graph
 from __future__ import annotations
 
 import importlib
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,6 +67,38 @@ def clock_remap(namespace: str) -> list[str]:
     """The ``--ros-args`` remap that gives a namespaced graph its own clock (``/clock:=/ns/clock``)."""
     ns = namespace.rstrip("/")
     return ["-r", f"{CLOCK}:={ns}{CLOCK}"] if ns else []
+
+
+def pair_namespaces(names: Iterable[str], required: Sequence[str]) -> list[str]:
+    """The namespaces (``""`` for none, else ``/a/b``) under which every table topic of ``required``
+    is among the resolved topic ``names`` (a bag's topics), sorted."""
+    have = set(names)
+    out = set()
+    for n in have:
+        if n.endswith(required[0]):
+            ns = n[: len(n) - len(required[0])]
+            if (ns == "" or ns.startswith("/")) and all(in_namespace(t, ns) in have for t in required):
+                out.add(ns)
+    return sorted(out)
+
+
+def pair_namespace(names: Iterable[str], required: Sequence[str], namespace: str | None = None) -> str | None:
+    """The one namespace of the pair among ``names`` (:func:`pair_namespaces`), ``""`` for none.
+
+    ``namespace`` (``--namespace``) chooses one; None: the only one there is. Returns None when no
+    namespace holds every ``required`` topic. ValueError (one line, naming those found) when the
+    chosen one is not there, or several are and none was chosen.
+    """
+    found = pair_namespaces(names, required)
+    listed = ", ".join(ns or "/" for ns in found)
+    if namespace is not None:
+        ns = check_namespace(namespace)
+        if ns not in found:
+            raise ValueError(f"no pair under the namespace {ns or '/'} (found: {listed or 'none'})")
+        return ns
+    if len(found) > 1:
+        raise ValueError(f"pairs under several namespaces ({listed}): choose one with --namespace")
+    return found[0] if found else None
 
 
 def check_namespace(namespace: str) -> str:

@@ -114,8 +114,8 @@ class _Topic:
     __slots__ = ("count", "name", "qos", "registered", "resolved", "type_name")
 
     def __init__(self, name: str, type_name: str, resolved: str) -> None:
-        self.name = name  # as the bag names it: the pair's topic, without the recorder's namespace
-        self.resolved = resolved  # as the graph names it
+        self.name = name  # as the table names it (the stats line): without the recorder's namespace
+        self.resolved = resolved  # as the graph and the bag name it
         self.type_name = type_name
         self.registered = False
         self.count = 0
@@ -186,8 +186,8 @@ class Recorder:
         except (ImportError, AttributeError, ValueError):
             self.node.get_logger().warning(f"not recording {name}: message type {type_name} is not installed")
             return
-        # A table topic is the pair's, in the recorder's namespace; the bag names it as the table
-        # does, so a namespaced pair's bag reads like any other (the namespace is in its metadata).
+        # A table topic is the pair's, in the recorder's namespace. The bag names it as it is on the
+        # wire (``/pair_a/auv_m/odom``, as rosbag2 does); the stats name it as the table does.
         sub_name = topic_table.rel(name) if name in topic_table.TOPIC_TYPES else name
         topic = _Topic(name, type_name, self.node.resolve_topic_name(sub_name))
         self._topics[name] = topic
@@ -199,7 +199,7 @@ class Recorder:
             now = clock.now().nanoseconds
             if not topic.registered:
                 self._register(topic)
-            writer.write(name, now, data, int(info.get("source_timestamp", now)),
+            writer.write(topic.resolved, now, data, int(info.get("source_timestamp", now)),
                          int(info.get("publication_sequence_number", 0)))
             topic.count += 1
 
@@ -238,7 +238,7 @@ class Recorder:
     def _register(self, topic: _Topic) -> None:
         if topic.qos is None or not topic.qos:
             topic.qos = self._offered_qos(topic.resolved)
-        self.writer.add_topic(topic.name, topic.type_name, topic.qos)
+        self.writer.add_topic(topic.resolved, topic.type_name, topic.qos)
         topic.registered = True
 
     def _discover(self) -> None:

@@ -2,8 +2,9 @@
 
 Messages are published as the serialized bytes stored in the bag (no re-serialization), in
 log-time order, message i at wall time ``t_start + (log_i - log_first) / rate``. ``/clock`` is
-the bag's own ``/clock`` if it has one (always replayed, whatever ``topics`` selects), else a
-Clock message carrying the log time is published before each new log time, so nodes with
+the bag's own ``/clock`` (the pair's: ``/ns/clock`` under a namespace) if it has one (always
+replayed, whatever ``topics`` selects), else a Clock message carrying the log time is published
+there before each new log time, so nodes with
 ``use_sim_time`` follow the recording. Each topic is published with the QoS its publishers
 offered when it was recorded (``metadata.yaml`` or the MCAP channel metadata), or the graph's
 profile for known topics.
@@ -40,20 +41,41 @@ class ReplayPlan:
     bag_clock: bool
     start_ns: int
     end_ns: int
+    namespace: str = ""
+    """The pair's namespace in the bag (``/pair_a``; empty: none or not a pair's bag)."""
+    clock_topic: str = T.CLOCK
+    """The pair's clock (``/pair_a/clock`` under a namespace, as the launcher remaps it)."""
 
 
-def plan(bag: Path, topics: Sequence[str] | None = None, start_offset: float = 0.0) -> ReplayPlan:
+PAIR_TOPICS = (T.ODOM_MASTER, T.ODOM_SLAVE)
+"""What makes a namespace a pair's in a bag (its topics are named as they were on the wire)."""
+
+
+def plan(bag: Path, topics: Sequence[str] | None = None, start_offset: float = 0.0,
+         namespace: str | None = None) -> ReplayPlan:  # fmt: skip
     """Read the bag and order the messages to publish.
+
+    Topics are published under the names they were recorded with. ``namespace`` chooses the pair
+    of a bag holding several (then only the topics under it are replayed); the pair's clock
+    (``<namespace>/clock``) is the one replayed or, if the bag has none, published.
 
     Raises
     ------
     BagError
-        Not a bag, unknown topics asked for, or nothing to replay after ``start_offset``.
+        Not a bag, unknown topics asked for, several pairs and no ``namespace`` (named), or
+        nothing to replay after ``start_offset``.
     """
     bc = read_raw(bag)
     present = [t for t in bc.raw if bc.raw[t]]
     if not present:
         raise BagError(f"{bag} holds no messages: nothing to replay")
+    try:
+        ns = T.pair_namespace(bc.raw, PAIR_TOPICS, namespace) or ""
+    except ValueError as exc:
+        raise BagError(f"{bag}: {exc}") from None
+    clock_topic = f"{ns}{T.CLOCK}"
+    if namespace is not None:
+        present = [t for t in present if t.startswith(f"{ns}/")]
     if topics:
         unknown = [t for t in topics if t not in bc.raw]
         if unknown:
@@ -62,9 +84,9 @@ def plan(bag: Path, topics: Sequence[str] | None = None, start_offset: float = 0
         chosen = [t for t in present if t in topics]
     else:
         chosen = list(present)
-    bag_clock = bool(bc.raw.get(T.CLOCK))
-    if bag_clock and T.CLOCK not in chosen:
-        chosen.append(T.CLOCK)
+    bag_clock = bool(bc.raw.get(clock_topic))
+    if bag_clock and clock_topic not in chosen:
+        chosen.append(clock_topic)
     idx_topic, idx_msg, times = [], [], []
     for i, t in enumerate(chosen):
         n = len(bc.raw[t])
@@ -73,7 +95,8 @@ def plan(bag: Path, topics: Sequence[str] | None = None, start_offset: float = 0
         times.append(np.asarray(bc.log_times[t], dtype=np.int64))
     all_t = np.concatenate(times)
     # Stable sort: at equal log times the clock goes first (it was received first in lockstep).
-    prio = np.concatenate([np.full(len(x), 0 if chosen[i] == T.CLOCK else 1) for i, x in enumerate(times)])
+    prio = np.concatenate([np.full(len(x), 0 if chosen[i] == clock_topic else 1)
+                           for i, x in enumerate(times)])  # fmt: skip
     order = np.lexsort((prio, all_t))
     rows = np.column_stack([np.concatenate(idx_topic), np.concatenate(idx_msg)])[order]
     all_t = all_t[order]
@@ -84,7 +107,8 @@ def plan(bag: Path, topics: Sequence[str] | None = None, start_offset: float = 0
     if not np.any(keep):
         raise BagError(f"--start-offset {start_offset:g} s is past the end of {bag} "
                        f"({(int(all_t[-1]) - t0) / 1e9:g} s long)")
-    return ReplayPlan(bc, chosen, rows[keep], all_t[keep], bag_clock, int(all_t[keep][0]), int(all_t[-1]))
+    return ReplayPlan(bc, chosen, rows[keep], all_t[keep], bag_clock, int(all_t[keep][0]), int(all_t[-1]),
+                      ns, clock_topic)  # fmt: skip
 
 
 def _profile(topic: str, recorded: list[dict[str, Any]]) -> Any:
@@ -141,13 +165,15 @@ def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscriber
     reader = p.contents.reader
     pubs = []
     for t in p.topics:
-        type_name = reader.topics.get(t) or T.TOPIC_TYPES.get(t, "")
-        # A pair's topics into the replay's namespace (``-r __ns:=/team_a``), like the graph's.
-        name = T.rel(t) if t in T.TOPICS else t
-        pubs.append(node.create_publisher(_msg_class(type_name), name, _profile(t, reader.offered_qos(t))))
+        table = t[len(p.namespace):] if p.namespace and t.startswith(f"{p.namespace}/") else t
+        if t == p.clock_topic:
+            table = T.CLOCK
+        type_name = reader.topics.get(t) or T.TOPIC_TYPES.get(table, "")
+        # Under the name it was recorded with: the wire's, namespace included.
+        pubs.append(node.create_publisher(_msg_class(type_name), t, _profile(table, reader.offered_qos(t))))
     clock_pub = None
     if not p.bag_clock:
-        clock_pub = node.create_publisher(Clock, T.CLOCK, _profile(T.CLOCK, []))
+        clock_pub = node.create_publisher(Clock, p.clock_topic, _profile(T.CLOCK, []))
     deadline = time.monotonic() + wait_subscribers
     while time.monotonic() < deadline and any(pub.get_subscription_count() == 0 for pub in pubs):
         time.sleep(0.02)
@@ -159,7 +185,7 @@ def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscriber
     raws = [p.contents.raw[t] for t in p.topics]
     published = dict.fromkeys(p.topics, 0)
     if clock_pub is not None:
-        published[T.CLOCK] = 0
+        published[p.clock_topic] = 0
     clock_msg = Clock()
     rows = p.order.tolist()
     times = p.log_times.tolist()
@@ -177,7 +203,7 @@ def replay(p: ReplayPlan, rate: float = 1.0, loop: bool = False, wait_subscriber
             if clock_pub is not None and lt != last_clock:
                 clock_msg.clock = TimeMsg(sec=lt // 1_000_000_000, nanosec=lt % 1_000_000_000)
                 clock_pub.publish(clock_msg)
-                published[T.CLOCK] += 1
+                published[p.clock_topic] += 1
                 last_clock = lt
             pubs[ti].publish(raws[ti][mi])
             published[p.topics[ti]] += 1
