@@ -101,8 +101,8 @@ def lone_controller(tmp_path: Path) -> Iterator[tuple[subprocess.Popen[str], Fau
     """The controller executable alone on a fault domain, on sim time; an injector owns ``/clock``."""
     with fault_domains(1) as (d,):
         inj = FaultInjector(d, publish=[T.CLOCK, T.ODOM_MASTER, T.ODOM_SLAVE])
-        exe = Path(sys.executable).with_name("controller")
-        proc = subprocess.Popen([str(exe), "--ros-args", "-p", "use_sim_time:=true"], env=dds_env(d),
+        proc = subprocess.Popen([sys.executable, "-m", "auv_sync_ros.nodes.controller", "--ros-args", "-p",
+                                 "use_sim_time:=true"], env=dds_env(d),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
         try:
             yield proc, inj

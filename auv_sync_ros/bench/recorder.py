@@ -37,15 +37,12 @@ def parse_stats(text: str) -> list[dict[str, Any]]:
     return protocol.parse(text, protocol.STATS_PREFIX)
 
 
-def _bin(name: str) -> str:
-    return str(Path(sys.executable).with_name(name))
-
-
 def start_recorder(bag: Path, env: dict[str, str], topics: Sequence[str] | None = None,
                    params: dict[str, str] | None = None, use_sim_time: bool = False,
                    params_file: Path | None = None) -> subprocess.Popen[str]:
-    """Start the ``recorder`` console script (stdout/stderr captured); ``-p`` overrides ``params_file``."""
-    cmd = [_bin("recorder"), "--ros-args"]
+    """Start the ``recorder`` node by module, as the launcher does (stdout/stderr captured); ``-p``
+    overrides ``params_file``."""
+    cmd = [sys.executable, "-m", "auv_sync_ros.nodes.recorder", "--ros-args"]
     if params_file is not None:
         cmd += ["--params-file", str(params_file)]
     cmd += ["-p", f"bag_path:={bag}", "-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
