@@ -141,7 +141,7 @@ def node_help(name: str, doc: str, params: Sequence[tuple[str, str, str]] | None
         params = [(s.name, f"{s.param.type_text()}, default {s.default!r}",
                    s.descriptor().description + (f"; {c}" if (c := s.param.constraint()) else ""))
                   for s in specs]  # fmt: skip
-    summary = doc.strip().split("\n\n", 1)[0].replace("\n", " ")
+    summary = doc.strip().split("\n\n", 1)[0].replace("\n", " ").replace("``", "")
     lines = [f"usage: ros2 run auv_sync_ros {name} [--ros-args -p NAME:=VALUE ... --params-file FILE]",
              f"       auv-sync node {name} [--ros-args ...]", "", summary, "",
              "parameters (-p NAME:=VALUE; the paper's scenario's defaults; docs/parameters.md):"]  # fmt: skip
