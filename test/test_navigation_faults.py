@@ -35,7 +35,8 @@ def test_bad_estimator_parameter_exits_2_with_one_line(domain: int, args: list[s
     from auv_sync_ros.ros import dds
 
     cmd = [str(BIN / "auv-sync"), "node", "estimator", "--ros-args", *args]
-    p = subprocess.run(cmd, env=dds.graph_env(domain), capture_output=True, text=True, timeout=60, check=False)
+    env = dds.graph_env(domain)
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60, check=False)
     err = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert p.returncode == 2, (p.returncode, err)
     assert len(err) == 1 and message in err[0] and "Traceback" not in err[0], err

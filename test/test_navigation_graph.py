@@ -1,9 +1,10 @@
 """Sensors and estimators in the lockstep graph: graph == offline to 1e-9 (issue 20).
 
 One launcher run (5 s of ``navigation``: every sensor on both vehicles, each vehicle's EKF feeding
-the controller, USBL fixes 0.5 s late) against ``simulate()`` of the same scenario: both plants'
-true states, every wrench and both estimators' odometry (state and covariance), sample by sample;
-the sensor messages counted end to end.
+the controller, USBL fixes 0.5 s late; AUV-M over the acoustic link, which carries its estimate)
+against ``simulate()`` of the same scenario: both plants' true states, every wrench, both
+estimators' odometry (state and covariance) and what the link gave the controller, sample by
+sample; the sensor messages counted end to end.
 """
 
 from __future__ import annotations
@@ -23,8 +24,11 @@ pytestmark = pytest.mark.graph
 
 @pytest.fixture(scope="module")
 def nav_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
-    sc = load_scenario(scenario="navigation", overrides=["duration=5.0"])
-    capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.FILTERED["master"], T.FILTERED["slave"])
+    link = ["link.enabled=true", "link.rate=2.0", "link.latency=0.3", "link.loss=0.2",
+            "master_knowledge=measured"]
+    sc = load_scenario(scenario="navigation", overrides=["duration=5.0", *link])
+    capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.FILTERED["master"], T.FILTERED["slave"],
+               T.MASTER_LINK)  # fmt: skip
     return run_lockstep(sc, capture, tmp_path_factory.mktemp("nav") / "bag")
 
 
@@ -41,9 +45,10 @@ def test_the_estimator_graph_ran_with_zero_loss(nav_run: GraphRun) -> None:
             assert st[plant]["published"][topic] == est["received"][topic] > 0, topic
         assert st[plant]["published"][T.SENSOR_SAMPLE[role]] == n
         assert st[plant]["published"][T.USBL[role]] == 5  # fixes of 0..4 s, delivered at 0.5..4.5 s
-    # The controller counts under its own input's name (remapped to the estimators' outputs), and
-    # the plants' odometry reaches the monitor only: the controller reads the estimates.
-    assert st["controller"]["received"][T.ODOM_MASTER] == st["controller"]["received"][T.ODOM_SLAVE] == n
+    # The controller reads AUV-S's estimate (counted under its input's name, remapped) and AUV-M
+    # over the link, whose input is AUV-M's estimate.
+    assert st["controller"]["received"][T.ODOM_SLAVE] == st["controller"]["received"][T.MASTER_LINK] == n
+    assert st["link"]["received"][T.ODOM_MASTER] == n
     assert st["auv_s_estimator"]["received"][T.WRENCH_CMD] == n
 
 
@@ -69,6 +74,15 @@ def test_estimator_graph_equals_offline(nav_run: GraphRun) -> None:
     diff = float(np.abs(w - traj.wrench_s).max())
     print(f"wrench: max |graph - offline| = {diff:.3g} N")
     assert diff <= 1e-9 * scale
+    # The link carried AUV-M's estimate: what the controller was given of AUV-M is offline's.
+    from auv_sync_ros.interface.link import LinkDecoder
+
+    dec = LinkDecoder()
+    seen = np.array([dec.decode(d).x[:5] for _, d in nav_run.captured[T.MASTER_LINK]])
+    assert traj.eta_m_seen is not None
+    diff = float(np.abs(seen - traj.eta_m_seen).max())
+    print(f"master over the link: max |graph - offline| = {diff:.3g}")
+    assert diff <= 1e-9
     # The covariance is filled and is the filter's: x variance = the offline std squared.
     for role, std in (("master", traj.nav_std_m), ("slave", traj.nav_std_s)):
         assert std is not None
