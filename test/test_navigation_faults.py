@@ -74,24 +74,32 @@ def test_refused_readings_and_a_silent_sensor_are_reported(domain: int, tmp_path
                 usbl.publish(N.pose_msg(x0[:3], (0.04, 0.04, 0.04), 0, T.FRAME_WORLD, False))
                 src.append("usbl")
             mark.publish(N.sample_msg(ns, src, 0, T.FRAME_WORLD))
-            time.sleep(0.001)
+            time.sleep(0.003)
         deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline and len(out.got(T.FILTERED["master"])) < 301:
+        while time.monotonic() < deadline and not any(
+            m.header.stamp.sec == 3 for _, m in out.got(T.FILTERED["master"])
+        ):
             time.sleep(0.05)
         odom = out.got(T.FILTERED["master"])
         diags = [s for _, m in out.got(T.DIAGNOSTICS) for s in m.status]
     code = run.stop()
     text = run.output()
     assert code == 0 and "Traceback" not in text, text[-2000:]
-    assert len(odom) == 301  # one estimate per sample, the NaN one too
-    st = run.stats()
+    st = run.stats()  # one estimate per sample, the NaN one too
     assert st["received"][T.IMU["master"]] == 301 and st["published"][T.FILTERED["master"]] == 301
     msgs = {round(float(dict((v.key, v.value) for v in s.values)["t"]), 2): s for s in diags}
     assert msgs[1.0].level == WARN and "imu0 (1 refused" in msgs[1.0].message, msgs[1.0].message
     assert msgs[2.0].level == WARN and "silent longer than sensor_timeout: pose1" in msgs[2.0].message
     assert dict((v.key, v.value) for v in msgs[3.0].values)["imu0.refused"] == "1"
     # Without position aiding the position covariance grows (the prediction alone).
-    var_x = [m.pose.covariance[0] for _, m in odom]
-    assert var_x[300] > var_x[100] > var_x[51]
+    # (The test's own reader is keep-last 10: on a loaded machine it may miss a few.)
+    var_x = {round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e7): m.pose.covariance[0]
+             for _, m in odom}  # fmt: skip
+    assert len(var_x) > 250
+
+    def at(lo: int, hi: int) -> float:
+        return next(var_x[k] for k in range(lo, hi) if k in var_x)
+
+    assert at(290, 301) > at(100, 120) > at(51, 70)
 
 
