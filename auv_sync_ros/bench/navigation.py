@@ -138,12 +138,58 @@ def _graph_figures(sc: Scenario, budget: Budget, domain_id: int | None,
     ]  # fmt: skip
 
 
-def main() -> int:
+def consistency(
+    scenario: str, controller: str = "osm_adp", after: float = 10.0
+) -> dict[str, dict[str, float]]:
+    """Each vehicle's estimator against the truth over a mission of library ``scenario``: RMS errors
+    of position, body velocity (u v w), pitch and yaw, the mean NEES of the 10-state after ``after``
+    s and the shares inside / above / below its 95 % chi-square band (docs/navigation.md)."""
+    import numpy as np
+
+    from auv_sync_ros.config import load_scenario
+    from auv_sync_ros.core.navigation.loop import chi2_band
+
+    tr = simulate(load_scenario(scenario=scenario), controller)
+    lo, hi = chi2_band(10)
+    late = tr.t >= after
+    out = {}
+    for v, name in (("m", "master"), ("s", "slave")):
+        eta, nu = getattr(tr, f"eta_{v}"), getattr(tr, f"nu_{v}")
+        em, nm, nees = getattr(tr, f"eta_{v}_meas"), getattr(tr, f"nu_{v}_meas"), getattr(tr, f"nees_{v}")
+        if em is None or nees is None:
+            raise AuvSyncError(f"{scenario}: no estimator (navigation.mode: estimator)")
+        n = nees[late]
+        out[name] = {
+            "rms_position_m": float(np.sqrt(np.mean(np.sum((em[:, :3] - eta[:, :3]) ** 2, axis=1)))),
+            "rms_velocity_m_s": float(np.sqrt(np.mean(np.sum((nm[:, :3] - nu[:, :3]) ** 2, axis=1)))),
+            "rms_pitch_rad": float(np.sqrt(np.mean((em[:, 3] - eta[:, 3]) ** 2))),
+            "rms_yaw_rad": float(np.sqrt(np.mean((em[:, 4] - eta[:, 4]) ** 2))),
+            "nees_mean": float(n.mean()),
+            "nees_in_band": float(np.mean((n >= lo) & (n <= hi))),
+            "nees_above": float(np.mean(n > hi)),
+            "nees_below": float(np.mean(n < lo)),
+        }
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m auv_sync_ros.bench.navigation [--consistency SCENARIO]``: the step figures, or the
+    estimators' consistency over a mission of a library scenario (``navigation``, ``harsh_nav``)."""
+    import argparse
+    import json
+
+    ap = argparse.ArgumentParser(prog="python -m auv_sync_ros.bench.navigation", description=main.__doc__)
+    ap.add_argument("--consistency", metavar="SCENARIO", help="print the estimators' consistency instead")
+    args = ap.parse_args(argv)
+    if args.consistency:
+        print(json.dumps(consistency(args.consistency), indent=1))
+        return 0
     t = step_times(Scenario())
     e, c = spread(t["estimator"])["median"], spread(t["controller"])["median"]
+    ratio = spread([a / b for a, b in zip(t["estimator"], t["controller"], strict=True)])["median"]
     print(
-        f"estimator step (AUV-S) {e * 1e6:.0f} us, controller step (osm_adp) {c * 1e6:.0f} us, "
-        f"ratio {spread([a / b for a, b in zip(t['estimator'], t['controller'], strict=True)])['median']:.2f}"
+    print(f"estimator step (AUV-S) {e * 1e6:.0f} us, controller step (osm_adp) {c * 1e6:.0f} us, "
+          f"ratio {ratio:.2f}")
     )
     return 0
 

@@ -1,8 +1,7 @@
 # The harsh scenario (config/scenarios/harsh.yaml: 0.5 m/s current, sea state 4, a 0.3 s thruster lag,
 # the mismatch scenario's models, the acoustic link) with navigation in the loop instead of noisy
 # odometry: each vehicle's sensors (the navigation scenario's datasheet levels) through its EKF;
-# the link carries AUV-M's estimate (docs/navigation.md). The filters' process noise covers what their
-# models do not know: the waves (~0.2-0.4 m/s^2 on AUV-S), the current and the mismatch.
+# the link carries AUV-M's estimate (docs/navigation.md).
 seed: 4
 current:
   speed: 0.5
@@ -68,9 +67,15 @@ sensors:
     usbl: {enabled: true, head: [0.0, 0.0, 2.0]}
 navigation:
   mode: estimator
+  # Kinematic prediction (constant body velocity): the vehicles' own models do not know the current,
+  # the waves or AUV-S's 0.3 s thruster lag, and model-aided prediction under them was far worse
+  # (RMS position 0.49 / 0.63 m over 60 s against 0.05 / 0.21 m; docs/navigation.md). AUV-S, shaken
+  # by its chattering command, needs a large velocity process noise to stay consistent.
   master:
+    model_aided: false
     process_noise_covariance: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 0.05, 0.05, 0.05, 0.01, 0.01, 4.0e-10, 4.0e-10]
     pose1_rejection_threshold: 4.0
   slave:
-    process_noise_covariance: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 0.05, 0.05, 0.05, 0.01, 0.01, 4.0e-10, 4.0e-10]
+    model_aided: false
+    process_noise_covariance: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 5.0, 5.0, 5.0, 1.0, 1.0, 4.0e-10, 4.0e-10]
     pose1_rejection_threshold: 4.0
