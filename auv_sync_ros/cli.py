@@ -2,13 +2,15 @@
 
 Each subcommand lives in :mod:`auv_sync_ros.commands` as a module with ``NAME``, ``HELP``,
 ``add_arguments(parser)`` and ``run(args) -> int``. Expected failures (:class:`AuvSyncError`)
-become one line on stderr and exit code 2; Ctrl-C exits 130.
+become one line on stderr and exit code 2; SIGINT (Ctrl-C, ``kill -INT``) exits 130 and SIGTERM 143,
+after the same clean stop (:func:`install_stop_handlers`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -52,8 +54,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Stopped(KeyboardInterrupt):
+    """SIGTERM, raised where a KeyboardInterrupt would be: every command's Ctrl-C path stops it cleanly."""
+
+    signum = signal.SIGTERM
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Stopped
+
+
+def install_stop_handlers() -> None:
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Stopped`, whatever the process inherited.
+
+    Python installs its KeyboardInterrupt handler only if SIGINT was not ignored at start, and a
+    shell starts background jobs (``cmd &`` in a script) with SIGINT ignored: without this, ``kill
+    -INT`` did nothing there. Set explicitly, the handler also means children no longer inherit the
+    ignore across exec (a caught signal is reset to its default there; an ignored one is kept).
+    """
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     # Ctrl-C is answered the same way at any moment, including while the subcommands import.
+    install_stop_handlers()
     command = "auv-sync"
     try:
         parser = build_parser()
@@ -63,9 +88,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except AuvSyncError as exc:
         print(f"{command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(f"{command}: interrupted", file=sys.stderr)
-        return 130
+        return 128 + int(getattr(exc, "signum", signal.SIGINT))
 
 
 if __name__ == "__main__":

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 
@@ -43,10 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--yes", action="store_true", help="run a spec above the mission cap")
 
 
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def _parse_export(text: str, controllers: tuple[str, ...]) -> tuple[int, tuple[str, ...]]:
     run, _, ctrl = text.partition(":")
     if not run.isdigit():
@@ -78,8 +73,6 @@ def run(args: argparse.Namespace) -> int:
         return 0
     specmod.check_cap(plan, args.yes)
     specmod.check_all_runs(plan)
-    # A SIGTERM (kill, a batch system's stop) stops like Ctrl-C: the workers are ended, not orphaned.
-    signal.signal(signal.SIGTERM, _terminate)
     client = None
     if args.scheduler:
         from auv_sync_ros.campaign.runner import connect

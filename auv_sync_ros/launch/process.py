@@ -79,10 +79,16 @@ Blocked, the signal waits and is delivered once the spawn is over."""
 
 
 def _child_setup(rt_priority: int = 0) -> None:  # runs in the child between fork and exec
+    libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    # An ignored signal stays ignored across exec: a launcher started with SIGINT ignored (a script's
+    # background job; a test suite run as one) would hand that on, and its own stop of the node
+    # (SIGINT, SIGTERM) would be lost while the node starts. Reset before the signals are unblocked.
+    for sig in _SPAWN_BLOCKED:
+        libc.signal(sig, 0)  # SIG_DFL; libc, not signal.signal: no interpreter state in a fork child
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SPAWN_BLOCKED)  # the mask survives exec
     os.setsid()
     with contextlib.suppress(Exception):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     if rt_priority:
         # Needs CAP_SYS_NICE (or an rtprio limit); without it the node runs at normal priority.
         with contextlib.suppress(OSError):
