@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -185,40 +186,114 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     return [row(header), "|" + "---|" * len(header), *(row(r) for r in rows), ""]
 
 
-def _figures(
-    cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, table: pa.Table, out: Path
-) -> list[Path]:
+LINE_STYLES = ("-", "--", "-.", ":")
+LOG_SPAN = 100.0
+"""A panel's values go on a log axis when its largest positive value is this many times its smallest."""
+
+
+def controller_styles(controllers: Sequence[str]) -> dict[str, dict[str, str]]:
+    """Controller -> ``{"color", "linestyle"}``, fixed by the controller's place in the campaign.
+
+    Every panel and figure draws a controller with its own style, whether or not the other
+    controllers have values there (matplotlib's colour cycle would shift when one is left out);
+    the line styles tell apart two controllers whose curves coincide.
+    """
+    colors = [f"C{k}" for k in range(10)]
+    return {
+        c: {"color": colors[k % len(colors)], "linestyle": LINE_STYLES[k % len(LINE_STYLES)]}
+        for k, c in enumerate(controllers)
+    }
+
+
+def _why_none(name: str, cols: dict[str, np.ndarray], sel: np.ndarray) -> str:
+    """Why a controller has no value of aggregate ``name``: its missions were lost, or never settled."""
+    n = int(np.count_nonzero(sel))
+    lost = int(np.count_nonzero(sel & (cols["completed"] == 0)))
+    parts = []
+    if n - lost:
+        parts.append(f"{'never settled' if name == 'settling_time_s' else 'no value'}, {n - lost}/{n}")
+    if lost:
+        parts.append(f"lost, {lost}/{n}")
+    return "; ".join(parts) or "no mission"
+
+
+def _use_log(values: Sequence[np.ndarray]) -> bool:
+    pos = np.concatenate([v[v > 0] for v in values]) if values else np.empty(0)
+    return pos.size > 1 and float(pos.max()) > LOG_SPAN * float(pos.min())
+
+
+def campaign_figures(cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan) -> dict[str, Any]:
+    """The ECDF and box figures (``{"ecdf": Figure, "box": Figure}``), one panel per aggregate.
+
+    Per panel: each controller in its :func:`controller_styles` style; a controller without a
+    value is named in the panel with the reason ("adp: never settled, 1000/1000"); values spanning
+    more than :data:`LOG_SPAN` go on a log axis (non-positive ones, which it cannot show, are counted).
+    """
     from matplotlib.figure import Figure
 
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    names = list(AGGREGATES)
+    styles = controller_styles(plan.controllers)
+    figs = {}
     for kind in ("ecdf", "box"):
         fig = Figure(figsize=(12, 7), layout="constrained")
         axes = fig.subplots(2, 3).ravel()
-        for ax, name in zip(axes, names, strict=True):
-            data = []
-            for c in plan.controllers:
-                x = cols[name][(ctrl == c) & np.isfinite(cols[name])]
-                data.append(x)
-                if kind == "ecdf" and x.size:
+        for ax, name in zip(axes, AGGREGATES, strict=True):
+            data = {c: cols[name][(ctrl == c) & np.isfinite(cols[name])] for c in plan.controllers}
+            log = _use_log(list(data.values()))
+            notes = [f"{c}: {_why_none(name, cols, ctrl == c)}" for c, x in data.items() if not x.size]
+            hidden = sum(int(np.count_nonzero(x <= 0)) for x in data.values()) if log else 0
+            if hidden:
+                notes.append(f"{hidden} value(s) <= 0 not on the log axis")
+            for k, (c, x) in enumerate(data.items()):
+                st = styles[c]
+                if not x.size:
+                    continue
+                if kind == "ecdf":
                     xs = np.sort(x)
-                    ax.step(xs, np.arange(1, xs.size + 1) / xs.size, where="post", label=f"{c} (n={x.size})")
+                    ax.step(xs, np.arange(1, xs.size + 1) / xs.size, where="post",
+                            label=f"{c} (n={x.size})", gid=c, **st)  # fmt: skip
+                else:
+                    line = {"color": st["color"]}
+                    shown = x[x > 0] if log and np.any(x > 0) else x
+                    b = ax.boxplot([shown], positions=[k + 1], widths=0.6,
+                                   boxprops={**line, "linestyle": st["linestyle"]}, whiskerprops=line,
+                                   capprops=line, medianprops=line,
+                                   flierprops={"markeredgecolor": st["color"]})  # fmt: skip
+                    for artists in b.values():
+                        for a in artists:
+                            a.set_gid(c)
             if kind == "box":
-                ax.boxplot([d if d.size else [np.nan] for d in data], tick_labels=list(plan.controllers))
-                ax.tick_params(axis="x", labelrotation=30)
+                ax.set_xticks(range(1, len(data) + 1), list(data), rotation=30, ha="right")
+                ax.set_xlim(0.4, len(data) + 0.6)
+                if log:
+                    ax.set_yscale("log")
             else:
                 ax.set_ylabel("share of runs")
-                if any(d.size for d in data):
-                    ax.legend(fontsize=7)
-                else:
-                    ax.text(0.5, 0.5, "no finite value", ha="center", transform=ax.transAxes)
+                if log:
+                    ax.set_xscale("log")
+                if any(x.size for x in data.values()):
+                    ax.legend(fontsize=7, loc="lower right")
+            if not any(x.size for x in data.values()):
+                notes.insert(0, "no finite value")
+            if notes:
+                ax.text(0.02, 0.98, "\n".join(notes), ha="left", va="top", fontsize=7,
+                        transform=ax.transAxes, gid="missing",
+                        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"})  # fmt: skip
             ax.set_title(AGGREGATES[name][0], fontsize=9)
             ax.grid(alpha=0.3)
         fig.suptitle(
             f"{plan.describe}: {plan.n_runs} runs per controller "
             f"({'ECDF' if kind == 'ecdf' else 'box: median, quartiles, 1.5 IQR'})"
         )
+        figs[kind] = fig
+    return figs
+
+
+def _figures(
+    cols: dict[str, np.ndarray], ctrl: np.ndarray, plan: CampaignPlan, table: pa.Table, out: Path
+) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for kind, fig in campaign_figures(cols, ctrl, plan).items():
         path = out / f"{kind}.png"
         fig.savefig(path, dpi=90)
         written.append(path)
