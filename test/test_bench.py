@@ -257,7 +257,8 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain):
     ids = {f["id"] for f in report["figures"]}
     # Every row of the table is present, measured or explained.
     for prefix in ("step.osm_adp", "step.adp", "offline.osm_adp", "lockstep.", "realtime.jitter_p99",
-                   "realtime.latency_p99", "recorder.", "analyze.", "rss.", "fast.", "campaign."):
+                   "realtime.latency_p99", "realtime.jitter_p99_timer_ratio", "recorder.", "analyze.", "rss.",
+                   "fast.", "campaign."):
         assert any(i.startswith(prefix) for i in ids), prefix
     # The core figures need no ROS graph: they are always measured.
     core = [f for f in report["figures"] if f["id"].startswith(("step.", "offline."))]
@@ -265,3 +266,25 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain):
     text = md.read_text()
     assert report["machine"]["cpu_model"] in text and "| group | figure |" in text
     assert p.stdout == text
+
+
+def test_period_jitter_uses_first_copies_of_consecutive_stamps_only():
+    from auv_sync_ros.bench.jitter import period_jitter_ms
+
+    ms = 1_000_000
+    rec = {"stamp_ns": [0, 10 * ms, 10 * ms, 20 * ms, 40 * ms, 50 * ms],
+           "received_ns": [5 * ms, 15 * ms + ms, 99 * ms, 25 * ms, 45 * ms, 55 * ms + 3 * ms]}  # fmt: skip
+    # periods 11, 9 (a duplicate ignored), the 20 -> 40 gap skipped, then 13
+    assert period_jitter_ms(rec, 0.01).tolist() == pytest.approx([1.0, 1.0, 3.0])
+
+
+def test_timer_ratio_figure_is_the_median_ratio_or_says_why_not():
+    from auv_sync_ros.bench.graph import timer_ratio_figure
+
+    rows = [{"ratio": r, "graph_p99_ms": r, "timer_p99_ms": 1.0, "graph_src_p99_ms": r,
+             "timer_src_p99_ms": 1.0, "timer_scheduling": "SCHED_RR 21"}
+            for r in (0.8, 2.0, 1.2)]  # fmt: skip
+    f = timer_ratio_figure(rows, 20.0)
+    assert f["value"] == pytest.approx(1.2) and f["conditions"]["repetitions"] == 3
+    na = timer_ratio_figure([{**rows[0], "ratio": math.nan}], 20.0)
+    assert na["value"] == NOT_AVAILABLE and "too few" in na["reason"]

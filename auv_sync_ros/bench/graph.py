@@ -136,6 +136,29 @@ def realtime_figures(jitter_ms: NDArray[np.float64], latency_ms: NDArray[np.floa
     ]
 
 
+def timer_ratio_figure(rows: list[dict[str, Any]], length_s: float) -> Figure:
+    """Command period jitter p99 of the realtime graph over a bare rclpy timer's, side by side
+    (:mod:`auv_sync_ros.bench.jitter`); median over interleaved repetitions."""
+    from auv_sync_ros.bench.jitter import RATIO_TARGET
+
+    name = "command period jitter p99, graph / bare 100 Hz rclpy timer"
+    ok = [r for r in rows if np.isfinite(r["ratio"])]
+    if not ok:
+        return not_available("realtime.jitter_p99_timer_ratio", _RT, name, "x",
+                             "too few commands reached the reader", target=("<=", RATIO_TARGET))
+    ratios = [r["ratio"] for r in ok]
+    cond = {"length_s": length_s, "repetitions": len(ok), "order": "interleaved: graph, timer, graph",
+            "recorder": "off", "reader": "the bench probe at SCHED_RR above the graph, reception timestamps",
+            "graph_p99_ms": [round(r["graph_p99_ms"], 3) for r in ok],
+            "timer_p99_ms": [round(r["timer_p99_ms"], 3) for r in ok],
+            "graph_writer_p99_ms": [round(r["graph_src_p99_ms"], 3) for r in ok],
+            "timer_writer_p99_ms": [round(r["timer_src_p99_ms"], 3) for r in ok],
+            "timer_scheduling": ok[0]["timer_scheduling"],
+            "statistic": "median over repetitions of the ratio"}
+    return figure("realtime.jitter_p99_timer_ratio", _RT, name, "x", float(np.median(ratios)),
+                  spread_=spread(ratios), target=("<=", RATIO_TARGET), conditions=cond)
+
+
 def rss_figures(peaks: dict[str, list[float]], cond: dict[str, Any]) -> list[Figure]:
     """Peak RSS (MiB) of each node, the largest over the graphs it ran in."""
     figs = []
@@ -286,7 +309,18 @@ def realtime_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
             "dds_delivery_ms": _delivery_ms(rec),
             "timestamps": "DDS source timestamps of the writers (system clock)",
             "cpu_cores_by_node": r.cpu_cores(), "cpu_cores_total": round(sum(r.cpu_cores().values()), 2)}
-    return realtime_figures(jit, lat, cond)
+    figs = realtime_figures(jit, lat, cond)
+    from auv_sync_ros.bench.jitter import interleaved
+
+    reps, each = (1, 4.0) if budget.quick else (3, 20.0)
+    log(f"realtime graph beside a bare rclpy timer: {reps} x ({each:.0f} s graph, {each:.0f} s timer)")
+    try:
+        figs.append(timer_ratio_figure(interleaved(reps, each, sc.dt, log=log, domain_id=domain_id), each))
+    except (AuvSyncError, OSError, RuntimeError) as exc:
+        figs.append(not_available("realtime.jitter_p99_timer_ratio", _RT,
+                                  "command period jitter p99, graph / bare 100 Hz rclpy timer", "x",
+                                  f"{type(exc).__name__}: {exc}"))
+    return figs
 
 
 def graph_figures(sc: Scenario, budget: Budget, domain_id: int | None,

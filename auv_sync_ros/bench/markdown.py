@@ -26,7 +26,11 @@ METHODS = """\
 - **realtime graph**: the same graph at real-time factor 1 with the recorder on. Jitter is
   |period - dt| between the commands answering consecutive samples; latency is the command's
   source timestamp minus the later of the two states it answers. Stale-input zero wrenches of the
-  controller's watchdog are counted (`other_commands`), not timed.
+  controller's watchdog are counted (`other_commands`), not timed. *Graph / bare timer*
+  (`realtime.jitter_p99_timer_ratio`, `bench/jitter.py`): the same command period jitter p99 as an
+  outside reader (the probe, at SCHED_RR above the graph) receives it from the graph without recorder
+  and from a bare rclpy node publishing on `auv_s/wrench_cmd` from a 100 Hz timer at the
+  controller's priority; graph and timer interleaved, the median over repetitions of the ratio.
 - **recorder**: `auv_sync_ros.bench.recorder.recorder_max_rate`, a synthetic publisher at increasing
   rates, counts in the bag compared with the counts published; a "≥" value means every rate tried
   was loss-free (the publisher, not the recorder, set the limit).
