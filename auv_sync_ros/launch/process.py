@@ -17,6 +17,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -80,13 +81,18 @@ Blocked, the signal waits and is delivered once the spawn is over."""
 
 def _child_setup(rt_priority: int = 0) -> None:  # runs in the child between fork and exec
     libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    os.setsid()
     # An ignored signal stays ignored across exec: a launcher started with SIGINT ignored (a script's
     # background job; a test suite run as one) would hand that on, and its own stop of the node
-    # (SIGINT, SIGTERM) would be lost while the node starts. Reset before the signals are unblocked.
+    # (SIGINT, SIGTERM) would be lost while the node starts. So: default. First ignored, which
+    # discards one sent to the launcher's group while this child was still in it (held back by the
+    # mask; the launcher stops the node itself), then default, then unblocked. libc, not
+    # signal.signal: no interpreter state in a fork child.
+    libc.signal.argtypes, libc.signal.restype = (ctypes.c_int, ctypes.c_void_p), ctypes.c_void_p
     for sig in _SPAWN_BLOCKED:
-        libc.signal(sig, 0)  # SIG_DFL; libc, not signal.signal: no interpreter state in a fork child
+        libc.signal(sig, 1)  # SIG_IGN
+        libc.signal(sig, 0)  # SIG_DFL
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SPAWN_BLOCKED)  # the mask survives exec
-    os.setsid()
     with contextlib.suppress(Exception):
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     if rt_priority:
@@ -164,6 +170,15 @@ class NodeProcess:
                *self.ros_args, "--params-file", str(self.params_file)]  # fmt: skip
         log = open(self.log_file, "wb")
         old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _SPAWN_BLOCKED)
+        # The mask holds a signal back from this thread only: one taken by another thread (the
+        # launcher has some) still runs the Python handler here, inside a fork handler, where its
+        # KeyboardInterrupt is dropped ("Exception ignored in _releaseLock"; seen with the suite
+        # run as a background job). So the handlers only note it until the spawn is over.
+        held: list[int] = []
+        handlers: dict[signal.Signals, Any] = {}
+        if threading.current_thread() is threading.main_thread():
+            for blocked in _SPAWN_BLOCKED:
+                handlers[blocked] = signal.signal(blocked, lambda signum, frame: held.append(signum))
         try:
             self.proc = subprocess.Popen(
                 cmd,
@@ -175,8 +190,12 @@ class NodeProcess:
                 close_fds=True,
             )
         finally:
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
             signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
             log.close()
+        for signum in dict.fromkeys(held):  # now answered as if it had come a moment later
+            signal.raise_signal(signum)
         self.started_at = time.monotonic()
         self.scheduling = _scheduling(self.proc.pid)
 
