@@ -28,6 +28,7 @@ COMMANDS = (
     "bag",
     "bench",
     "campaign",
+    "node",
 )
 
 
