@@ -187,10 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     t = step_times(Scenario())
     e, c = spread(t["estimator"])["median"], spread(t["controller"])["median"]
     ratio = spread([a / b for a, b in zip(t["estimator"], t["controller"], strict=True)])["median"]
-    print(
-    print(f"estimator step (AUV-S) {e * 1e6:.0f} us, controller step (osm_adp) {c * 1e6:.0f} us, "
-          f"ratio {ratio:.2f}")
-    )
+    est, ctl = f"{e * 1e6:.0f} us", f"{c * 1e6:.0f} us"
+    print(f"estimator step (AUV-S) {est}, controller step (osm_adp) {ctl}, ratio {ratio:.2f}")
     return 0
 
 
