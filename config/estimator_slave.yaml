@@ -10,6 +10,7 @@
     odom_convention: ned_frd
     sensor_convention: ned_frd
     wrench_convention: ned_frd
+    time_mode: realtime
     dt: 0.01
     frequency: 100.0
     sensor_timeout: 2.0

@@ -339,7 +339,9 @@ class Graph:
                 remap=estimator_remaps(("master",)) if nav else ())
         if nav:
             for role, name in T.ESTIMATORS.items():
-                add(name, "estimator", P.scenario_values(sc, "estimator", role=role))
+                est = P.scenario_values(sc, "estimator", role=role)
+                est["time_mode"] = self.mode
+                add(name, "estimator", est)
         add("monitor", "monitor", P.scenario_values(sc, "monitor"))
         if self.markers:  # the 3-D view: a leaf reader of both odometries
             add("markers", "markers", P.scenario_values(sc, "markers"))

@@ -12,7 +12,8 @@ When it steps (lockstep and realtime alike): the plant publishes, after the read
 a marker (``<vehicle>/sensors/sample``, sensor_msgs/TimeReference) listing them. The filter steps
 to t_k once it holds the marker of t_k, every reading it lists and (AUV-S, model-aided, k > 0) the
 command stamped t_k-1 — exactly the inputs ``simulate()`` gives it at k, whatever order DDS delivers
-them in.
+them in. In realtime (``time_mode``) a command that never comes is not waited for beyond two
+samples: the last one is held, as the plant holds it, and counted (``held_commands``).
 
 Bad input: NaN/Inf or absurd readings are refused and counted (the core's checks), a reading in
 another frame convention is the user's choice (``sensor_convention``); counts, gate rejections
@@ -83,9 +84,12 @@ class EstimatorNode:
         self.master = role == "master"
         self.aided = params.model_aided and not self.master
         self.u: tuple[float, ...] = tuple(v["body_input"]) if self.master else (0.0,) * 5
+        self.u_last = self.u
         self.enu_in = v["sensor_convention"] == "enu_flu"
         self.enu_out = v["odom_convention"] == "enu_flu"
         self.wrench_flu = v["wrench_convention"] == "enu_flu"
+        self.lockstep = v["time_mode"] == "lockstep"
+        self.held = 0  # realtime: samples predicted with the held command (its own never came)
         self.stats = Stats(self.node.get_name())
         self.topic = T.FILTERED[role]
         self.encoder = _OdometryOut(v["world_frame"], v["base_link_frame"], self.enu_out)
@@ -161,8 +165,13 @@ class EstimatorNode:
             if self.aided and self.k > 0:
                 w = self.wrench.get(t_k - self.dt_ns)
                 if w is None:
-                    return
-                u = w
+                    # Realtime: the plant holds its last command when none came in time; so does
+                    # the filter, once its plant is two samples on (lockstep always waits).
+                    if self.lockstep or not any(ns > t_k + self.dt_ns for ns in self.markers):
+                        return
+                    w = self.u_last
+                    self.held += 1
+                u = self.u_last = w
             got = {s: self.readings.pop(key) for s, key in keys.items()}
             del self.markers[t_k]
             self.wrench.pop(t_k - self.dt_ns, None)
@@ -203,7 +212,7 @@ class EstimatorNode:
             )
         else:
             level, message = D.OK, "fusing"
-        values: dict[str, Any] = {"t": t_ns * 1e-9}
+        values: dict[str, Any] = {"t": t_ns * 1e-9, "held_commands": self.held}
         for s in SENSORS:
             values.update(
                 {f"{s}.fused": c[s].fused, f"{s}.rejected": c[s].rejected, f"{s}.refused": c[s].refused}

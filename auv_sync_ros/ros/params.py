@@ -427,6 +427,10 @@ class EstimatorSettings:
                                    read_only=True)  # fmt: skip
     wrench_convention: str = param("ned_frd", f"axes of the wrench command, slave ({_CONV})",
                                    choices=CONVENTIONS, read_only=True)  # fmt: skip
+    time_mode: str = param(
+        "realtime", "lockstep: AUV-S's filter waits for the command stamped t_k-1; realtime: it holds the "
+        "last command once its plant is two samples further without it", choices=_MODES, read_only=True,
+    )  # fmt: skip
 
 
 def estimator_specs(sc: Scenario, role: str) -> list[NodeParam]:
