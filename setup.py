@@ -28,6 +28,7 @@ setup(
         (f"share/{package_name}/config", sorted(glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.json"))),
         (f"share/{package_name}/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
         (f"share/{package_name}/config/campaigns", sorted(glob("config/campaigns/*.yaml"))),
+        (f"share/{package_name}/config/thrusters", sorted(glob("config/thrusters/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from auv_sync_ros.core.actuation.thrusters import ThrusterLayout, layout_from_mapping
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.schema import Leaf, build, leaves
 from auv_sync_ros.errors import ConfigError
@@ -55,7 +57,7 @@ def scenario_from_dict(data: Mapping[str, Any], overrides: Iterable[str] = ()) -
     _walk(data, "", flat)
     for item in overrides:
         _override(flat, item)
-    return build(Scenario, {LEAVES[path].attrs: value for path, value in flat.items()})
+    return resolve_thrusters(build(Scenario, {LEAVES[path].attrs: value for path, value in flat.items()}))
 
 
 def _walk(data: Any, prefix: str, flat: dict[str, Any]) -> None:
@@ -177,6 +179,46 @@ def load_scenario(
         if source is not None:
             _walk(read_scenario_file(source), "", flat)
     return scenario_from_dict(_nested(flat), overrides)
+
+
+def _thrusters_dir() -> Path:
+    return SCENARIOS_DIR.parent / "thrusters"
+
+
+THRUSTERS_DIR = _thrusters_dir()
+"""The thruster layout library (``thrusters.layout: NAME`` is ``config/thrusters/NAME.yaml``;
+docs/thrusters.md)."""
+
+
+def layout_names() -> list[str]:
+    """The names of the thruster layout library, sorted."""
+    return sorted(p.stem for p in THRUSTERS_DIR.glob("*.yaml"))
+
+
+def layout_file(name: str) -> Path:
+    """The file of ``thrusters.layout``: a library name or a path to a YAML file."""
+    path = THRUSTERS_DIR / f"{name}.yaml"
+    if "/" not in name and "\\" not in name and path.is_file():
+        return path
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml") and p.is_file():
+        return p
+    known = ", ".join(layout_names())
+    raise ConfigError("thrusters.layout", f"unknown layout {name!r} (none, a YAML file, or one of: {known})")
+
+
+def load_layout(name: str) -> ThrusterLayout:
+    """The thruster layout ``name`` (library name or file); ConfigError naming the file and key."""
+    path = layout_file(name)
+    return layout_from_mapping(read_scenario_file(path), path.stem, str(path))
+
+
+def resolve_thrusters(sc: Scenario) -> Scenario:
+    """``sc`` with its ``thrusters.layout`` loaded into ``thrusters.spec`` (unchanged for none)."""
+    th = sc.thrusters
+    if not th.on:
+        return sc if th.spec is None else replace(sc, thrusters=replace(th, spec=None))
+    return replace(sc, thrusters=replace(th, spec=load_layout(th.layout)))
 
 
 def _nested(flat: Mapping[str, Any]) -> dict[str, Any]:

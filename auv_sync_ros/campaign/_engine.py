@@ -7,16 +7,25 @@ else in :mod:`auv_sync_ros.campaign` is engine-agnostic.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from auv_sync_ros.core import DOF_NAMES, compute_metrics
 from auv_sync_ros.core.fast import simulate_fast, warm_up
 from auv_sync_ros.core.scenario import Scenario
+from auv_sync_ros.core.sim import Trajectory, simulate
 from auv_sync_ros.errors import ModelError
 
-ENGINE = simulate_fast
+Engine = Callable[[Scenario, str], Trajectory]
+
+ENGINE: Engine = simulate_fast
 """``(scenario, controller) -> Trajectory``: the mission engine (same signature as ``core.sim.simulate``)."""
+
+
+def engine_for(scenario: Scenario) -> Engine:
+    """The engine of one mission: :data:`ENGINE`, or ``simulate()`` for what the compiled core does not
+    model (a thruster layout: allocation and thruster dynamics run in Python, ~20x slower per mission)."""
+    return simulate if scenario.thrusters.on else ENGINE
 
 
 def prepare(controllers: Sequence[str]) -> float:
@@ -56,7 +65,7 @@ def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
     ``status = "lost"`` with its ``message``, every metric and flag null.
     """
     try:
-        traj = ENGINE(scenario, controller)
+        traj = engine_for(scenario)(scenario, controller)
     except ModelError as exc:
         return {"status": STATUS_LOST, "message": str(exc)}
     m = compute_metrics(traj)

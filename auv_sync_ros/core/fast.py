@@ -55,6 +55,7 @@ from auv_sync_ros.core.link import MasterChannel, needs_channel
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
 from auv_sync_ros.core.vehicle import VehicleParams, in_domain, integrate, plant_step
+from auv_sync_ros.errors import ConfigError
 
 Array = NDArray[np.float64]
 
@@ -401,7 +402,12 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     ------
     ModelError
         If a vehicle pitches to the model's theta limit (the run cannot continue).
+    ConfigError
+        For a scenario with a thruster layout (not compiled: ``thrusters.layout`` must be none).
     """
+    if scenario.thrusters.on:
+        raise ConfigError("thrusters.layout", f"{scenario.thrusters.layout!r}: thruster allocation and "
+                          "dynamics are not compiled; run it with simulate(), the Python engine")  # fmt: skip
     ctrl, sea_m, sea_s, noisy = mission_setup(scenario, controller)
     x0s = scenario.x0_slave
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps

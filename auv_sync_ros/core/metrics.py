@@ -57,4 +57,27 @@ def compute_metrics(traj: Trajectory, wall_time_s: float | None = None) -> dict[
         "cost_initial": _finite(float(traj.cost[0])),
         "cost_final": _finite(float(traj.cost[-1])),
         "wall_time_s": None if wall_time_s is None else float(wall_time_s),
+        **thrust_metrics(traj),
     }
+
+
+def thrust_metrics(traj: Trajectory) -> dict[str, Any]:
+    """With a thruster layout: the thrust used (``sum |f| dt`` over thrusters and samples, N s), the
+    peak |thrust| (N), the share of thruster-samples at a limit and, per DOF, the RMS of the produced
+    minus the commanded wrench (N, N m). Empty without a layout (the keys are then absent)."""
+    if traj.thrust is None or traj.wrench_produced is None:
+        return {}
+    f = traj.thrust[:-1]  # the last row is the command at t_N, never applied
+    out: dict[str, Any] = {
+        "thrust_used_Ns": float(np.sum(np.abs(f)) * traj.dt),
+        "peak_thrust_N": float(np.max(np.abs(f), initial=0.0)),
+    }
+    if traj.thrust_limits is not None:
+        lo, hi = traj.thrust_limits
+        tol = 1e-9 * np.maximum(np.abs(lo), np.abs(hi))
+        c = traj.thrust_cmd[:-1] if traj.thrust_cmd is not None else f
+        at = (c <= lo + tol) | (c >= hi - tol)
+        out["saturation_share"] = float(np.mean(at)) if at.size else 0.0
+    d = traj.wrench_produced[:-1] - traj.wrench_s[:-1]
+    out["wrench_shortfall_rms"] = [float(v) for v in np.sqrt(np.mean(d * d, axis=0))]
+    return out

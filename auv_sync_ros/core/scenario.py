@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from auv_sync_ros.core.actuation.thrusters import Thrusters
 from auv_sync_ros.core.baselines import Pid, PidParams, Smc, SmcParams, check_sampling
 from auv_sync_ros.core.conditions import (
     Current,
@@ -140,9 +141,14 @@ class Scenario(ControllerConfig):
     noise: SensorNoise = field(default_factory=SensorNoise)
     thruster_lag: ThrusterLag = field(default_factory=ThrusterLag)
     mismatch: Mismatch = field(default_factory=Mismatch)
+    # AUV-S's thrusters (core/actuation, docs/thrusters.md): none by default (the body wrench as is).
+    thrusters: Thrusters = field(default_factory=Thrusters)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.thrusters.on and self.thruster_lag.on:
+            raise ConfigError("thruster_lag.time_constant", "must be 0 with a thrusters.layout (each "
+                              "thruster's time_constant is the lag then)")  # fmt: skip
         n = self.duration / self.dt
         if abs(n - round(n)) > 1e-6 * max(1.0, n):
             raise ConfigError("duration", f"must be a whole number of dt ({self.dt} s), got {self.duration}")

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_sync_ros.core.actuation.dynamics import Actuation
 from auv_sync_ros.core.conditions import Sea, make_sea
 from auv_sync_ros.core.controllers import Controller
 from auv_sync_ros.core.link import MasterChannel, needs_channel
@@ -92,6 +93,10 @@ class Trajectory:
     eta_m_seen: Array | None = None
     master_age: Array | None = None
     master_accel_est: Array | None = None
+    thrust_cmd: Array | None = None
+    thrust: Array | None = None
+    wrench_produced: Array | None = None
+    thrust_limits: Array | None = None
 
     def save_npz(self, path: str | Path) -> None:
         """Write every field to ``path`` (``numpy.savez``; strings as 0-d arrays; None fields left out)."""
@@ -150,6 +155,8 @@ def simulate(
     every = max(1, n // 100)
     channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
     seen = array("d")  # per row: the master pose the controller was given, its age, the estimate
+    act = Actuation(scenario.thrusters, dt) if scenario.thrusters.on else None
+    thr = array("d")  # per row: thrust commands, mean thrusts, the wrench produced
     for k in range(n + 1):
         t = k * dt
         # True states -> measured (odometry noise) -> [AUV-M over the link] -> controller -> plants.
@@ -176,6 +183,12 @@ def simulate(
         if noisy:
             ext(ym)
             ext(ys)
+        u_s = res.wrench
+        if act is not None:  # controller wrench -> allocator -> thrusters -> the wrench applied
+            cmd, thrust, u_s = act.step(k, u_s)
+            thr.extend(cmd.tolist())
+            thr.extend(thrust)
+            thr.extend(u_s)
         if k == n:
             break
         if sea_m is None:
@@ -183,9 +196,9 @@ def simulate(
         else:
             xm = sea_m.step(k, xm, um, pm, sub)
         if sea_s is None:
-            xs = plant_step(t, xs, res.wrench, ps, dt, sub)
+            xs = plant_step(t, xs, u_s, ps, dt, sub)
         else:
-            xs = sea_s.step(k, xs, res.wrench, ps, sub)
+            xs = sea_s.step(k, xs, u_s, ps, sub)
         if not noisy:
             ym, ys = xm, xs
         state = res.state
@@ -194,6 +207,12 @@ def simulate(
     if progress is not None:
         progress(n, n)
     traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, noisy)
+    if act is not None:
+        nt = act.dynamics.layout.n
+        a = np.frombuffer(thr, dtype=float).reshape(n + 1, 2 * nt + 5)
+        traj = replace(traj, thrust_cmd=a[:, :nt].copy(), thrust=a[:, nt : 2 * nt].copy(),
+                       wrench_produced=a[:, 2 * nt :].copy(),
+                       thrust_limits=np.array([act.dynamics.lo, act.dynamics.hi]))  # fmt: skip
     if channel is None:
         return traj
     m = np.frombuffer(seen, dtype=float).reshape(n + 1, 11)
