@@ -32,6 +32,8 @@
        mcap alone, zstandard or lz4: docs/bags.md says how a native install gets them. -->
   <exec_depend>mcap-ros2-support</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- Thrust allocation (core/actuation/allocation.py) solves its QPs with DAQP: rosdep has no key
+       for it, so it comes from requirements.txt (pip), like the ROS wheels themselves. -->
   <!-- The compiled mission (core/fast.py, campaigns); the nodes never import it. -->
   <exec_depend>python3-numba</exec_depend>
   <!-- Campaigns (docs/campaigns.md) need pyarrow, and dask + distributed for a cluster: rosdep has no

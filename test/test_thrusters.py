@@ -14,7 +14,7 @@ from scipy.optimize import lsq_linear
 
 from auv_sync_ros.config import THRUSTERS_DIR, layout_names, load_layout, load_scenario
 from auv_sync_ros.core import Scenario, compute_metrics, simulate
-from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity, bvls, ldp
+from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity
 from auv_sync_ros.core.actuation.dynamics import Actuation, ThrusterDynamics
 from auv_sync_ros.core.actuation.thrusters import Failure, Thruster, ThrusterLayout, Thrusters, parse_failures
 from auv_sync_ros.errors import ConfigError
@@ -181,16 +181,6 @@ def test_pinv_is_the_anchor_pseudo_inverse_then_clamp() -> None:
         ref = np.clip(np.linalg.pinv(SIX.B) @ tau, SIX.f_min, SIX.f_max)
         np.testing.assert_allclose(alloc.allocate(tau), ref,
                                    atol=1e-12)  # fmt: skip
-
-
-def test_bvls_and_ldp_small_closed_forms() -> None:
-    # 1-D: min (x - 3)^2 on [0, 1] -> 1; rank-deficient a: the minimum-norm minimiser.
-    assert bvls(np.array([[1.0]]), np.array([3.0]), np.array([0.0]), np.array([1.0]))[0] == 1.0
-    x = bvls(np.array([[1.0, 1.0]]), np.array([1.0]), np.array([-5.0, -5.0]), np.array([5.0, 5.0]))
-    np.testing.assert_allclose(x, [0.5, 0.5], atol=1e-12)
-    # min ||z|| s.t. z >= 1 (both): (1, 1); infeasible z >= 1 and -z >= 0: None.
-    np.testing.assert_allclose(ldp(np.eye(2), np.ones(2)), [1.0, 1.0], atol=1e-12)  # type: ignore[arg-type]
-    assert ldp(np.array([[1.0], [-1.0]]), np.array([1.0, 0.0])) is None
 
 
 def test_envelope_per_axis_and_after_failures() -> None:
