@@ -43,4 +43,5 @@
       twist_bias: [0.0, 0.0, 0.0, 0.0, 0.0]
     thruster_lag:
       time_constant: [0.0, 0.0, 0.0, 0.0, 0.0]
+    thrusters: {layout: none, failures: ''}
     use_sim_time: false

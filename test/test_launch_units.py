@@ -26,7 +26,8 @@ def test_every_view_of_the_topic_table_agrees() -> None:
         assert qos.qos_for(name) == qos.PROFILES[t.qos] and qos.qos_for(name) is not qos.qos_for(name)
         assert T.message_class(t.type_name).__name__ == t.type_name.rsplit("/", 1)[1]
         assert t.publishers, name
-    assert set(T.NODES) == {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor", "markers", "link"}
+    assert set(T.NODES) == {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor", "markers", "link",
+                            "allocator"}
 
 
 def test_the_docs_topic_table_is_the_code_table() -> None:
@@ -42,10 +43,10 @@ def test_expected_peers_follow_the_graph_and_the_mode() -> None:
     assert T.expected_peers("monitor", GRAPH, True)[("pub", T.SYNC_PROGRESS)] == 2
     assert T.expected_peers("monitor", GRAPH, False)[("pub", T.SYNC_PROGRESS)] == 1
     assert ("sub", T.SYNC_PROGRESS) not in T.expected_peers("clock", GRAPH, False)
-    # The recorder waits for every writer of every topic (five nodes report diagnostics).
+    # The recorder waits for every writer of every topic (six nodes report diagnostics, the allocator too).
     rec = T.expected_peers(T.RECORDER, GRAPH, True)
     assert {topic for kind, topic in rec if kind == "sub"} == set(T.TOPICS)
-    assert rec[("sub", T.DIAGNOSTICS)] == 5
+    assert rec[("sub", T.DIAGNOSTICS)] == 6
     assert not any(kind == "pub" for kind, _ in rec)
 
 

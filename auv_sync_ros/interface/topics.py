@@ -44,6 +44,22 @@ LINK = "link"
 """The link node (core/link.py): in the graph when the controller is not given AUV-M's odometry and
 model directly; it then reads ``/auv_m/odom`` in the controller's place."""
 
+THRUSTERS_CMD = "/auv_s/thrusters/cmd"
+WRENCH_ALLOCATED = "/auv_s/wrench_allocated"
+ALLOCATOR = "allocator"
+"""The allocator node (core/actuation): in the graph with a thruster layout; it then reads
+``/auv_s/wrench_cmd`` in the slave plant's place, which reads ``/auv_s/thrusters/cmd`` instead."""
+THRUSTER_CMD_THRUST = "/auv_s/thrusters/{name}/cmd_thrust"
+"""Per-thruster command (std_msgs/Float64, N; the Gazebo Thruster plugin's convention) under the
+thruster's name in its layout (a ROS name token cannot start with a digit, so not its index): one
+topic per thruster, so outside the fixed table below; no node of the graph reads them."""
+
+
+def thruster_topic(name: str) -> str:
+    """The per-thruster command topic of the thruster called ``name`` (:data:`THRUSTER_CMD_THRUST`)."""
+    return THRUSTER_CMD_THRUST.format(name=name)
+
+
 FRAME_WORLD = "world_ned"
 FRAME_MASTER = "auv_m/base_link_frd"
 FRAME_SLAVE = "auv_s/base_link_frd"
@@ -138,8 +154,15 @@ TOPICS: dict[str, Topic] = {
         Topic(MASTER_LINK, "std_msgs/msg/Float64MultiArray", "STATE_QOS", (LINK,), ("controller",),
               doc="AUV-M as the controller is given it over the acoustic link: state, acceleration "
                   "estimate, age, packets (interface/link.py)"),
-        Topic(WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", "COMMAND_QOS", ("controller",), ("auv_s_plant",),
-              doc="body wrench of AUV-S, stamped with the states it was computed from"),
+        Topic(WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", "COMMAND_QOS", ("controller",),
+              ("auv_s_plant", ALLOCATOR),
+              doc="body wrench of AUV-S, stamped with the states it was computed from (read by the "
+                  "allocator instead of the plant with a thruster layout)"),
+        Topic(THRUSTERS_CMD, "std_msgs/msg/Float64MultiArray", "COMMAND_QOS", (ALLOCATOR,), ("auv_s_plant",),
+              doc="thrust command of every thruster (N), data = [t_k, f_0 .. f_n-1], layout label "
+                  "t,<thruster names>; stamped t_k like the wrench it realises"),
+        Topic(WRENCH_ALLOCATED, "geometry_msgs/msg/WrenchStamped", "STATUS_QOS", (ALLOCATOR,), (),
+              doc="body wrench B f of the thrust commands (what the allocation achieves of wrench_cmd)"),
         Topic(CONTROLLER_STATUS, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("controller",),
               ("monitor",), doc="labelled fields: t, s, rho, S, tau, wrench, cost, J, H, flags, weights"),
         Topic(SYNC_E1, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("monitor",), (),
@@ -155,7 +178,8 @@ TOPICS: dict[str, Topic] = {
         Topic(SYNC_PROGRESS, "rosgraph_msgs/msg/Clock", "STATUS_QOS", ("monitor",), (),
               lockstep_subscribers=("clock",), doc="latest t_k the monitor has checked (lockstep pacing)"),
         Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS_QOS",
-              ("monitor", "controller", *_PLANTS, LINK), (), doc="OK/WARN/ERROR of every node, about 1 Hz"),
+              ("monitor", "controller", *_PLANTS, LINK, ALLOCATOR), (),
+              doc="OK/WARN/ERROR of every node, about 1 Hz"),
         Topic(MARKERS, "visualization_msgs/msg/MarkerArray", "STATUS_QOS", ("markers",), (),
               doc="3-D view: both hulls, their trails, the E1 arrow; one per 0.1 s of sim time"),
     )
@@ -178,6 +202,9 @@ def graph_readers(t: Topic, graph: Iterable[str], lockstep: bool) -> set[str]:
     # The controller reads AUV-M from the link node when there is one, else from its odometry.
     if t.name == (ODOM_MASTER if LINK in members else MASTER_LINK):
         readers.discard("controller")
+    # With a thruster layout the allocator reads the wrench and the slave plant the thrusts.
+    if t.name == WRENCH_CMD:
+        readers.discard("auv_s_plant" if ALLOCATOR in members else ALLOCATOR)
     return readers & members
 
 

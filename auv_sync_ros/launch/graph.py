@@ -37,6 +37,7 @@ from typing import Any
 
 import yaml
 
+from auv_sync_ros.config import layout_file
 from auv_sync_ros.core import CONTROLLERS, Scenario
 from auv_sync_ros.core.link import needs_channel
 from auv_sync_ros.errors import ConfigError, GraphError
@@ -279,6 +280,7 @@ class Graph:
         # AUV-M's odometry in the controller's place), so the overrides are written for that graph.
         self._members = {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor",
                          *((T.LINK,) if needs_channel(sc) else ()), *(("markers",) if self.markers else ()),
+                         *((T.ALLOCATOR,) if sc.thrusters.on else ()),
                          *((T.RECORDER,) if self.record_dir is not None else ())}  # fmt: skip
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
@@ -299,15 +301,20 @@ class Graph:
         clock.update(mode=self.mode, rtf=self.rtf, paused=True, duration=sc.duration, dt=sc.dt,
                      stall_timeout=STALL_TIMEOUT_S)  # fmt: skip
         add("clock", "clock", clock, ends_run=True, sim_time=False)
+        # A thruster layout: the nodes read its file (a library name resolved here, config.py).
+        layout = {"thrusters.layout": str(layout_file(sc.thrusters.layout).resolve())} if sc.thrusters.on \
+            else {}  # fmt: skip
         for role, name in (("master", "auv_m_plant"), ("slave", "auv_s_plant")):
             v = P.scenario_values(sc, "plant", role=role)
             v["time_mode"] = self.mode
-            add(name, "plant", v)
+            add(name, "plant", {**v, **layout} if role == "slave" else v)
         ctrl = P.scenario_values(sc, "controller")
         ctrl["controller"] = self.controller
         add("controller", "controller", ctrl)
         if needs_channel(sc):  # AUV-M reaches the controller over the link node (core/link.py)
             add(T.LINK, "link", P.scenario_values(sc, "link"))
+        if sc.thrusters.on:  # controller -> allocator -> slave plant (core/actuation)
+            add(T.ALLOCATOR, "allocator", {**P.scenario_values(sc, "allocator"), **layout})
         add("monitor", "monitor", P.scenario_values(sc, "monitor"))
         if self.markers:  # the 3-D view: a leaf reader of both odometries
             add("markers", "markers", P.scenario_values(sc, "markers"))

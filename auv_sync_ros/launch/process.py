@@ -41,7 +41,7 @@ WAIT_POLL_S = 0.01
 
 REALTIME_PRIORITY = 20
 """SCHED_RR priority of the realtime nodes and of the lockstep loop (see :func:`node_priority`)."""
-LOCKSTEP_RT_NODES = ("auv_m_plant", "auv_s_plant", "controller", "recorder", "link")
+LOCKSTEP_RT_NODES = ("auv_m_plant", "auv_s_plant", "controller", "recorder", "link", "allocator")
 """Nodes at real-time priority in lockstep: the loop (slave state -> controller -> command), the
 master it pairs with (and the link node between them, when the graph has one), and the recorder,
 the one follower nothing paces (the clock waits for the monitor), which must keep up so a crash

@@ -6,7 +6,11 @@ integrates with ``core.plant_step`` (``plant_substeps`` RK4 steps), the function
 calls:
 
 * master: under its fixed body input ``body_input``;
-* slave: under the body wrench from ``/auv_s/wrench_cmd`` (zero-order hold).
+* slave: under the body wrench from ``/auv_s/wrench_cmd`` (zero-order hold), or, with a thruster
+  layout (``thrusters.layout``, docs/thrusters.md), under ``B f`` of the thrusts ``f`` that the
+  allocator publishes on ``/auv_s/thrusters/cmd``, through each thruster's lag and the scheduled
+  failures (``core.actuation.ThrusterDynamics``, the object ``simulate()`` steps). A thrust that is
+  non-finite or outside its thruster's limits is refused like a bad wrench.
 
 When it publishes (``time_mode``):
 
@@ -35,6 +39,7 @@ plant cannot continue: it prints one error line and exits 1.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -43,8 +48,10 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, check_state, plant_step
+from auv_sync_ros.core.actuation.dynamics import ThrusterDynamics
 from auv_sync_ros.core.conditions import make_sea
 from auv_sync_ros.errors import ModelError
 from auv_sync_ros.interface import cdr
@@ -124,8 +131,18 @@ class PlantNode:
         self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
         # Raw subscriptions and publications (interface.cdr): message objects cost more than the physics.
         qos.create_subscription(self.node, Clock, T.CLOCK, self._on_clock)
+        # AUV-S with a thruster layout (core/actuation): the allocator's thrusts through the
+        # thrusters' lag and failures, B f applied; else the body wrench as is.
+        self.thrusters: ThrusterDynamics | None = None
         if not self.master:
-            qos.create_subscription(self.node, WrenchStamped, T.WRENCH_CMD, self._on_wrench)
+            th = P.thrusters_config(v)
+            if th.on:
+                self.thrusters = ThrusterDynamics(th.resolved(), th.failure_list, self.dt)
+                self.thrust_cmd = [0.0] * th.resolved().n
+                self.thrust_reader = cdr.Float64ArrayReader()
+                qos.create_subscription(self.node, Float64MultiArray, T.THRUSTERS_CMD, self._on_thrusters)
+            else:
+                qos.create_subscription(self.node, WrenchStamped, T.WRENCH_CMD, self._on_wrench)
 
     # -- inputs --------------------------------------------------------------------------------
 
@@ -153,6 +170,31 @@ class PlantNode:
         else:
             self.u = w
             self.cmd_ns = max(self.cmd_ns, ns)
+        self._progress()
+
+    def _on_thrusters(self, data: bytes) -> None:
+        self.stats.received[T.THRUSTERS_CMD] += 1
+        assert self.thrusters is not None
+        _, values = self.thrust_reader.read(data)
+        ns = seconds_to_ns(values[0]) if values and math.isfinite(values[0]) else self.cmd_ns
+        f = values[1:]
+        lay = self.thrusters.layout
+        problem = None
+        if len(f) != lay.n:
+            problem = f"{len(f)} thrusts for {lay.n} thrusters"
+        else:
+            for t, fi in zip(lay.thrusters, f, strict=True):
+                if not (math.isfinite(fi) and t.min_thrust <= fi <= t.max_thrust):
+                    problem = f"{t.name}: {fi!r} N is not in [{t.min_thrust:g}, {t.max_thrust:g}]"
+                    break
+        if problem is not None:
+            self.rejected += 1
+            self.last_reject = problem
+            self.stats.refuse(self.node, T.THRUSTERS_CMD, ns, problem + "; holding the last")
+            self._diagnose(force=True)
+        else:
+            self.thrust_cmd = list(f)
+        self.cmd_ns = max(self.cmd_ns, ns)
         self._progress()
 
     # -- stepping ------------------------------------------------------------------------------
@@ -219,10 +261,13 @@ class PlantNode:
             self._diagnose()
 
     def _integrate(self, t: float) -> tuple[float, ...] | None:
+        u = self.u
+        if self.thrusters is not None:  # the thrusters' mean output over the sample, B f
+            u = self.thrusters.wrench(self.thrusters.step(self.k, self.thrust_cmd))
         try:
             if self.sea is not None:
-                return self.sea.step(self.k, self.x, self.u, self.params, self.sub)
-            return plant_step(t, self.x, self.u, self.params, self.dt, self.sub)
+                return self.sea.step(self.k, self.x, u, self.params, self.sub)
+            return plant_step(t, self.x, u, self.params, self.dt, self.sub)
         except ModelError as exc:
             print(f"{self.node.get_name()}: error: {exc}", file=sys.stderr, flush=True)
             self.finished = 1

@@ -38,6 +38,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 
 from auv_sync_ros.core import CONTROLLERS, OsmAdpParams, Scenario, VehicleParams
+from auv_sync_ros.core.actuation.thrusters import Thrusters, layout_from_mapping
 from auv_sync_ros.core.conditions import PlantConditions
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
@@ -170,6 +171,23 @@ class MonitorSettings(PairInputs):
     state_timeout: float = param(
         0.05, "an input older than this (ROS time) is stale: ERROR", unit="s", lo=1e-3, hi=10.0,
         read_only=True,
+    )  # fmt: skip
+    diagnostics_period: float = param(
+        1.0, "period of /diagnostics on ROS time", unit="s", lo=0.01, hi=60.0, read_only=True
+    )
+
+
+@dataclass(frozen=True)
+class AllocatorSettings:
+    """Parameters of the allocator node that are not the scenario's."""
+
+    out_of_service: str = param(
+        "", "thrusters taken out of service at runtime, comma-separated indices (e.g. '1,4'): the "
+        "allocation re-plans without them from the next sample and commands them 0 N",
+    )  # fmt: skip
+    per_thruster_topics: bool = param(
+        True, "also publish each thruster's command on auv_s/thrusters/<name>/cmd_thrust (std_msgs/Float64, "
+        "N: the Gazebo Thruster plugin's input)", read_only=True,
     )  # fmt: skip
     diagnostics_period: float = param(
         1.0, "period of /diagnostics on ROS time", unit="s", lo=0.01, hi=60.0, read_only=True
@@ -321,7 +339,51 @@ def plant_specs(sc: Scenario, role: str) -> list[NodeParam]:
         _select(sc, "body_input", "master.input"),  # used by the master only
         _select(sc, "wrench_limit", "wrench_limit"),  # the slave refuses larger commands
         *_conditions(sc, role),
+        *(_thrusters(sc, _PLANT_THRUSTERS) if role == "slave" else ()),  # the slave's thrusters
     ]
+
+
+_PLANT_THRUSTERS = ("layout", "failures")
+
+
+def _thrusters(sc: Scenario, fields: Iterable[str] | None = None) -> list[NodeParam]:
+    """The scenario's ``thrusters.*`` (core/actuation; ``thrusters.layout`` a layout file in a node)."""
+    return _group(sc, "thrusters", fields, tunable=False)
+
+
+def allocator_specs(sc: Scenario) -> list[NodeParam]:
+    """Parameters of the allocator node: the layout, method, weights, scheduled failures, the
+    controller's wrench limit (larger commands are refused) and dt (failures are per sample)."""
+    return [
+        _select(sc, "dt", "dt"),
+        _select(sc, "wrench_limit", "wrench_limit"),
+        *_thrusters(sc),
+        *_settings(AllocatorSettings),
+    ]
+
+
+def thrusters_config(values: dict[str, Any]) -> Thrusters:
+    """The :class:`~auv_sync_ros.core.actuation.thrusters.Thrusters` of a node's declared values, its
+    layout read from the file ``thrusters.layout`` names (a node reads a file: the launcher turns a
+    library name into its file); ParameterError naming the key on any problem."""
+    kw: dict[str, Any] = {k.split(".", 1)[1]: tuple(v) if isinstance(v, list) else v
+                          for k, v in values.items() if k.startswith("thrusters.")}  # fmt: skip
+    try:
+        if kw.get("layout", "none") == "none":
+            return Thrusters(**kw)
+        path = Path(kw["layout"])
+        if not path.is_file():
+            raise ConfigError("thrusters.layout", f"{path}: no such layout file (nodes read a file; "
+                                                  "`auv-sync launch` resolves library names)")  # fmt: skip
+        import yaml
+
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError("thrusters.layout", f"{path}: cannot read the layout ({exc})") from None
+        return Thrusters(**kw, spec=layout_from_mapping(data, path.stem, str(path)))
+    except ConfigError as exc:
+        raise ParameterError(exc.key, exc.constraint) from None
 
 
 def _conditions(sc: Scenario, role: str) -> list[NodeParam]:
@@ -395,7 +457,7 @@ def link_specs(sc: Scenario) -> list[NodeParam]:
     ]
 
 
-NODES = ("plant", "controller", "monitor", "clock", "markers", "link")
+NODES = ("plant", "controller", "monitor", "clock", "markers", "link", "allocator")
 
 
 def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]:
@@ -403,7 +465,7 @@ def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]
     if node == "plant":
         return plant_specs(sc, role)
     tables = {"controller": controller_specs, "monitor": monitor_specs, "clock": clock_specs,
-              "markers": markers_specs, "link": link_specs}  # fmt: skip
+              "markers": markers_specs, "link": link_specs, "allocator": allocator_specs}  # fmt: skip
     if node not in tables:
         raise ValueError(f"unknown node {node!r}")
     return tables[node](sc)
@@ -515,6 +577,7 @@ PARAMS_FILES: dict[str, tuple[str, str]] = {
     "clock.yaml": ("clock", ""),
     "markers.yaml": ("markers", ""),
     "link.yaml": ("link", ""),
+    "allocator.yaml": ("allocator", ""),
 }
 """The ROS 2 parameter files shipped in ``config/``: file name -> (node, role)."""
 

@@ -164,9 +164,9 @@ def unused_overrides(node: Node) -> list[str]:
 def graph_overrides(node: str, namespace: str, lockstep: bool, *, graph: Iterable[str] | None = None,
                     durability: str | None = None) -> dict[str, str]:  # fmt: skip
     """The ``qos_overrides`` the launcher gives ``node`` in a graph of ``graph`` nodes (default: the
-    table's readers, no link node): every subscription the table names for it RELIABLE (zero loss);
-    ``durability`` also sets every endpoint's (the bench's old profile)."""
-    members = set(topics.NODES) - {topics.LINK} if graph is None else set(graph) | {node}
+    table's readers, no link or allocator node): every subscription the table names for it RELIABLE
+    (zero loss); ``durability`` also sets every endpoint's (the bench's old profile)."""
+    members = set(topics.NODES) - {topics.LINK, topics.ALLOCATOR} if graph is None else set(graph) | {node}
     out: dict[str, str] = {}
     for t in topics.TOPICS.values():
         name = topics.in_namespace(t.name, namespace)

@@ -17,6 +17,7 @@ mapping, so the core stays free of YAML.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -34,6 +35,8 @@ DOF_ROWS = ("X", "Y", "Z", "M", "N")
 MAX_THRUSTERS = 16
 
 FAILURE_MODES = ("zero", "stuck")
+
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,9 @@ class Thruster:
 
     def __post_init__(self) -> None:
         validate(self, f"{self.name}.")
+        if not _NAME.fullmatch(self.name):
+            raise ConfigError(f"{self.name}.name", "must be letters, digits and _, not starting with a digit "
+                                                   "(it names the thruster's ROS topic)")  # fmt: skip
         n = math.sqrt(sum(c * c for c in self.direction))
         if n < 1e-9:
             raise ConfigError(f"{self.name}.direction", "must not be the zero vector")

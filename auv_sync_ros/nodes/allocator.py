@@ -1,0 +1,178 @@
+"""``allocator`` node: AUV-S's body wrench -> bounded thrusts of its layout (``core/actuation``).
+
+For each command on ``/auv_s/wrench_cmd`` stamped t_k it calls ``Allocator.allocate`` (the call
+``simulate()`` makes, re-planned from the sample after a scheduled failure exactly as offline) and
+publishes, stamped t_k:
+
+* ``/auv_s/thrusters/cmd`` (std_msgs/Float64MultiArray, ``[t_k, f_0 .. f_n-1]`` in N), which the
+  slave plant applies through the thrusters' dynamics -- one message per command, so lockstep
+  gains one hop (controller -> allocator -> plant) and nothing else;
+* ``/auv_s/wrench_allocated`` (WrenchStamped, body FRD): ``B f`` of those commands;
+* with ``per_thruster_topics``, ``/auv_s/thrusters/<name>/cmd_thrust`` (std_msgs/Float64, N), the
+  Gazebo Thruster plugin's input, so a gz-sim vehicle can be driven through ``ros_gz_bridge``.
+
+Runtime failures: ``out_of_service`` (a runtime parameter, e.g. ``ros2 param set /allocator
+out_of_service "1"``) takes thrusters out of the allocation from the next sample; they are then
+commanded 0 N. Commands with NaN/Inf or beyond ``wrench_limit`` are refused and counted; the last
+valid one is allocated in their place (in lockstep the refused sample still advances the loop).
+``/diagnostics`` (about 1 Hz of ROS time): the attainable envelope per DOF with the thrusters left,
+WARN when the controller's ``wrench_limit`` exceeds it (the controller would ask for wrenches the
+thrusters cannot give) or commands were refused.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64, Float64MultiArray
+
+from auv_sync_ros.core import Scenario
+from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity
+from auv_sync_ros.core.actuation.dynamics import failure_sample
+from auv_sync_ros.core.actuation.thrusters import DOF_ROWS, Failure
+from auv_sync_ros.errors import AuvSyncError, ConfigError, ParameterError
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
+from auv_sync_ros.ros import diagnostics as D
+from auv_sync_ros.ros import params as P
+from auv_sync_ros.ros import qos
+from auv_sync_ros.ros.conversions import force_torque_to_wrench, seconds_to_ns, wrench_problem
+from auv_sync_ros.ros.runtime import Stats, run_node
+
+NODE_NAME = T.ALLOCATOR
+_FLOAT64 = struct.Struct("<4sd")  # std_msgs/Float64: CDR little-endian header, the double at offset 0
+
+
+def parse_out_of_service(text: str, n: int) -> frozenset[int]:
+    """The thruster indices of ``out_of_service`` (``"1, 4"``); ConfigError naming the problem."""
+    out = set()
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        if not part.isdigit() or int(part) >= n:
+            raise ConfigError("out_of_service", f"must be thruster indices 0..{n - 1} separated by commas, "
+                                                f"got {part!r}")  # fmt: skip
+        out.add(int(part))
+    return frozenset(out)
+
+
+class AllocatorNode:
+    """The allocator's logic bound to an rclpy node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.node = Node(NODE_NAME)
+        self.stats = Stats(NODE_NAME)
+        self.stats.node = self.node.get_name()
+        self.specs = {s.name: s for s in P.allocator_specs(Scenario())}
+        v = P.declare(self.node, self.specs.values())
+        th = P.thrusters_config(v)
+        if not th.on:
+            raise ParameterError("thrusters.layout", "must be a layout file (none: nothing to allocate)")
+        self.layout = th.resolved()
+        self.allocator = Allocator(self.layout, th.allocation, th.weight)
+        dt = v["dt"]
+        self.dt_ns = seconds_to_ns(dt)
+        self.schedule = [(failure_sample(f, dt), f.index, f.value) for f in th.failure_list]
+        self.out = parse_out_of_service(v["out_of_service"], self.layout.n)
+        self.limit = tuple(v["wrench_limit"])
+        self.period_ns = seconds_to_ns(v["diagnostics_period"])
+        self.known: dict[int, float] = {}
+        self.envelope = axis_capacity(self.layout)
+        self.u: tuple[float, ...] = (0.0,) * 5
+        self._next_diag_ns = 0
+        self.node.add_on_set_parameters_callback(self._on_set)
+
+        names = ",".join(t.name for t in self.layout.thrusters)
+        self.array_enc = cdr.Float64ArrayEncoder([(f"t,{names}", self.layout.n + 1, self.layout.n + 1)])
+        self.wrench_enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
+        self.pub = qos.create_publisher(self.node, Float64MultiArray, T.THRUSTERS_CMD)
+        self.wrench_pub = qos.create_publisher(self.node, WrenchStamped, T.WRENCH_ALLOCATED)
+        # One topic per thruster (not in the fixed topic table): the command profile, relative names.
+        prof = qos.PROFILES["COMMAND_QOS"]
+        each = [t.name for t in self.layout.thrusters] if v["per_thruster_topics"] else []
+        topics = [T.thruster_topic(nm) for nm in each]
+        self.each = [(self.node.create_publisher(Float64, T.rel(t), prof), t) for t in topics]
+        self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
+        qos.create_subscription(self.node, WrenchStamped, T.WRENCH_CMD, self._on_wrench)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name == "use_sim_time" or p.name.startswith(qos.OVERRIDES_PREFIX):
+                continue
+            spec = self.specs.get(p.name)
+            if spec is None or spec.read_only:
+                why = "read-only" if spec is not None else f"not a parameter of {NODE_NAME}"
+                return SetParametersResult(successful=False, reason=f"{p.name}: {why}")
+            try:
+                self.out = parse_out_of_service(spec.check(p.value), self.layout.n)  # from the next sample
+            except AuvSyncError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _on_wrench(self, data: bytes) -> None:
+        self.stats.received[T.WRENCH_CMD] += 1
+        ns, ft = cdr.decode_wrench(data)
+        w = force_torque_to_wrench(ft)
+        problem = wrench_problem(w, self.limit)
+        if problem is not None:
+            self.stats.refuse(self.node, T.WRENCH_CMD, ns, problem + "; allocating the last valid one")
+            self._diagnose(ns, force=True)
+        else:
+            self.u = w
+        k = round(ns / self.dt_ns)
+        # Scheduled failures are known from the sample after they hit the plant (as offline).
+        known = {i: val for kf, i, val in self.schedule if k >= kf + 1}
+        known.update({i: 0.0 for i in self.out if i not in known})
+        if known != self.known:
+            self.allocator.plan(known)
+            self.known = known
+            lost = [Failure(i, 0.0, "stuck", val) for i, val in known.items()]
+            self.envelope = axis_capacity(self.layout, lost)
+            self._diagnose(ns, force=True)
+        f = self.allocator.allocate(self.u).tolist()
+        self.pub.publish(self.array_enc.encode([ns * 1e-9, *f]))
+        self.stats.published[T.THRUSTERS_CMD] += 1
+        b = self.layout.B
+        wr = [sum(b[r][j] * f[j] for j in range(len(f))) for r in range(5)]
+        self.wrench_pub.publish(self.wrench_enc.encode(ns, (wr[0], wr[1], wr[2], 0.0, wr[3], wr[4])))
+        self.stats.published[T.WRENCH_ALLOCATED] += 1
+        for (pub, topic), fi in zip(self.each, f, strict=False):
+            pub.publish(_FLOAT64.pack(cdr.ENCAPSULATION, fi))
+            self.stats.published[topic] += 1
+        if ns >= self._next_diag_ns:
+            self._diagnose(ns)
+
+    def _diagnose(self, ns: int, force: bool = False) -> None:
+        if not force:
+            self._next_diag_ns = (ns // self.period_ns + 1) * self.period_ns
+        rows = zip(DOF_ROWS, self.limit, self.envelope, strict=True)
+        over = [f"{d} {lim:g} > {e:.4g}" for d, lim, e in rows if lim > e]
+        refused = sum(self.stats.rejected.values())
+        failed = ",".join(str(i) for i in sorted(self.known)) or "none"
+        if over:
+            level = D.WARN
+            message = f"wrench_limit exceeds what the thrusters give ({'; '.join(over)}); failed: {failed}"
+        elif refused:
+            level, message = D.WARN, f"{refused} command(s) refused"
+        else:
+            level, message = D.OK, f"allocating ({self.allocator.method}); failed: {failed}"
+        values: dict[str, Any] = {"t": f"{ns * 1e-9:.6f}", "refused": str(refused), "failed": failed}
+        values.update({f"envelope_{d}": f"{e:.6g}" for d, e in zip(DOF_ROWS, self.envelope, strict=True)})
+        self.diagnostics.publish(ns, [D.status(self.node, "allocation", "allocator", level, message, values)])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``allocator`` (``ros2 run auv_sync_ros allocator --ros-args -p
+    thrusters.layout:=FILE``)."""
+    return run_node(NODE_NAME, AllocatorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
