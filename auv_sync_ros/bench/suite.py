@@ -59,6 +59,10 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     from auv_sync_ros.bench import conditions
 
     figs += conditions.conditions_figures(sc, budget)
+    log("thrust allocation beside the controller step")
+    from auv_sync_ros.bench import thrusters
+
+    figs += thrusters.thruster_figures(sc, budget)
     log("compiled mission (core/fast.py) beside simulate()")
     from auv_sync_ros.bench import fast
 
