@@ -137,7 +137,7 @@ class AllocatorNode:
             self.envelope = axis_capacity(self.layout, lost)
             self._diagnose(ns, force=True)
         f = self.allocator.allocate(self.u).tolist()
-        self.pub.publish(self.array_enc.encode([ns * 1e-9, *f]))
+        self.pub.publish(self.array_enc.encode([ns / 1e9, *f]))
         self.stats.published[T.THRUSTERS_CMD] += 1
         b = self.layout.B
         wr = [sum(b[r][j] * f[j] for j in range(len(f))) for r in range(5)]
