@@ -230,3 +230,21 @@ def test_mission_with_layout_and_nominal_unchanged() -> None:
     assert len(m["wrench_shortfall_rms"]) == 5
     plain = compute_metrics(simulate(Scenario(duration=0.5)))
     assert "thrust_used_Ns" not in plain
+
+
+def test_campaign_runs_a_layout_in_python_and_tables_its_thrust_metrics() -> None:
+    from auv_sync_ros.campaign import _engine
+    from auv_sync_ros.campaign.spec import load_plan
+    from auv_sync_ros.config import SCENARIOS_DIR
+    from auv_sync_ros.core.fast import simulate_fast
+
+    sc = load_scenario(overrides=["thrusters.layout=paper_six", "duration=0.05"])
+    assert _engine.engine_for(sc) is simulate and _engine.engine_for(Scenario()) is _engine.ENGINE
+    with pytest.raises(ConfigError, match="thruster allocation and dynamics are not compiled"):
+        simulate_fast(sc)
+    cols = _engine.metric_columns(sc)
+    assert {"thrust_used_Ns", "peak_thrust_N", "saturation_share", "wrench_shortfall_rms.psi"} <= set(cols)
+    row = _engine.run_mission(sc, "osm_adp")
+    assert row["status"] == "ok" and row["thrust_used_Ns"] > 0
+    plan = load_plan(SCENARIOS_DIR.parent / "campaigns" / "thruster_failures.yaml", check_runs=True)
+    assert plan.n_runs == 72 and plan.scenario(5).thrusters.failure_list[0].index == 2

@@ -8,6 +8,7 @@ else in :mod:`auv_sync_ros.campaign` is engine-agnostic.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 from auv_sync_ros.core import DOF_NAMES, compute_metrics
@@ -81,12 +82,14 @@ def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
     return row
 
 
-def metric_columns() -> dict[str, type]:
-    """The metric columns of a row and their Python type (float or int), from a two-sample mission.
+def metric_columns(scenario: Scenario | None = None) -> dict[str, type]:
+    """The metric columns of a row and their Python type (float or int), from a two-sample mission
+    (of ``scenario`` if given: a thruster layout adds the thrust metrics).
 
     Derived from a real row, so the table follows ``compute_metrics`` without a second key list.
     """
-    sc = Scenario(duration=2 * Scenario().dt)
+    base = Scenario() if scenario is None else scenario
+    sc = replace(base, duration=2 * base.dt)
     row = run_mission(sc, "osm_adp")
     skip = ("envelope_kept", "settled", "saturated", "status", "message")
     return {

@@ -101,7 +101,7 @@ def _run(plan: object, args: argparse.Namespace, client: object) -> int:
     from auv_sync_ros.progress import ProgressBar
 
     assert isinstance(plan, CampaignPlan)
-    store = Store(args.out, plan, _engine.metric_columns())
+    store = Store(args.out, plan, _engine.metric_columns(plan.scenario(0)))
     bar = ProgressBar(f"campaign {plan.n_runs} runs x {len(plan.controllers)}")
     first = [-1]
 
