@@ -248,3 +248,21 @@ def test_campaign_runs_a_layout_in_python_and_tables_its_thrust_metrics() -> Non
     assert row["status"] == "ok" and row["thrust_used_Ns"] > 0
     plan = load_plan(SCENARIOS_DIR.parent / "campaigns" / "thruster_failures.yaml", check_runs=True)
     assert plan.n_runs == 72 and plan.scenario(5).thrusters.failure_list[0].index == 2
+
+
+def test_bench_section_reports_allocation_beside_the_controller_step() -> None:
+    from auv_sync_ros.bench import validate_report
+    from auv_sync_ros.bench.budget import QUICK
+    from auv_sync_ros.bench.machine import machine_info
+    from auv_sync_ros.bench.results import SCHEMA
+    from auv_sync_ros.bench.thrusters import thruster_figures
+
+    figs = thruster_figures(Scenario(duration=3.0), replace(QUICK, step_samples=60, step_repeats=2))
+    ids = {f["id"]: f for f in figs}
+    assert {"thrusters.alloc_p50_ratio", "thrusters.alloc_p99_ratio", "thrusters.alloc_p99_us"} <= set(ids)
+    assert all(isinstance(f["value"], float) and f["value"] > 0 for f in figs)
+    assert ids["thrusters.alloc_p99_ratio"]["target"] is not None
+    report = {"schema": SCHEMA, "quick": True, "date": "2026-01-01T00:00:00+00:00", "machine": machine_info(),
+              "load_average": {"start": [0.0] * 3, "end": [0.0] * 3}, "noise_note": "n", "figures": figs,
+              "wall_time_s": 1.0}  # fmt: skip
+    assert validate_report(report) == []
