@@ -8,6 +8,8 @@ loss and the allocator's envelope diagnostics.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -77,3 +79,20 @@ def test_allocator_reports_the_envelope(thr_run: GraphRun) -> None:
     level, message = diag["allocator: allocation"]
     # The paper's wrench_limit (5000 N) is far beyond six T200-class thrusters: WARN, naming it.
     assert level == 1 and "wrench_limit exceeds what the thrusters give" in message and "failed: 4" in message
+
+
+def test_realtime_graph_with_the_allocator(domain: int, tmp_path: Path) -> None:
+    from auv_sync_ros.launch import Graph
+
+    sc = load_scenario(None, ["duration=3.0", "thrusters.layout=paper_six", "thrusters.allocation=pinv"])
+    g = Graph(sc, mode="realtime", rtf=1.0, domain_id=domain, work_dir=tmp_path)
+    g.run()
+    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    n = sc.steps + 1
+    stats = g.stats
+    assert (
+        stats["allocator"]["published"][T.THRUSTERS_CMD]
+        == stats["allocator"]["received"][T.WRENCH_CMD]
+        >= n - 2
+    )
+    assert stats["auv_s_plant"]["received"][T.THRUSTERS_CMD] >= n - 2
