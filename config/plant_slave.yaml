@@ -62,4 +62,5 @@
         outlier: 0.02
         outlier_std: 3.0
         head: [0.0, 0.0, 0.0]
+    thrusters: {layout: none, failures: ''}
     use_sim_time: false

@@ -346,8 +346,8 @@ def test_compiled_core_refuses_navigation_and_campaigns_fall_back_loudly() -> No
     ) as ei:
         simulate_fast(sc, "osm_adp")
     assert ei.value.feature == "navigation.mode"
-    engine, note = _engine.engine_for(sc)
-    assert engine is simulate and "Python engine" in (note or "")
-    assert _engine.engine_for(Scenario())[1] is None
+    note = _engine.engine_note(sc)
+    assert _engine.engine_for(sc) is simulate and "Python engine" in (note or "")
+    assert _engine.engine_note(Scenario()) is None and _engine.engine_for(Scenario()) is _engine.ENGINE
     row = _engine.run_mission(sc, "pid")
     assert row["status"] == "ok"

@@ -8,6 +8,7 @@ else in :mod:`auv_sync_ros.campaign` is engine-agnostic.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 from auv_sync_ros.core import DOF_NAMES, compute_metrics
@@ -16,19 +17,30 @@ from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory, simulate
 from auv_sync_ros.errors import ModelError, UnsupportedError
 
-ENGINE = simulate_fast
+Engine = Callable[[Scenario, str], Trajectory]
+
+ENGINE: Engine = simulate_fast
 """``(scenario, controller) -> Trajectory``: the mission engine (same signature as ``core.sim.simulate``)."""
 
 
-def engine_for(scenario: Scenario) -> tuple[Callable[[Scenario, str], Trajectory], str | None]:
-    """The engine of ``scenario``'s missions: :data:`ENGINE`, or the Python ``simulate()`` when the
-    compiled core cannot run it; then also the one-line reason (the campaign command prints it)."""
+def engine_for(scenario: Scenario) -> Engine:
+    """The engine of one mission: :data:`ENGINE`, or ``simulate()`` for what the compiled core does not
+    model (a thruster layout: allocation and thruster dynamics run in Python, ~20x slower per mission;
+    the navigation chain, :func:`engine_note`)."""
+    if scenario.thrusters.on or engine_note(scenario) is not None:
+        return simulate
+    return ENGINE
+
+
+def engine_note(scenario: Scenario) -> str | None:
+    """Why ``scenario``'s missions run on the Python engine, in one line (the campaign command prints
+    it), or None when the compiled core runs them (or they run on Python for a thruster layout)."""
     try:
         check_supported(scenario)
     except UnsupportedError as exc:
-        return simulate, (f"{exc.feature} of this scenario is not compiled (core/fast.py): its missions run "
-                          "on the Python engine (core.sim.simulate), about 20x slower")
-    return ENGINE, None
+        return (f"{exc.feature} of this scenario is not compiled (core/fast.py): its missions run "
+                "on the Python engine (core.sim.simulate), about 20x slower")
+    return None
 
 
 def prepare(controllers: Sequence[str]) -> float:
@@ -67,9 +79,8 @@ def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
     mission that leaves the model's domain (:class:`~auv_sync_ros.errors.ModelError`) is a result:
     ``status = "lost"`` with its ``message``, every metric and flag null.
     """
-    engine, _ = engine_for(scenario)
     try:
-        traj = engine(scenario, controller)
+        traj = engine_for(scenario)(scenario, controller)
     except ModelError as exc:
         return {"status": STATUS_LOST, "message": str(exc)}
     m = compute_metrics(traj)
@@ -85,12 +96,14 @@ def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
     return row
 
 
-def metric_columns() -> dict[str, type]:
-    """The metric columns of a row and their Python type (float or int), from a two-sample mission.
+def metric_columns(scenario: Scenario | None = None) -> dict[str, type]:
+    """The metric columns of a row and their Python type (float or int), from a two-sample mission
+    (of ``scenario`` if given: a thruster layout adds the thrust metrics).
 
     Derived from a real row, so the table follows ``compute_metrics`` without a second key list.
     """
-    sc = Scenario(duration=2 * Scenario().dt)
+    base = Scenario() if scenario is None else scenario
+    sc = replace(base, duration=2 * base.dt)
     row = run_mission(sc, "osm_adp")
     skip = ("envelope_kept", "settled", "saturated", "status", "message")
     return {

@@ -94,7 +94,7 @@ def _run(plan: object, args: argparse.Namespace, client: object) -> int:
     from auv_sync_ros.progress import ProgressBar
 
     assert isinstance(plan, CampaignPlan)
-    store = Store(args.out, plan, _engine.metric_columns())
+    store = Store(args.out, plan, _engine.metric_columns(plan.scenario(0)))
     bar = ProgressBar(f"campaign {plan.n_runs} runs x {len(plan.controllers)}")
     first = [-1]
 
@@ -118,7 +118,7 @@ def _run(plan: object, args: argparse.Namespace, client: object) -> int:
         f"on {where}; out {args.out}",
         file=sys.stderr,
     )
-    _, fallback = _engine.engine_for(plan.scenario(0))
+    fallback = _engine.engine_note(plan.scenario(0))
     if fallback is not None:
         print(f"auv-sync campaign: {fallback}", file=sys.stderr)
     try:

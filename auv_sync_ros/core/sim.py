@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_sync_ros.core.actuation.dynamics import Actuation
 from auv_sync_ros.core.conditions import Sea, make_sea
 from auv_sync_ros.core.controllers import Controller
 from auv_sync_ros.core.link import MasterChannel, needs_channel
@@ -101,6 +102,10 @@ class Trajectory:
     nees_s: Array | None = None
     nav_std_m: Array | None = None
     nav_std_s: Array | None = None
+    thrust_cmd: Array | None = None
+    thrust: Array | None = None
+    wrench_produced: Array | None = None
+    thrust_limits: Array | None = None
 
     def save_npz(self, path: str | Path) -> None:
         """Write every field to ``path`` (``numpy.savez``; strings as 0-d arrays; None fields left out)."""
@@ -162,6 +167,8 @@ def simulate(
     nav = NavigationLoop(scenario) if scenario.navigation.on else None
     measured = noisy or nav is not None  # the controller is fed something other than the true states
     us = (0.0,) * 5  # AUV-S's command over the previous sample (its estimator's model input)
+    act = Actuation(scenario.thrusters, dt) if scenario.thrusters.on else None
+    thr = array("d")  # per row: thrust commands, mean thrusts, the wrench produced
     for k in range(n + 1):
         t = k * dt
         # True states -> measured (odometry noise) -> [AUV-M over the link] -> controller -> plants.
@@ -190,6 +197,12 @@ def simulate(
         if measured:
             ext(ym)
             ext(ys)
+        u_s = res.wrench
+        if act is not None:  # controller wrench -> allocator -> thrusters -> the wrench applied
+            cmd, thrust, u_s = act.step(k, u_s)
+            thr.extend(cmd.tolist())
+            thr.extend(thrust)
+            thr.extend(u_s)
         if k == n:
             break
         if sea_m is None:
@@ -197,9 +210,9 @@ def simulate(
         else:
             xm = sea_m.step(k, xm, um, pm, sub)
         if sea_s is None:
-            xs = plant_step(t, xs, res.wrench, ps, dt, sub)
+            xs = plant_step(t, xs, u_s, ps, dt, sub)
         else:
-            xs = sea_s.step(k, xs, res.wrench, ps, sub)
+            xs = sea_s.step(k, xs, u_s, ps, sub)
         if not measured:
             ym, ys = xm, xs
         us = res.wrench
@@ -213,6 +226,12 @@ def simulate(
     if nav is not None:
         nm, sm, ns, ss = nav.columns()
         traj = replace(traj, nees_m=nm, nav_std_m=sm, nees_s=ns, nav_std_s=ss)
+    if act is not None:
+        nt = act.dynamics.layout.n
+        a = np.frombuffer(thr, dtype=float).reshape(n + 1, 2 * nt + 5)
+        traj = replace(traj, thrust_cmd=a[:, :nt].copy(), thrust=a[:, nt : 2 * nt].copy(),
+                       wrench_produced=a[:, 2 * nt :].copy(),
+                       thrust_limits=np.array([act.dynamics.lo, act.dynamics.hi]))  # fmt: skip
     if channel is None:
         return traj
     m = np.frombuffer(seen, dtype=float).reshape(n + 1, 11)
