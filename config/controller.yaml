@@ -69,4 +69,13 @@
       gamma: [10.0, 10.0, 10.0, 5.0, 5.0]
     master_knowledge: model
     link: {enabled: false}
+    offset: [0.0, 0.0, 0.0, 0.0]
+    standoff:
+      dock_offset: [0.0, 0.0, 0.0, 0.0]
+      dock_time: 0.0
+      bandwidth: 0.2
+      max_rate: [0.5, 0.5, 0.5, 0.1]
+      dock_max_rate: [0.1, 0.1, 0.1, 0.05]
+      max_accel: [0.1, 0.1, 0.1, 0.02]
+      min_distance: 1.5
     use_sim_time: false

@@ -19,4 +19,15 @@
     envelope_warn: 0.8
     state_timeout: 0.05
     diagnostics_period: 1.0
+    dt: 0.01
+    offset: [0.0, 0.0, 0.0, 0.0]
+    standoff:
+      dock_offset: [0.0, 0.0, 0.0, 0.0]
+      dock_time: 0.0
+      bandwidth: 0.2
+      max_rate: [0.5, 0.5, 0.5, 0.1]
+      dock_max_rate: [0.1, 0.1, 0.1, 0.05]
+      max_accel: [0.1, 0.1, 0.1, 0.02]
+      min_distance: 1.5
+    docking: {position_tolerance: 0.1, heading_tolerance: 0.05, dwell: 5.0}
     use_sim_time: false

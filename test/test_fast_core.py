@@ -113,3 +113,14 @@ def test_missions_sharing_auv_m_reuse_its_mission_and_stay_simulate() -> None:
     other = dataclasses.replace(moved, eta0_master=(2.5, 2.0, 2.0, 0.0, 0.0))
     assert_same(fast.simulate_fast(other, "osm_adp"), simulate(other, "osm_adp"))
     assert next(iter(fast._master_memo)) != key
+
+
+def test_a_standoff_mission_is_simulate() -> None:
+    """The shaped offset (core/standoff.py) and its feed-forward, compiled: every controller, over
+    the link (measured knowledge) too."""
+    sc = _mission("nominal", SHORT)
+    sc = dataclasses.replace(sc, offset=(-5.0, 1.0, 1.0, 0.3))
+    for controller in CONTROLLERS:
+        assert_same(fast.simulate_fast(sc, controller), simulate(sc, controller))
+    measured = load_scenario(scenario="acoustic", overrides=[f"duration={SHORT:g}", "offset=[-5, 1, 1, 0.3]"])
+    assert_same(fast.simulate_fast(measured, "osm_adp"), simulate(measured, "osm_adp"))

@@ -59,7 +59,7 @@ def run_mission(scenario: Scenario, controller: str) -> dict[str, Any]:
         traj = ENGINE(scenario, controller)
     except ModelError as exc:
         return {"status": STATUS_LOST, "message": str(exc)}
-    m = compute_metrics(traj)
+    m = compute_metrics(traj, scenario=scenario)
     row = flatten(m)
     row["envelope_kept"] = m["envelope_violations"] == 0
     row["settled"] = all(v is not None for v in m["settling_time_s"])

@@ -31,7 +31,7 @@ def export_run(plan: CampaignPlan, run_id: int, controllers: Sequence[str], out:
             lost.append(f"{c}: MISSION LOST ({exc})")
             continue
         runs[c] = traj
-        metrics[c] = compute_metrics(traj, wall)
+        metrics[c] = compute_metrics(traj, wall, sc)
         traj.save_npz(target / f"trajectory_{c}.npz")
     values = ", ".join(f"{k} = {v!r}" for k, v in plan.values(run_id).items())
     source = (

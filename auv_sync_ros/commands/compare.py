@@ -96,7 +96,7 @@ def simulate_runs(
             print(f"auv-sync compare: {name}: mission lost: {exc}", file=sys.stderr)
             continue
         runs[name] = traj
-        metrics[name] = compute_metrics(traj, wall_time_s=wall)
+        metrics[name] = compute_metrics(traj, wall_time_s=wall, scenario=scenario)
         print(f"auv-sync compare: {name}: {scenario.duration:g} s simulated in {wall:.2f} s", file=sys.stderr)
     return runs, metrics
 

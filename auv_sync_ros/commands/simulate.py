@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     bar = ProgressBar(f"simulate {args.controller}")
     traj, wall = timed_simulate(scenario, args.controller, bar)
     bar.close()
-    metrics = compute_metrics(traj, wall)
+    metrics = compute_metrics(traj, wall, scenario)
     traj.save_npz(out / "trajectory.npz")
     write_json(out / "metrics.json", metrics)
     print(format_summary(metrics))

@@ -259,8 +259,9 @@ class Pid:
         *,
         adapt: bool = True,
         master_accel: Sequence[float] | None = None,
+        ref: Sequence[float] | None = None,
     ) -> StepResult:
-        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel, ref)
         dt = self.dt
         tau, mem, cost = pid_law(dt, e1, e2, da, state.memory, self._dof, adapt)
         s, r, S, reached = envelope(t, e1, e2, self._env)
@@ -309,8 +310,9 @@ class Smc:
         *,
         adapt: bool = True,
         master_accel: Sequence[float] | None = None,
+        ref: Sequence[float] | None = None,
     ) -> StepResult:
-        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel, ref)
         tau, cost = smc_law(e1, e2, da, self._dof)
         s, r, S, reached = envelope(t, e1, e2, self._env)
         return _finish(

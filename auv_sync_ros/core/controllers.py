@@ -31,6 +31,7 @@ from typing import Any, Literal, NamedTuple, Protocol
 
 from auv_sync_ros.core.performance import Z_MAX, map_surface
 from auv_sync_ros.core.schema import param, validate
+from auv_sync_ros.core.standoff import master_yaw_accel, standoff_errors
 from auv_sync_ros.core.vehicle import (
     Vec5,
     VehicleParams,
@@ -209,6 +210,7 @@ class Controller(Protocol):
         *,
         adapt: bool = True,
         master_accel: Sequence[float] | None = None,
+        ref: Sequence[float] | None = None,
     ) -> StepResult: ...
 
 
@@ -230,15 +232,24 @@ def _errors(
     x_m: Sequence[float],
     x_s: Sequence[float],
     master_accel: Sequence[float] | None = None,
+    ref: Sequence[float] | None = None,
 ) -> tuple[Vec5, Vec5, Vec5, Vec5]:
     """E1, E2, the drift difference a_S - a_M, and the master's input acceleration R_M M_M^-1 tau_v,M.
 
     With ``master_accel`` (AUV-M's estimated earth acceleration), the difference is
     ``a_S - master_accel`` and the input acceleration is zero: nothing of AUV-M's model is used.
+    With ``ref`` (a shaped standoff, :mod:`auv_sync_ros.core.standoff`), E1 and E2 are relative
+    to AUV-M's pose plus the offset and the offset's feed-forward joins the input term.
     """
     if master_accel is not None:
-        return errors_measured(x_m, x_s, plants.slave, master_accel)
-    return errors_model(x_m, x_s, plants.master, plants.slave, plants.master_input)
+        errs = errors_measured(x_m, x_s, plants.slave, master_accel)
+    else:
+        errs = errors_model(x_m, x_s, plants.master, plants.slave, plants.master_input)
+    if ref is None:
+        return errs
+    psi_dd = (master_accel[4] if master_accel is not None
+              else master_yaw_accel(x_m, plants.master, plants.master_input))  # fmt: skip
+    return standoff_errors(errs, x_m, psi_dd, ref)
 
 
 # The kernels below (module-level functions of floats, tuples and parameter objects) are the
@@ -406,8 +417,9 @@ class OsmAdp:
         *,
         adapt: bool = True,
         master_accel: Sequence[float] | None = None,
+        ref: Sequence[float] | None = None,
     ) -> StepResult:
-        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel, ref)
         w = state.weights
         tau, s_out, r_out, S_out, omega, cost, critic, hjb, guard = osm_adp_law(
             t, e1, e2, da, w, self._dof, self.mapping, self.params.sdot == "exact" and self.mapping
@@ -633,8 +645,9 @@ class OsmAdpSampled:
         *,
         adapt: bool = True,
         master_accel: Sequence[float] | None = None,
+        ref: Sequence[float] | None = None,
     ) -> StepResult:
-        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel, ref)
         w = state.weights
         tau, s_out, r_out, S_out, omega, cost, critic, hjb, guard = sampled_law(
             t, self.dt, e1, e2, da, w, self._dof, self.params.sdot == "exact"
@@ -735,9 +748,10 @@ class Adp:
         *,
         adapt: bool = True,
         master_accel: Sequence[float] | None = None,
+        ref: Sequence[float] | None = None,
     ) -> StepResult:
         p = self.params
-        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel, ref)
         w = state.weights
         tau, s_out, r_out, S_out, omega, cost, critic, hjb, guard = adp_law(t, e1, e2, da, w, self._dof)
         return _finish(

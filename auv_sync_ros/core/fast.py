@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.core import baselines, conditions, controllers, performance, vehicle
+from auv_sync_ros.core import baselines, conditions, controllers, performance, standoff, vehicle
 from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
 from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, measured
 from auv_sync_ros.core.controllers import (
@@ -54,6 +54,7 @@ from auv_sync_ros.core.controllers import (
 from auv_sync_ros.core.link import MasterChannel, needs_channel
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
+from auv_sync_ros.core.standoff import master_yaw_accel, standoff_errors
 from auv_sync_ros.core.vehicle import VehicleParams, in_domain, integrate, plant_step
 
 Array = NDArray[np.float64]
@@ -66,6 +67,7 @@ KERNELS: dict[types.ModuleType, tuple[str, ...]] = {
     controllers: ("errors_model", "errors_measured", "body_wrench", "weight_step", "osm_adp_law",
                   "osm_adp_dof", "sampled_law", "sampled_dof", "adp_law", "adp_dof"),
     baselines: ("envelope", "envelope_dof", "pid_law", "pid_dof", "smc_law", "smc_dof"),
+    standoff: ("master_yaw_accel", "standoff_errors"),
 }  # fmt: skip
 """The kernels compiled, by module: the one source of each equation the compiled mission runs."""
 
@@ -147,6 +149,8 @@ class Consts(NamedTuple):
     dt: float
     mapping: bool
     exact: bool
+    standoff: bool = False
+    """The standoff is engaged: the columns 5..16 of the controller's given row are its reference."""
 
 
 _OFF = SeaTables(False, np.zeros((0, 3)), False, np.zeros((0, 5)), False, np.zeros((0, 10)),
@@ -202,9 +206,18 @@ def _master_run(
 
 
 def _errors(xm: Any, xs: Any, accel: Any, measured_: bool, c: Consts) -> Any:
+    """``controllers._errors``; ``accel`` is the row given besides the states: AUV-M's acceleration
+    estimate (5) and the standoff reference (12, ``core/standoff.py``)."""
     if measured_:
-        return errors_measured(xm, xs, c.ps, accel)
-    return errors_model(xm, xs, c.pm, c.ps, c.um)
+        e = errors_measured(xm, xs, c.ps, accel)
+    else:
+        e = errors_model(xm, xs, c.pm, c.ps, c.um)
+    if c.standoff:
+        psi_dd = accel[4] if measured_ else master_yaw_accel(xm, c.pm, c.um)
+        ref = (accel[5], accel[6], accel[7], accel[8], accel[9], accel[10], accel[11], accel[12], accel[13],
+               accel[14], accel[15], accel[16])  # fmt: skip
+        return standoff_errors(e, xm, psi_dd, ref)
+    return e
 
 
 def _adapt(w: Any, hjb: float, omega: Any, c: Consts) -> Any:
@@ -271,7 +284,9 @@ def _slave_run(
         t = k * dt
         ys = _measure(k, x, sea)
         xc = _row(seen, k) if channel else _row(ym, k)
-        ak = (accel[k, 0], accel[k, 1], accel[k, 2], accel[k, 3], accel[k, 4])
+        ak = (accel[k, 0], accel[k, 1], accel[k, 2], accel[k, 3], accel[k, 4], accel[k, 5], accel[k, 6],
+              accel[k, 7], accel[k, 8], accel[k, 9], accel[k, 10], accel[k, 11], accel[k, 12], accel[k, 13],
+              accel[k, 14], accel[k, 15], accel[k, 16])  # fmt: skip
         wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, w1, mem1 = _step(
             t, xc, ys, ak, measured_, w, mem, c
         )
@@ -412,7 +427,13 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     end = n if km < 0 else km
     channel = m.channel
     accel = seen[:, 11:]
+    refs = _standoff_rows(scenario, end, seen, ym, sea_s, noisy)
+    given = np.zeros((end + 1, 17))
+    given[:, :5] = accel[: end + 1]
     name, consts = controller_consts(ctrl)
+    if refs is not None:
+        given[:, 5:] = refs
+        consts = consts._replace(standoff=True)
     state = ctrl.initial_state()
     nw = len(state.weights)
     widths = dict(zip(_COLUMNS, (10, 5, 5, 5, 5, 5, 5, 5, nw, 4, 10), strict=True))
@@ -420,7 +441,7 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     ks, xs, us, curs = compiled().missions[name](
         end, dt, sub, consts, _floats(x0s), np.array(state.weights, dtype=float),
         _floats(state.memory or (0.0,) * 5), VehicleConsts.of(ps), ts, xm, ym, channel is not None,
-        channel is not None and channel.measured, seen, accel, noisy, out,
+        channel is not None and channel.measured, seen, given, noisy, out,
     )  # fmt: skip
     if ks >= 0:
         _lost(ks, xs, us, curs, ps, dt, sub, ts.current_on)
@@ -428,6 +449,8 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
         _lost(km, x, u, cur, pm, dt, sub, tm.current_on)
     # Copies: the memo keeps AUV-M's arrays for the next mission, the caller owns its Trajectory.
     cols = dict(zip(_COLUMNS, out, strict=True), xm=xm[: end + 1].copy())
+    if refs is not None:
+        cols["standoff_ref"] = refs
     if noisy:
         cols["ym"] = ym[: end + 1].copy()
     else:
@@ -437,6 +460,20 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
         return traj
     return replace(traj, eta_m_seen=seen[:, :5].copy(), master_age=seen[:, 10].copy(),
                    master_accel_est=accel.copy())  # fmt: skip
+
+
+def _standoff_rows(scenario: Scenario, end: int, seen: Any, ym: Any, sea_s: Any, noisy: bool) -> Any:
+    """The shaped standoff of samples 0..end (None: not engaged). It depends on the states only at
+    the first sample (where it starts from AUV-S's relative pose), so it is tabulated ahead, by
+    the very :class:`~auv_sync_ros.core.standoff.Standoff` ``simulate()`` steps."""
+    sd = scenario.make_standoff()
+    if sd is None:
+        return None
+    x0s = scenario.x0_slave
+    ys0 = sea_s.measure(0, x0s) if noisy and sea_s is not None else x0s
+    xc0 = tuple(seen[0, :10]) if needs_channel(scenario) else tuple(ym[0])
+    dt = scenario.dt
+    return np.array([sd.reference(k * dt, xc0, ys0) for k in range(end + 1)], dtype=float)
 
 
 class _MasterSide(NamedTuple):

@@ -2,6 +2,9 @@
 
 Per-DOF values are lists in DOF order (x, y, z, theta, psi). Thresholds: settling 0.05 and
 "fine" settling 0.005 on |E1_i| (m or rad); steady state = mean |E1_i| over the last 20 s.
+Docking (a scenario with a docking pose, ``standoff.dock_time`` > 0): ``docked``, ``docking_time``
+(s, the end of the first dwell within the tolerances, ``core/standoff.DockingCheck``) and the final
+distance and heading error to the docking pose; null without a docking pose.
 """
 
 from __future__ import annotations
@@ -11,7 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory
+from auv_sync_ros.core.standoff import DockingCheck
 
 SETTLING_THRESHOLD = 0.05
 SETTLING_THRESHOLD_FINE = 0.005
@@ -36,8 +41,28 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def compute_metrics(traj: Trajectory, wall_time_s: float | None = None) -> dict[str, Any]:
-    """Metrics of ``traj`` (see module docstring); JSON-serialisable, no NaN (None instead)."""
+def docking_metrics(traj: Trajectory, scenario: Scenario | None) -> dict[str, Any]:
+    """``docked``, ``docking_time``, ``dock_distance``, ``dock_heading_error`` of ``traj`` (true states)."""
+    sd = None if scenario is None else scenario.standoff
+    if sd is None or sd.dock_time <= 0.0 or not any(sd.dock_offset):
+        return {"docked": None, "docking_time": None, "dock_distance": None, "dock_heading_error": None}
+    check = DockingCheck(sd.dock_offset, scenario.docking)  # type: ignore[union-attr]
+    xm = np.hstack([traj.eta_m, traj.nu_m]).tolist()
+    xs = np.hstack([traj.eta_s, traj.nu_s]).tolist()
+    for t, a, b in zip(traj.t.tolist(), xm, xs, strict=True):
+        if check.step(t, a, b):
+            break
+    check.step(float(traj.t[-1]), xm[-1], xs[-1])  # the final errors
+    return {"docked": check.docked, "docking_time": check.docking_time,
+            "dock_distance": _finite(check.distance),
+            "dock_heading_error": _finite(check.heading)}  # fmt: skip
+
+
+def compute_metrics(
+    traj: Trajectory, wall_time_s: float | None = None, scenario: Scenario | None = None
+) -> dict[str, Any]:
+    """Metrics of ``traj`` (see module docstring); JSON-serialisable, no NaN (None instead).
+    ``scenario`` gives the docking criterion (without it the docking metrics are null)."""
     t = traj.t
     window = t >= t[-1] - STEADY_STATE_WINDOW_S - 1e-9
     ratio = np.abs(traj.s) / traj.rho
@@ -57,4 +82,5 @@ def compute_metrics(traj: Trajectory, wall_time_s: float | None = None) -> dict[
         "cost_initial": _finite(float(traj.cost[0])),
         "cost_final": _finite(float(traj.cost[-1])),
         "wall_time_s": None if wall_time_s is None else float(wall_time_s),
+        **docking_metrics(traj, scenario),
     }

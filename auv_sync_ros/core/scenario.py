@@ -31,6 +31,7 @@ from auv_sync_ros.core.controllers import (
 )
 from auv_sync_ros.core.link import KNOWLEDGE, LinkParams, MasterEstimatorParams
 from auv_sync_ros.core.schema import param, validate
+from auv_sync_ros.core.standoff import DockingParams, Standoff, StandoffParams, offset_problem
 from auv_sync_ros.core.vehicle import THETA_LIMIT, State, Vec5, VehicleParams
 from auv_sync_ros.errors import ConfigError
 
@@ -99,11 +100,26 @@ class ControllerConfig:
     )  # fmt: skip
     link: LinkParams = field(default_factory=LinkParams)
     master_estimator: MasterEstimatorParams = field(default_factory=MasterEstimatorParams)
+    # The standoff (core/standoff.py, docs/operations.md): zero is the paper's synchronization.
+    offset: tuple[float, float, float, float] = param(
+        (0.0, 0.0, 0.0, 0.0), "desired pose of AUV-S relative to AUV-M: x ahead, y starboard, z down in "
+        "AUV-M's heading frame, and relative heading; 0 = the paper's co-located synchronization",
+        unit="m, m, m, rad", lo=-1e3, hi=1e3,
+    )  # fmt: skip
+    standoff: StandoffParams = field(default_factory=StandoffParams)
 
     def __post_init__(self) -> None:
         validate(self)
         check_sampling(self.pid, self.smc, self.dt)
         self.link.check_rate(self.dt)
+        problem = offset_problem(self.offset, self.standoff.min_distance)
+        if problem:
+            raise ConfigError("offset", problem)
+
+    def make_standoff(self) -> Standoff | None:
+        """The shaped standoff of a mission (None: offset zero and no docking, the paper's)."""
+        sd = Standoff(self.offset, self.standoff, self.dt)
+        return sd if sd.engaged else None
 
     @property
     def plants(self) -> Plants:
@@ -140,6 +156,7 @@ class Scenario(ControllerConfig):
     noise: SensorNoise = field(default_factory=SensorNoise)
     thruster_lag: ThrusterLag = field(default_factory=ThrusterLag)
     mismatch: Mismatch = field(default_factory=Mismatch)
+    docking: DockingParams = field(default_factory=DockingParams)
 
     def __post_init__(self) -> None:
         super().__post_init__()

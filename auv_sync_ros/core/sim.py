@@ -22,6 +22,7 @@ from auv_sync_ros.core.conditions import Sea, make_sea
 from auv_sync_ros.core.controllers import Controller
 from auv_sync_ros.core.link import MasterChannel, needs_channel
 from auv_sync_ros.core.scenario import Scenario, make_controller
+from auv_sync_ros.core.standoff import shift_table
 from auv_sync_ros.core.vehicle import check_state, plant_step
 from auv_sync_ros.errors import AuvSyncError
 
@@ -92,6 +93,7 @@ class Trajectory:
     eta_m_seen: Array | None = None
     master_age: Array | None = None
     master_accel_est: Array | None = None
+    standoff_ref: Array | None = None
 
     def save_npz(self, path: str | Path) -> None:
         """Write every field to ``path`` (``numpy.savez``; strings as 0-d arrays; None fields left out)."""
@@ -150,6 +152,8 @@ def simulate(
     every = max(1, n // 100)
     channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
     seen = array("d")  # per row: the master pose the controller was given, its age, the estimate
+    standoff = scenario.make_standoff()
+    refs = array("d")
     for k in range(n + 1):
         t = k * dt
         # True states -> measured (odometry noise) -> [AUV-M over the link] -> controller -> plants.
@@ -157,11 +161,15 @@ def simulate(
             ym = xm if sea_m is None else sea_m.measure(k, xm)
             ys = xs if sea_s is None else sea_s.measure(k, xs)
         if channel is None:
-            res = ctrl.step(t, ym, ys, state)
+            xc, acc = ym, None
         else:  # AUV-M's state over the link (core/link.py); the estimate replaces its model if measured
             c = channel.step(k, ym)
-            res = ctrl.step(t, c.x, ys, state, master_accel=c.accel)
+            xc, acc = c.x, c.accel
             seen.extend((*c.x[:5], c.age, *(c.accel or (0.0,) * 5)))
+        ref = None if standoff is None else standoff.reference(t, xc, ys)
+        if ref is not None:
+            refs.extend(ref)
+        res = ctrl.step(t, xc, ys, state, master_accel=acc, ref=ref)
         ext(xm)
         ext(xs)
         ext(res.e1)
@@ -193,7 +201,9 @@ def simulate(
             progress(k, n)
     if progress is not None:
         progress(n, n)
-    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, noisy)
+    ref_rows = None if standoff is None else np.frombuffer(refs, dtype=float).reshape(n + 1, 12).copy()
+    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, noisy,
+                          ref_rows)  # fmt: skip
     if channel is None:
         return traj
     m = np.frombuffer(seen, dtype=float).reshape(n + 1, 11)
@@ -215,7 +225,9 @@ def mission_setup(scenario: Scenario, controller: str) -> tuple[Controller, Sea 
     return ctrl, sea_m, sea_s, noisy
 
 
-def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = False) -> Trajectory:
+def _to_trajectory(
+    name: str, dt: float, m: Array, nw: int, measured: bool = False, ref: Array | None = None
+) -> Trajectory:
     """Split the row buffer of :func:`simulate` into the Trajectory's arrays (copies, so they own memory)."""
     cols = {}
     i = 0
@@ -224,6 +236,8 @@ def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = Fal
                        *((("ym", 10), ("ys", 10)) if measured else ())):  # fmt: skip
         cols[key] = m[:, i : i + width].copy()
         i += width
+    if ref is not None:
+        cols["standoff_ref"] = ref
     return trajectory_of(name, dt, cols, measured)
 
 
@@ -237,6 +251,10 @@ def trajectory_of(name: str, dt: float, cols: dict[str, Array], measured: bool =
         ym, ys = cols.pop("ym"), cols.pop("ys")
         cols["e1"] = xs[:, :5] - xm[:, :5]
         cols["e2"] = earth_rates(xs) - earth_rates(xm)
+        if cols.get("standoff_ref") is not None:  # relative to the standoff the controller tracked
+            d1, d2 = shift_table(xm, cols["standoff_ref"])
+            cols["e1"] -= d1
+            cols["e2"] -= d2
         cols.update(eta_m_meas=ym[:, :5], nu_m_meas=ym[:, 5:], eta_s_meas=ys[:, :5], nu_s_meas=ys[:, 5:])
     return Trajectory(
         controller=name,

@@ -40,6 +40,10 @@ SYNC_RHO = "/sync/rho"
 SYNC_PROGRESS = "/sync/progress"
 MARKERS = "/sync/markers"
 MASTER_LINK = "/auv_s/master_link"
+SYNC_OFFSET = "/auv_s/sync/offset"
+"""The standoff goal (docs/operations.md): from a mission manager, ``auv-sync ctl``, or the
+controller announcing a goal set as its ``offset`` parameter."""
+SYNC_DOCKING = "/sync/docking"
 LINK = "link"
 """The link node (core/link.py): in the graph when the controller is not given AUV-M's odometry and
 model directly; it then reads ``/auv_m/odom`` in the controller's place."""
@@ -158,6 +162,13 @@ TOPICS: dict[str, Topic] = {
               ("monitor", "controller", *_PLANTS, LINK), (), doc="OK/WARN/ERROR of every node, about 1 Hz"),
         Topic(MARKERS, "visualization_msgs/msg/MarkerArray", "STATUS_QOS", ("markers",), (),
               doc="3-D view: both hulls, their trails, the E1 arrow; one per 0.1 s of sim time"),
+        Topic(SYNC_OFFSET, "geometry_msgs/msg/PoseStamped", "COMMAND_QOS", ("controller",),
+              ("controller", "monitor"),
+              doc=f"standoff goal: AUV-S's pose in {FRAME_MASTER}'s heading frame (x, y, z, yaw), "
+                  "applied from header.stamp (0: at once); also from a mission manager or auv-sync ctl"),
+        Topic(SYNC_DOCKING, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("monitor",), (),
+              doc="monitor's docking check: docked (0/1), docking time, distance and heading error "
+                  "to the docking pose, once per diagnostics period"),
     )
 }  # fmt: skip
 """Every topic the graph publishes; the recorder records all of them by default."""

@@ -21,6 +21,12 @@ Fail-safe behaviour:
   vehicle thus starts its bound rho(t) at rho0 like the paper's mission, not at rho(1.7e9 s).
 * Gains can be changed at runtime with ``set_parameters``; a change is validated as a whole (the
   core's checks, e.g. ``rho_inf < rho0``), and applied between two controller steps.
+* Standoff (``core/standoff.py``, docs/operations.md): AUV-S tracks AUV-M's pose plus the shaped
+  ``offset``. A goal comes from the scenario's schedule (``offset``, ``standoff.*``), the ``offset``
+  parameter at runtime (announced on ``auv_s/sync/offset`` stamped :data:`GOAL_LEAD_S` ahead, so the
+  monitor applies it at the same sample) or a ``geometry_msgs/PoseStamped`` on that topic (applied
+  from its stamp, 0 = at once). A goal inside AUV-M's hull, non-finite, or in another frame is
+  refused with one line; the node keeps its goal and runs on.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -39,6 +45,7 @@ from std_msgs.msg import Float64MultiArray
 from auv_sync_ros.core import Scenario, check_state, make_controller
 from auv_sync_ros.core.link import needs_channel
 from auv_sync_ros.core.scenario import ControllerConfig
+from auv_sync_ros.core.standoff import Standoff, offset_problem
 from auv_sync_ros.errors import AuvSyncError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
@@ -50,6 +57,8 @@ from auv_sync_ros.ros.conversions import (
     NS_PER_S,
     OdometryInput,
     YawUnwrapper,
+    offset_of_pose,
+    pose_of_offset,
     pose_twist_to_state,
     seconds_to_ns,
     status_dims,
@@ -64,6 +73,8 @@ PENDING_MAX = P.LOCKSTEP_WINDOW_MAX + 64
 """States kept while waiting for their partner (samples); older ones are dropped. In lockstep the
 master runs up to ``lockstep_window`` samples ahead of the slave, and all of those must be kept."""
 ZERO5 = (0.0, 0.0, 0.0, 0.0, 0.0)
+GOAL_LEAD_S = 0.5
+"""A goal set as the ``offset`` parameter applies this much ROS time after the last step (s)."""
 
 
 class ControllerNode:
@@ -82,6 +93,8 @@ class ControllerNode:
         self.dt_ns = seconds_to_ns(self.dt)
         self.timeout_ns = seconds_to_ns(self.values["state_timeout"])
         self.pending_gains: ControllerConfig | None = None
+        self.standoff = Standoff(self.config.offset, self.config.standoff, self.dt)
+        self.goals_refused = 0
         self.node.add_on_set_parameters_callback(self._on_set)
 
         self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
@@ -120,6 +133,8 @@ class ControllerNode:
         # Newest stamp per input actually read, so a stale message names the topic that went quiet.
         self.latest_ns = {T.MASTER_LINK if self.link is not None else T.ODOM_MASTER: -1, T.ODOM_SLAVE: -1}
         qos.create_subscription(self.node, Odometry, T.ODOM_SLAVE, self._on_slave)
+        self.offset_pub = qos.create_publisher(self.node, PoseStamped, T.SYNC_OFFSET)
+        qos.create_subscription(self.node, PoseStamped, T.SYNC_OFFSET, self._on_offset, raw=False)
         rate = float(self.values["watchdog_rate"])
         self.node.create_timer(1.0 / rate, self._watchdog, clock=self.node.get_clock())
 
@@ -145,11 +160,29 @@ class ControllerNode:
             sc = P.controller_config(candidate)
         except AuvSyncError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        goal = tuple(candidate["offset"])
+        if goal != tuple(self.values["offset"]):
+            at = self.last_step_ns + seconds_to_ns(GOAL_LEAD_S) if self.last_step_ns >= 0 else 0
+            self.standoff.add_goal(goal, at)
+            self.offset_pub.publish(pose_of_offset(PoseStamped(), goal, T.FRAME_MASTER, at))
+            self.stats.published[T.SYNC_OFFSET] += 1
         self.values = candidate
         self.timeout_ns = seconds_to_ns(candidate["state_timeout"])
         # Applied by the next step, never in the middle of one.
         self.pending_gains = sc
         return SetParametersResult(successful=True)
+
+    def _on_offset(self, msg: PoseStamped) -> None:
+        """A standoff goal on ``auv_s/sync/offset`` (one line and kept running if refused)."""
+        self.stats.received[T.SYNC_OFFSET] += 1
+        goal, at, problem = offset_of_pose(msg, T.FRAME_MASTER)
+        problem = problem or offset_problem(goal, self.config.standoff.min_distance)
+        if problem is not None:
+            self.goals_refused += 1
+            self.stats.rejected[T.SYNC_OFFSET] += 1
+            self.node.get_logger().warning(f"refused {T.SYNC_OFFSET}: offset: {problem}")
+            return
+        self.standoff.add_goal(goal, at)
 
     # -- states --------------------------------------------------------------------------------
 
@@ -207,7 +240,9 @@ class ControllerNode:
         adapt = self.adapt_ok
         used = self.state.weights  # published: the weights of this sample, as Trajectory.weights[k]
         acc = xm[10:] or None  # the link's estimate of AUV-M's acceleration (measured knowledge)
-        res = self.ctrl.step(t, xm[:10], xs, self.state, adapt=adapt, master_accel=acc)
+        self.standoff.apply_due(ns, t)
+        ref = self.standoff.reference(t, xm[:10], xs)  # None unless engaged: the paper's step
+        res = self.ctrl.step(t, xm[:10], xs, self.state, adapt=adapt, master_accel=acc, ref=ref)
         if not adapt:
             self.frozen_steps += 1
         if res.weights_rejected:
@@ -298,6 +333,8 @@ class ControllerNode:
             "stale_events": str(self.stale_events),
             "frozen_steps": str(self.frozen_steps),
             "weight_updates_refused": str(self.weights_refused),
+            "offset_goal": str(list(self.standoff.override or self.standoff.offset)),
+            "offset_goals_refused": str(self.goals_refused),
         }
         if res is not None:
             values["saturated"] = str(bool(res.saturated))

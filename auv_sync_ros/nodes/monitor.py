@@ -26,6 +26,13 @@ produced (field ``wrench``) and is published right after it: the monitor thus st
 step. (The controller's fail-safe zero wrenches carry no status; the controller reports those
 itself, as ERROR on ``/diagnostics``.)
 
+With a standoff (``core/standoff.py``: the scenario's ``offset`` and ``standoff.*``, and the goals on
+``auv_s/sync/offset``, applied from their stamps as the controller applies them) E1 and E2 are
+relative to AUV-M's pose plus the shaped offset, as the controller's. With a docking pose
+(``standoff.dock_time`` > 0) it checks the docking criterion (``docking.*``): a ``docking`` status
+on ``/diagnostics`` and ``/sync/docking`` (docked 0/1, docking time or -1, distance and heading
+error to the docking pose) every diagnostics period and at the sample AUV-S docks.
+
 Its shutdown stats line includes receive-time statistics (wall clock, monotonic): the command
 period and the state-to-command latency (the status stamped t_k minus the later of the two states
 stamped t_k), as fixed-size histograms (:mod:`auv_sync_ros.ros.histogram`): the node's memory does
@@ -41,6 +48,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
@@ -50,6 +58,7 @@ from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, body_to_earth
 from auv_sync_ros.core.performance import rho
+from auv_sync_ros.core.standoff import DockingCheck, Standoff, offset_problem, standoff_errors
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import diagnostics as D
@@ -60,6 +69,7 @@ from auv_sync_ros.ros.conversions import (
     NS_PER_S,
     OdometryInput,
     YawUnwrapper,
+    offset_of_pose,
     pose_twist_to_state,
 )
 from auv_sync_ros.ros.histogram import DurationHistogram
@@ -100,6 +110,10 @@ class MonitorNode:
         self.timeout_ns = round(v["state_timeout"] * NS_PER_S)
         self.inputs = {T.ODOM_MASTER: OdometryInput.of(v, "master"),
                        T.ODOM_SLAVE: OdometryInput.of(v, "slave")}  # fmt: skip
+        offset, sp = P.standoff(v)
+        self.standoff = Standoff(offset, sp, float(v["dt"]))
+        docks = sp.dock_time > 0.0 and any(sp.dock_offset)
+        self.docking = DockingCheck(sp.dock_offset, P.docking(v)) if docks else None
 
         self.unwrap = {T.ODOM_MASTER: YawUnwrapper(), T.ODOM_SLAVE: YawUnwrapper()}
         self.pairer = StampPairer(PAIRING_WINDOW)
@@ -139,6 +153,8 @@ class MonitorNode:
         qos.create_subscription(self.node, Odometry, T.ODOM_MASTER, self._on_master)
         qos.create_subscription(self.node, Odometry, T.ODOM_SLAVE, self._on_slave)
         qos.create_subscription(self.node, Float64MultiArray, T.CONTROLLER_STATUS, self._on_status)
+        qos.create_subscription(self.node, PoseStamped, T.SYNC_OFFSET, self._on_offset, raw=False)
+        self.docking_pub = qos.create_publisher(self.node, Float64MultiArray, T.SYNC_DOCKING)
         self.node.create_timer(v["diagnostics_period"], self._diagnose, clock=self.node.get_clock())
 
     # -- states --------------------------------------------------------------------------------
@@ -179,6 +195,15 @@ class MonitorNode:
         es = body_to_earth(xs)
         e1 = [es[i] - em[i] for i in range(5)]
         e2 = [es[5 + i] - em[5 + i] for i in range(5)]
+        self.standoff.apply_due(ns, t)
+        ref = self.standoff.reference(t, xm, xs)
+        if ref is not None:
+            z = (0.0,) * 5
+            se1, se2, _, _ = standoff_errors((tuple(e1), tuple(e2), z, z), xm, 0.0, ref)  # type: ignore[arg-type]
+            e1, e2 = list(se1), list(se2)
+        if self.docking is not None and self.docking.step(t, xm, xs):
+            self.node.get_logger().info(f"docked at t = {t:.2f} s")
+            self._publish_docking()
         s = [self.K[i] * e1[i] + e2[i] for i in range(5)]
         r = [rho(t, self.rho0[i], self.rho_inf[i], self.mu[i]) for i in range(5)]
         ratio = max(abs(s[i]) / r[i] for i in range(5))
@@ -193,6 +218,25 @@ class MonitorNode:
             self.pubs[topic].publish(enc(values))
             self.stats.published[topic] += 1
         self._progress()
+
+    def _on_offset(self, msg: PoseStamped) -> None:
+        """A standoff goal, applied from its stamp as the controller applies it."""
+        self.stats.received[T.SYNC_OFFSET] += 1
+        goal, at, problem = offset_of_pose(msg, T.FRAME_MASTER)
+        problem = problem or offset_problem(goal, self.standoff.params.min_distance)
+        if problem is not None:
+            self.stats.rejected[T.SYNC_OFFSET] += 1
+            self.node.get_logger().warning(f"refused {T.SYNC_OFFSET}: offset: {problem}")
+            return
+        self.standoff.add_goal(goal, at)
+
+    def _publish_docking(self) -> None:
+        d = self.docking
+        assert d is not None
+        values = [1.0 if d.docked else 0.0, d.docking_time if d.docking_time is not None else -1.0,
+                  d.distance, d.heading]  # fmt: skip
+        self.docking_pub.publish(self.sync_enc.encode(values))
+        self.stats.published[T.SYNC_DOCKING] += 1
 
     # -- controller outputs --------------------------------------------------------------------
 
@@ -252,6 +296,10 @@ class MonitorNode:
         if self.ref_ns is None:
             self.ref_ns = now
         statuses = [self._envelope(), self._saturation(), self._inputs(now), self._sync(now)]
+        if self.docking is not None:
+            statuses.append(self._docking())
+            if self.last_pair_ns >= 0:
+                self._publish_docking()
         self.diagnostics.publish(now, statuses)
         self.ratio_max = self.ratio_now
         self.saturated_in_period = 0
@@ -312,6 +360,17 @@ class MonitorNode:
             {"t": now * 1e-9, "e1_norm": self.e1_norm, "s_over_rho": self.ratio_now},
         )
 
+    def _docking(self) -> DiagnosticStatus:
+        d = self.docking
+        assert d is not None
+        values = {"docked": d.docked, "docking_time": d.docking_time if d.docked else "none",
+                  "distance": d.distance, "heading_error": d.heading}  # fmt: skip
+        if d.docked:
+            msg = f"docked at t = {d.docking_time:.2f} s"
+            return self._status("docking", DiagnosticStatus.OK, msg, values)
+        return self._status("docking", DiagnosticStatus.OK, f"not docked: {d.distance:.3f} m from the "
+                            "docking pose", values)  # fmt: skip
+
     def close(self) -> None:
         """Put the timing statistics into the stats line."""
         med = self.periods.quantile(0.5) if self.periods.n else 0.0
@@ -322,6 +381,9 @@ class MonitorNode:
             "state_to_command_ms": self.latencies.summary_ms(),
         }
         self.stats.extra["s_disagreement"] = self.disagreement
+        if self.docking is not None:
+            self.stats.extra["docked"] = self.docking.docked
+            self.stats.extra["docking_time"] = self.docking.docking_time
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -340,3 +340,30 @@ class OdometryInput:
 def _cdr_str(s: str) -> bytes:
     raw = s.encode("utf-8") + b"\0"
     return len(raw).to_bytes(4, "little") + raw
+
+
+def offset_of_pose(msg: Any, frame_id: str) -> tuple[tuple[float, float, float, float], int, str | None]:
+    """A standoff goal from a ``geometry_msgs/PoseStamped`` (``auv_s/sync/offset``): the offset
+    ``(x, y, z, yaw)`` in AUV-M's heading frame, the stamp to apply it from (ns; 0 = at once), and
+    the problem if the message is refused (frame, quaternion; the offset itself is the core's)."""
+    p, q = msg.pose.position, msg.pose.orientation
+    ns = stamp_to_ns(msg.header.stamp)
+    off = (float(p.x), float(p.y), float(p.z), 0.0)
+    if msg.header.frame_id not in (frame_id, ""):
+        return off, ns, f"frame_id must be {frame_id!r} (AUV-M's body frame), got {msg.header.frame_id!r}"
+    quat = (float(q.x), float(q.y), float(q.z), float(q.w))
+    if not all(math.isfinite(v) for v in quat) or abs(math.sqrt(sum(v * v for v in quat)) - 1.0) > 1e-3:
+        return off, ns, f"orientation must be a unit quaternion, got {list(quat)}"
+    _, _, yaw = quaternion_to_attitude(*quat)
+    return (off[0], off[1], off[2], yaw), ns, None
+
+
+def pose_of_offset(msg: Any, offset: Sequence[float], frame_id: str, stamp_ns: int) -> Any:
+    """Fill the ``PoseStamped`` ``msg`` with the goal ``offset`` (inverse of :func:`offset_of_pose`)."""
+    msg.header.frame_id = frame_id
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in offset[:3])
+    half = 0.5 * float(offset[3])
+    msg.pose.orientation.x, msg.pose.orientation.y = 0.0, 0.0
+    msg.pose.orientation.z, msg.pose.orientation.w = math.sin(half), math.cos(half)
+    return msg

@@ -41,6 +41,7 @@ from auv_sync_ros.core import CONTROLLERS, OsmAdpParams, Scenario, VehicleParams
 from auv_sync_ros.core.conditions import PlantConditions
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
+from auv_sync_ros.core.standoff import DockingParams, StandoffParams, offset_problem
 from auv_sync_ros.errors import ConfigError, ParameterError
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.markers import MarkersSettings
@@ -358,6 +359,9 @@ def controller_specs(sc: Scenario) -> list[NodeParam]:
         # Whether AUV-M comes over the link node (core/link.needs_channel): then master_accel if measured.
         _select(sc, "master_knowledge", "master_knowledge"),
         _select(sc, "link.enabled", "link.enabled"),
+        # The standoff (core/standoff.py): the goal tunable, its schedule and shaping fixed.
+        _select(sc, "offset", "offset", tunable=True),
+        *_group(sc, "standoff", tunable=False),
     ]
 
 
@@ -371,6 +375,11 @@ def monitor_specs(sc: Scenario) -> list[NodeParam]:
         *_group(sc, "osm_adp", MONITOR_GAINS, tunable=False),
         _select(sc, "wrench_limit", "wrench_limit"),
         *_settings(MonitorSettings),
+        # Its own copy of the standoff schedule (it follows auv_s/sync/offset) and the docking check.
+        _select(sc, "dt", "dt"),
+        _select(sc, "offset", "offset"),
+        *_group(sc, "standoff", tunable=False),
+        *_group(sc, "docking", tunable=False),
     ]
 
 
@@ -445,6 +454,22 @@ def vehicle(values: dict[str, Any], prefix: str) -> VehicleParams:
     attrs = {leaf.attrs: values[prefix + leaf.path] for leaf in leaves(VehicleParams)}
     attrs[("name",)] = prefix.rstrip(".")
     return _build(VehicleParams, attrs, None)
+
+
+def standoff(values: dict[str, Any]) -> tuple[tuple[float, ...], StandoffParams]:
+    """The offset and the StandoffParams of a node's declared ``offset`` and ``standoff.*`` values."""
+    attrs = {leaf.attrs: values[f"standoff.{leaf.path}"] for leaf in leaves(StandoffParams)}
+    sp = _build(StandoffParams, attrs, None)
+    problem = offset_problem(values["offset"], sp.min_distance)
+    if problem:
+        raise ParameterError("offset", problem)
+    return tuple(float(v) for v in values["offset"]), sp
+
+
+def docking(values: dict[str, Any]) -> DockingParams:
+    """DockingParams from the declared ``docking.*`` values."""
+    attrs = {leaf.attrs: values[f"docking.{leaf.path}"] for leaf in leaves(DockingParams)}
+    return _build(DockingParams, attrs, None)
 
 
 def osm_adp(values: dict[str, Any]) -> OsmAdpParams:
