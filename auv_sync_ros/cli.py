@@ -26,6 +26,7 @@ COMMANDS = (
     "bag",
     "bench",
     "campaign",
+    "ctl",
 )
 
 

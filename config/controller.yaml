@@ -15,6 +15,7 @@
     watchdog_rate: 100.0
     wrench_frame_id: auv_s/base_link_frd
     wrench_convention: ned_frd
+    autostart: true
     dt: 0.01
     master:
       mass: 30.5

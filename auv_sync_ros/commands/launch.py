@@ -149,6 +149,9 @@ def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path |
             f"{'network' if args.network else 'loopback-only'} DDS, {args.mode}",
             file=sys.stderr,
         )
+        ns_arg = f" --namespace {graph.namespace}" if getattr(graph, "namespace", "") else ""
+        print(f"launch: operate it with: auv-sync ctl --domain-id {graph.domain_id}{ns_arg} state|offset "
+              "X Y Z PSI|deactivate|activate|enable true|false|reset", file=sys.stderr)  # fmt: skip
         startup = graph.wait_ready()
         print(
             f"launch: graph connected in {startup:.1f} s; running {sc.duration:g} s of sim time",

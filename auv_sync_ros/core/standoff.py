@@ -195,6 +195,7 @@ class Standoff:
         self.o: list[float] = [0.0] * 4
         self.v: list[float] = [0.0] * 4
         self.started = False
+        self.reseed = self.scheduled()  # the first reference starts from AUV-S's relative pose
         self.engaged = self.scheduled()
         self.goals: list[tuple[int, Vec4]] = []
 
@@ -210,6 +211,8 @@ class Standoff:
         self.override, self.override_t = goal, t
         if any(goal):
             self.engaged = True
+        if not self.started:
+            self.reseed = False  # a goal before the first sample: from the paper's pose, shaped
 
     def add_goal(self, offset: Sequence[float], at_ns: int) -> None:
         """A runtime goal to apply at the first sample stamped ``at_ns`` or later (a node's
@@ -225,10 +228,16 @@ class Standoff:
             self.set_target(self.goals.pop(0)[1], t)
 
     def reset(self) -> None:
-        """Start over (the next :meth:`reference` starts from AUV-S's relative pose again)."""
+        """Back to the schedule, as built (runtime goals dropped)."""
         self.o, self.v, self.started, self.override = [0.0] * 4, [0.0] * 4, False, None
-        self.engaged = self.scheduled()
+        self.engaged = self.reseed = self.scheduled()
         self.goals = []
+
+    def restart(self) -> None:
+        """Keep the goals; the next :meth:`reference` starts from AUV-S's relative pose then (a
+        controller resuming after it commanded nothing for a while)."""
+        self.started = False
+        self.reseed = self.engaged
 
     def target(self, t: float) -> tuple[Vec4, Vec4]:
         """The goal at time t and its rate limit."""
@@ -245,7 +254,7 @@ class Standoff:
             return None
         if not self.started:
             self.started = True
-            if self.scheduled() and self.override is None:
+            if self.reseed:
                 o0, v0 = relative_pose(x_m, x_s)
                 self.o, self.v = list(o0), list(v0)
         goal, vmax = self.target(t)

@@ -27,6 +27,17 @@ Fail-safe behaviour:
   monitor applies it at the same sample) or a ``geometry_msgs/PoseStamped`` on that topic (applied
   from its stamp, 0 = at once). A goal inside AUV-M's hull, non-finite, or in another frame is
   refused with one line; the node keeps its goal and runs on.
+* Managed node (``rclpy.lifecycle``; docs/operations.md): the standard ``controller/change_state``
+  and ``controller/get_state`` services. Only *active* (and enabled, ``controller/enable``,
+  ``std_srvs/SetBool``) commands: on deactivation (or disable) it publishes one explicit zero
+  wrench and then nothing; on re-activation the weights are kept, the funnel rho(t) restarts from
+  rho0 at the first sample (the error may have grown while it commanded nothing) and the standoff
+  restarts from AUV-S's relative pose, goals kept. ``controller/reset`` (``std_srvs/Trigger``) puts
+  the weights (and the PID's integral) back to their initial values at the next sample; cleanup
+  does that and drops runtime goals. ``autostart`` (default true) configures and activates at
+  startup, so every launch and the lockstep protocol run as before. The endpoints exist in every
+  state: the graph's readiness (every endpoint matched before the clock starts) does not depend
+  on the lifecycle.
 """
 
 from __future__ import annotations
@@ -38,9 +49,11 @@ from typing import Any
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
 
 from auv_sync_ros.core import Scenario, check_state, make_controller
 from auv_sync_ros.core.link import needs_channel
@@ -77,11 +90,65 @@ GOAL_LEAD_S = 0.5
 """A goal set as the ``offset`` parameter applies this much ROS time after the last step (s)."""
 
 
+SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+class _Managed(LifecycleNode):
+    """The rclpy LifecycleNode whose transition callbacks are the ControllerNode's."""
+
+    def __init__(self, owner: ControllerNode) -> None:
+        self.owner = owner
+        super().__init__(NODE_NAME)
+        # A transition that is not allowed from the current state (by id) raises inside rclpy's
+        # service callback, which would end the node: answer success = false and say so.
+        srv = self._service_change_state
+        inner = srv.callback
+
+        def change_state(req: Any, resp: Any) -> Any:
+            try:
+                return inner(req, resp)
+            except RCLError:
+                label = req.transition.label or f"id {req.transition.id}"
+                here = self._state_machine.current_state[1]
+                self.get_logger().warning(f"change_state: transition {label} not allowed from {here}")
+                resp.success = False
+                return resp
+
+        srv.callback = change_state
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self.owner.on_configure()
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self.owner.on_activate()
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self.owner.on_deactivate()
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self.owner.on_cleanup()
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self.owner.on_shutdown(state.label)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self.owner.on_cleanup()
+
+
 class ControllerNode:
     """The controller's logic bound to an rclpy node (see the module docstring)."""
 
     def __init__(self) -> None:
-        self.node = Node(NODE_NAME)
+        self.configured = False
+        self.active = False
+        self.enabled = True
+        self.resumes = 0  # activations (or enables) after the first: the funnel restarts
+        self.pending_restart = False
+        self.pending_reset = False
+        self.suspended_why = "inactive"
+        self.funnel_t0 = 0.0
+        self.finished: int | None = None
+        self.node = _Managed(self)
         self.stats = Stats(NODE_NAME)
         self.specs = {s.name: s for s in P.controller_specs(Scenario())}
         self.values = P.declare(self.node, self.specs.values())
@@ -137,6 +204,97 @@ class ControllerNode:
         qos.create_subscription(self.node, PoseStamped, T.SYNC_OFFSET, self._on_offset, raw=False)
         rate = float(self.values["watchdog_rate"])
         self.node.create_timer(1.0 / rate, self._watchdog, clock=self.node.get_clock())
+        self.node.create_service(SetBool, "~/enable", self._on_enable)
+        self.node.create_service(Trigger, "~/reset", self._on_reset)
+        if self.values["autostart"]:
+            self.node.trigger_configure()
+            self.node.trigger_activate()
+
+    # -- lifecycle (rclpy.lifecycle) and the services ------------------------------------------
+
+    @property
+    def commanding(self) -> bool:
+        return self.active and self.enabled
+
+    def on_configure(self) -> TransitionCallbackReturn:
+        self.configured = True
+        self.node.get_logger().info("configured")
+        return SUCCESS
+
+    def on_activate(self) -> TransitionCallbackReturn:
+        self.active = True
+        self._resume("activated")
+        return SUCCESS
+
+    def on_deactivate(self) -> TransitionCallbackReturn:
+        self._suspend("deactivated")
+        self.active = False
+        return SUCCESS
+
+    def on_cleanup(self) -> TransitionCallbackReturn:
+        """Back to the state after startup: the weights, the funnel, the standoff as configured."""
+        if self.commanding:
+            self._suspend("cleaned up")
+        self.active = self.configured = False
+        self.state = self.ctrl.initial_state()
+        self.standoff.reset()
+        self.t0_ns, self.last_step_ns, self.funnel_t0 = None, -1, 0.0
+        self.pairer = StampPairer(PENDING_MAX)
+        return SUCCESS
+
+    def on_shutdown(self, from_state: str) -> TransitionCallbackReturn:
+        if self.commanding:
+            self._suspend("shut down")
+        self.active = False
+        self.finished = 0  # finalized: the node has nothing left to do
+        return SUCCESS
+
+    def _suspend(self, why: str) -> None:
+        """Stop commanding: one explicit zero wrench, stamped now."""
+        if self.commanding:
+            now = self.node.get_clock().now().nanoseconds
+            self.wrench_pub.publish(self.wrench_enc.encode(now, self._body(ZERO5)))
+            self.stats.published[T.WRENCH_CMD] += 1
+            self.suspended_why = why
+            self._diagnose(now, force=True)
+        self.node.get_logger().info(f"{why}: zero wrench, no command until resumed")
+
+    def _resume(self, why: str) -> None:
+        if not self.commanding:
+            return
+        if self.t0_ns is not None:  # it commanded before: restart the funnel and the standoff
+            self.resumes += 1
+            self.pending_restart = True
+            self._diagnose(self.node.get_clock().now().nanoseconds, force=True)
+        self.pairer = StampPairer(PENDING_MAX)
+        self.watchdog_ref_ns = None
+        self.latest_ns = dict.fromkeys(self.latest_ns, -1)
+        self.stale = False
+        self.node.get_logger().info(f"{why}: commanding")
+
+    def _on_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
+        if bool(req.data) == self.enabled:
+            resp.success, resp.message = True, f"already {'enabled' if self.enabled else 'disabled'}"
+            return resp
+        if req.data:
+            self.enabled = True
+            self._resume("enabled")
+        else:
+            self._suspend("disabled")
+            self.enabled = False
+        state = self.node._state_machine.current_state[1]
+        resp.success = True
+        resp.message = f"{'enabled' if self.enabled else 'disabled'} (lifecycle state {state})"
+        return resp
+
+    def _on_reset(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        if not self.configured:
+            resp.success, resp.message = False, "not configured: nothing to reset"
+            return resp
+        self.pending_reset = True
+        resp.success = True
+        resp.message = f"weights back to W0 {list(self.ctrl.initial_state().weights)} at the next sample"
+        return resp
 
     # -- runtime parameters --------------------------------------------------------------------
 
@@ -206,6 +364,8 @@ class ControllerNode:
         if m.ns <= self.last_step_ns:
             return
         self.latest_ns[T.MASTER_LINK] = max(self.latest_ns[T.MASTER_LINK], m.ns)
+        if not self.commanding:
+            return
         pair = self.pairer.add(T.ODOM_MASTER, m.ns, m.x + (m.accel or ()))
         if pair is not None:
             self._step(m.ns, *pair)
@@ -220,6 +380,8 @@ class ControllerNode:
             return  # a repeat or an old sample: already used
         x = pose_twist_to_state(pose, twist, self.unwrap[topic])
         self.latest_ns[topic] = max(self.latest_ns[topic], ns)
+        if not self.commanding:
+            return
         pair = self.pairer.add(topic, ns, x)
         if pair is not None:
             self._step(ns, *pair)
@@ -233,6 +395,13 @@ class ControllerNode:
         k, rem = divmod(ns - self.t0_ns, self.dt_ns)
         # t_k = k dt exactly as simulate() computes it, so rho(t) is bit-identical.
         t = k * self.dt if rem == 0 else (ns - self.t0_ns) / NS_PER_S
+        if self.pending_restart:  # resumed: the funnel from rho0 now, the standoff from here
+            self.pending_restart = False
+            self.funnel_t0 = t
+            self.standoff.restart()
+        if self.pending_reset:
+            self.pending_reset = False
+            self.state = self.ctrl.initial_state()
         was_stale = self.stale
         if was_stale:
             self.stale = False
@@ -242,7 +411,8 @@ class ControllerNode:
         acc = xm[10:] or None  # the link's estimate of AUV-M's acceleration (measured knowledge)
         self.standoff.apply_due(ns, t)
         ref = self.standoff.reference(t, xm[:10], xs)  # None unless engaged: the paper's step
-        res = self.ctrl.step(t, xm[:10], xs, self.state, adapt=adapt, master_accel=acc, ref=ref)
+        tf = t - self.funnel_t0 if self.resumes else t  # the funnel's time (rho(t) of the law)
+        res = self.ctrl.step(tf, xm[:10], xs, self.state, adapt=adapt, master_accel=acc, ref=ref)
         if not adapt:
             self.frozen_steps += 1
         if res.weights_rejected:
@@ -285,6 +455,8 @@ class ControllerNode:
     # -- watchdog ------------------------------------------------------------------------------
 
     def _watchdog(self) -> None:
+        if not self.commanding:
+            return  # no command while inactive or disabled (one zero wrench was sent)
         now = self.node.get_clock().now().nanoseconds
         if self.watchdog_ref_ns is None:
             self.watchdog_ref_ns = now
@@ -316,6 +488,8 @@ class ControllerNode:
         self._next_diag_ns = (ns // NS_PER_S + 1) * NS_PER_S
         if self.stale:
             level, message = D.ERROR, f"stale input ({self.stale_reason}): zero wrench, adaptation frozen"
+        elif not self.commanding:
+            level, message = D.OK, f"{self.suspended_why}: no command"
         else:
             level, message = D.OK, "running"
         rejected = sum(self.stats.rejected.values())
@@ -334,6 +508,8 @@ class ControllerNode:
             "frozen_steps": str(self.frozen_steps),
             "weight_updates_refused": str(self.weights_refused),
             "offset_goal": str(list(self.standoff.override or self.standoff.offset)),
+            "lifecycle": self.node._state_machine.current_state[1],
+            "enabled": str(self.enabled),
             "offset_goals_refused": str(self.goals_refused),
         }
         if res is not None:
@@ -348,6 +524,8 @@ class ControllerNode:
         self.stats.extra["frozen_steps"] = self.frozen_steps
         self.stats.extra["weight_updates_refused"] = self.weights_refused
         self.stats.extra["weights"] = list(self.state.weights)
+        self.stats.extra["lifecycle"] = self.node._state_machine.current_state[1]
+        self.stats.extra["resumes"] = self.resumes
 
 
 def main(argv: Sequence[str] | None = None) -> int:

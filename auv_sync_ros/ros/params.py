@@ -159,6 +159,10 @@ class ControllerSettings(PairInputs):
                                  read_only=True)  # fmt: skip
     wrench_convention: str = param("ned_frd", f"axes of the published wrench command ({_CONV})",
                                    choices=CONVENTIONS, read_only=True)  # fmt: skip
+    autostart: bool = param(
+        True, "configure and activate at startup (the managed node's transitions done by itself); "
+        "false: wait unconfigured for controller/change_state (docs/operations.md)", read_only=True,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
