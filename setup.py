@@ -15,6 +15,7 @@ NODES = {
     "recorder": "auv_sync_ros.nodes.recorder:main",
     "markers": "auv_sync_ros.nodes.markers:main",
     "link": "auv_sync_ros.nodes.link:main",
+    "foxglove": "auv_sync_ros.nodes.foxglove:main",
 }
 
 setup(

@@ -60,6 +60,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "CAP_SYS_NICE, ignored without it)",
     )
     parser.add_argument(
+        "--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
+        help="serve the running graph live to the Foxglove app (WebSocket, port 8765 unless given; "
+        "127.0.0.1 unless --network; layout: config/foxglove_layout.json)",
+    )
+    parser.add_argument(
         "--network",
         action="store_true",
         help="allow DDS traffic beyond loopback (default: 127.0.0.1 and shared memory only)",
@@ -141,6 +146,7 @@ def launch_graph(args: argparse.Namespace, record: Path | None, work_dir: Path |
         node_params={"recorder": recorder_params(args)},
         progress=bar,
         namespace=getattr(args, "namespace", ""),
+        foxglove=getattr(args, "foxglove", None),
     )
     try:
         graph.start()

@@ -151,6 +151,8 @@ class Graph:
         starts: ``{topic: count}`` (:data:`~auv_sync_ros.ros.protocol.GRAPH_OBSERVERS_VAR`).
     markers : bool
         Run the markers node (the 3-D view on ``/sync/markers``; a leaf, off the loop).
+    foxglove : int, optional
+        Run the foxglove node, the live view on this TCP port (127.0.0.1 unless ``network``).
     """
 
     def __init__(
@@ -171,6 +173,7 @@ class Graph:
         namespace: str = "",
         observers: dict[str, int] | None = None,
         markers: bool = True,
+        foxglove: int | None = None,
     ) -> None:
         sc = scenario if scenario is not None else Scenario()
         if duration is not None:
@@ -207,6 +210,9 @@ class Graph:
         self.progress_cb = progress
         self.rt_priority = int(rt_priority)
         self.markers = markers
+        if foxglove is not None and not 0 <= int(foxglove) <= 65535:
+            raise ConfigError("--foxglove", f"must be a TCP port in [0, 65535], got {foxglove}")
+        self.foxglove = None if foxglove is None else int(foxglove)
         # Last of the checks: the run directory is created here.
         if work_dir is not None:
             self.work_dir = Path(work_dir)
@@ -279,7 +285,8 @@ class Graph:
         # AUV-M's odometry in the controller's place), so the overrides are written for that graph.
         self._members = {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor",
                          *((T.LINK,) if needs_channel(sc) else ()), *(("markers",) if self.markers else ()),
-                         *((T.RECORDER,) if self.record_dir is not None else ())}  # fmt: skip
+                         *((T.RECORDER,) if self.record_dir is not None else ()),
+                         *(("foxglove",) if self.foxglove is not None else ())}  # fmt: skip
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
@@ -311,6 +318,9 @@ class Graph:
         add("monitor", "monitor", P.scenario_values(sc, "monitor"))
         if self.markers:  # the 3-D view: a leaf reader of both odometries
             add("markers", "markers", P.scenario_values(sc, "markers"))
+        if self.foxglove is not None:  # the live view: a leaf reader of every topic
+            host = "0.0.0.0" if self.network else "127.0.0.1"  # --network: the opt-in beyond loopback
+            add("foxglove", "foxglove", {"port": self.foxglove, "host": host})
         assert set(self.nodes) == self._members, (sorted(self.nodes), sorted(self._members))
 
     # -- lifecycle -----------------------------------------------------------------------------

@@ -182,6 +182,16 @@ class MonitorSettings(PairInputs):
 
 
 @dataclass(frozen=True)
+class FoxgloveSettings:
+    """Parameters of the foxglove node (the live view: nothing here reaches the control loop)."""
+
+    host: str = param("127.0.0.1", "address the WebSocket server binds (loopback unless asked)",
+                      read_only=True)  # fmt: skip
+    port: int = param(8765, "TCP port of the WebSocket server (0: any free one)", unit="1", lo=0,
+                      hi=65535, read_only=True)  # fmt: skip
+
+
+@dataclass(frozen=True)
 class ClockSettings:
     """Parameters of the clock node that are not the scenario's."""
 
@@ -408,7 +418,12 @@ def link_specs(sc: Scenario) -> list[NodeParam]:
     ]
 
 
-NODES = ("plant", "controller", "monitor", "clock", "markers", "link")
+def foxglove_specs(sc: Scenario) -> list[NodeParam]:
+    """Parameters of the foxglove node (the live view's server)."""
+    return _settings(FoxgloveSettings)
+
+
+NODES = ("plant", "controller", "monitor", "clock", "markers", "link", "foxglove")
 
 
 def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]:
@@ -416,7 +431,7 @@ def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]
     if node == "plant":
         return plant_specs(sc, role)
     tables = {"controller": controller_specs, "monitor": monitor_specs, "clock": clock_specs,
-              "markers": markers_specs, "link": link_specs}  # fmt: skip
+              "markers": markers_specs, "link": link_specs, "foxglove": foxglove_specs}  # fmt: skip
     if node not in tables:
         raise ValueError(f"unknown node {node!r}")
     return tables[node](sc)
@@ -544,6 +559,7 @@ PARAMS_FILES: dict[str, tuple[str, str]] = {
     "clock.yaml": ("clock", ""),
     "markers.yaml": ("markers", ""),
     "link.yaml": ("link", ""),
+    "foxglove.yaml": ("foxglove", ""),
 }
 """The ROS 2 parameter files shipped in ``config/``: file name -> (node, role)."""
 
