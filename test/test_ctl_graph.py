@@ -15,6 +15,7 @@ import subprocess
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -112,3 +113,29 @@ def test_ctl_operates_a_running_realtime_graph() -> None:
     assert zeros[0] <= t_off1
     assert [t for t, _ in window if t > zeros[0]] == []
     assert any(t > t_on0 and any(w) for t, w in rx), "commands resumed after activate"
+
+
+def test_a_controller_without_autostart_waits_unconfigured_and_follows_the_transitions(
+    domain: int, tmp_path: Path
+) -> None:
+    """``autostart:=false``: the standard lifecycle by hand, through ctl; shutdown ends the node (0)."""
+    from test.faults.outside import start_node
+
+    run = start_node("controller", domain, tmp_path / "controller.log", "-p", "autostart:=false")
+    try:
+        rc, out, err, _, _ = _ctl(domain, "state", timeout=60.0)
+        assert (rc, err) == (0, "") and out.startswith("controller: unconfigured ("), (out, err)
+        rc, out, err, _, _ = _ctl(domain, "activate")
+        assert rc == 2 and err.endswith("transition activate not allowed from unconfigured"), err
+        rc, out, err, _, _ = _ctl(domain, "reset")
+        assert rc == 2 and err.endswith("reset: not configured: nothing to reset"), err
+        rc, out, err, _, _ = _ctl(domain, "configure")
+        assert rc == 0 and out.startswith("controller: configure -> inactive ("), (out, err)
+        rc, out, err, _, _ = _ctl(domain, "activate")
+        assert rc == 0 and out.startswith("controller: activate -> active ("), (out, err)
+        rc, out, err, _, _ = _ctl(domain, "shutdown")
+        assert rc == 0 and out.startswith("controller: shutdown -> finalized ("), (out, err)
+        assert run.proc.wait(20.0) == 0
+    finally:
+        run.stop()
+    assert run.stats()["lifecycle"] == "finalized", run.output()[-2000:]

@@ -148,6 +148,8 @@ class _Ctl:
             req = ChangeState.Request()
             req.transition.label = verb
             resp, rtt = self._request(ChangeState, "change_state", req)
+            if resp.success and verb == "shutdown":
+                return f"controller: shutdown -> finalized ({rtt * 1e3:.1f} ms)"  # and the node exits
             label, _ = self._state()
             if not resp.success:
                 raise AuvSyncError(f"controller: transition {verb} not allowed from {label}")
