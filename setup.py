@@ -17,6 +17,7 @@ NODES = {
     "markers": "auv_sync_ros.nodes.markers:main",
     "link": "auv_sync_ros.nodes.link:main",
     "allocator": "auv_sync_ros.nodes.allocator:main",
+    "foxglove": "auv_sync_ros.nodes.foxglove:main",
     "estimator": "auv_sync_ros.nodes.estimator:main",
 }
 

@@ -43,6 +43,7 @@ from auv_sync_ros.core.conditions import PlantConditions
 from auv_sync_ros.core.navigation import EstimatorParams, VehicleSensors
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
+from auv_sync_ros.core.standoff import DockingParams, StandoffParams, offset_problem
 from auv_sync_ros.errors import ConfigError, ParameterError
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.markers import MarkersSettings
@@ -160,6 +161,10 @@ class ControllerSettings(PairInputs):
                                  read_only=True)  # fmt: skip
     wrench_convention: str = param("ned_frd", f"axes of the published wrench command ({_CONV})",
                                    choices=CONVENTIONS, read_only=True)  # fmt: skip
+    autostart: bool = param(
+        True, "configure and activate at startup (the managed node's transitions done by itself); "
+        "false: wait unconfigured for controller/change_state (docs/operations.md)", read_only=True,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -176,6 +181,16 @@ class MonitorSettings(PairInputs):
     diagnostics_period: float = param(
         1.0, "period of /diagnostics on ROS time", unit="s", lo=0.01, hi=60.0, read_only=True
     )
+
+
+@dataclass(frozen=True)
+class FoxgloveSettings:
+    """Parameters of the foxglove node (the live view: nothing here reaches the control loop)."""
+
+    host: str = param("127.0.0.1", "address the WebSocket server binds (loopback unless asked)",
+                      read_only=True)  # fmt: skip
+    port: int = param(8765, "TCP port of the WebSocket server (0: any free one)", unit="1", lo=0,
+                      hi=65535, read_only=True)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -436,6 +451,9 @@ def controller_specs(sc: Scenario) -> list[NodeParam]:
         # Whether AUV-M comes over the link node (core/link.needs_channel): then master_accel if measured.
         _select(sc, "master_knowledge", "master_knowledge"),
         _select(sc, "link.enabled", "link.enabled"),
+        # The standoff (core/standoff.py): the goal tunable, its schedule and shaping fixed.
+        _select(sc, "offset", "offset", tunable=True),
+        *_group(sc, "standoff", tunable=False),
     ]
 
 
@@ -449,6 +467,11 @@ def monitor_specs(sc: Scenario) -> list[NodeParam]:
         *_group(sc, "osm_adp", MONITOR_GAINS, tunable=False),
         _select(sc, "wrench_limit", "wrench_limit"),
         *_settings(MonitorSettings),
+        # Its own copy of the standoff schedule (it follows auv_s/sync/offset) and the docking check.
+        _select(sc, "dt", "dt"),
+        _select(sc, "offset", "offset"),
+        *_group(sc, "standoff", tunable=False),
+        *_group(sc, "docking", tunable=False),
     ]
 
 
@@ -521,7 +544,13 @@ def estimator_params(values: dict[str, Any], role: str) -> EstimatorParams:
     return est
 
 
-NODES = ("plant", "controller", "monitor", "clock", "markers", "link", "allocator", "estimator")
+def foxglove_specs(sc: Scenario) -> list[NodeParam]:
+    """Parameters of the foxglove node (the live view's server)."""
+    return _settings(FoxgloveSettings)
+
+
+NODES = ("plant", "controller", "monitor", "clock", "markers", "link", "allocator", "foxglove",
+         "estimator")
 
 
 def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]:
@@ -531,7 +560,8 @@ def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]
     if node == "estimator":
         return estimator_specs(sc, role)
     tables = {"controller": controller_specs, "monitor": monitor_specs, "clock": clock_specs,
-              "markers": markers_specs, "link": link_specs, "allocator": allocator_specs}  # fmt: skip
+              "markers": markers_specs, "link": link_specs, "allocator": allocator_specs,
+              "foxglove": foxglove_specs}  # fmt: skip
     if node not in tables:
         raise ValueError(f"unknown node {node!r}")
     return tables[node](sc)
@@ -574,6 +604,22 @@ def vehicle(values: dict[str, Any], prefix: str) -> VehicleParams:
     attrs = {leaf.attrs: values[prefix + leaf.path] for leaf in leaves(VehicleParams)}
     attrs[("name",)] = prefix.rstrip(".")
     return _build(VehicleParams, attrs, None)
+
+
+def standoff(values: dict[str, Any]) -> tuple[tuple[float, ...], StandoffParams]:
+    """The offset and the StandoffParams of a node's declared ``offset`` and ``standoff.*`` values."""
+    attrs = {leaf.attrs: values[f"standoff.{leaf.path}"] for leaf in leaves(StandoffParams)}
+    sp = _build(StandoffParams, attrs, None)
+    problem = offset_problem(values["offset"], sp.min_distance)
+    if problem:
+        raise ParameterError("offset", problem)
+    return tuple(float(v) for v in values["offset"]), sp
+
+
+def docking(values: dict[str, Any]) -> DockingParams:
+    """DockingParams from the declared ``docking.*`` values."""
+    attrs = {leaf.attrs: values[f"docking.{leaf.path}"] for leaf in leaves(DockingParams)}
+    return _build(DockingParams, attrs, None)
 
 
 def osm_adp(values: dict[str, Any]) -> OsmAdpParams:
@@ -645,6 +691,7 @@ PARAMS_FILES: dict[str, tuple[str, str]] = {
     "markers.yaml": ("markers", ""),
     "link.yaml": ("link", ""),
     "allocator.yaml": ("allocator", ""),
+    "foxglove.yaml": ("foxglove", ""),
     "estimator_master.yaml": ("estimator", "master"),
     "estimator_slave.yaml": ("estimator", "slave"),
 }
