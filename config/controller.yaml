@@ -67,6 +67,16 @@
       boundary_layer: [9.174311926605505, 9.174311926605505, 9.174311926605505, 4.587155963302752,
         4.587155963302752]
       gamma: [10.0, 10.0, 10.0, 5.0, 5.0]
+    robust:
+      observer_bandwidth: [3.0, 3.0, 3.0, 3.0, 3.0]
+      position_bandwidth: [3.0, 3.0, 3.0, 1.0, 1.0]
+      gain_bound: [0.3, 0.3, 0.3, 0.5, 0.5]
+      compensation_limit: 0.9
+      pitch_limit: 0.5235987755982988
+      pitch_rate_limit: 0.3
+      weight_floor: 1.0
+      widen_threshold: 0.9
+      recovery_time: 5.0
     master_knowledge: model
     link: {enabled: false}
     use_sim_time: false

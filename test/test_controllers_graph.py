@@ -22,7 +22,7 @@ from test.conftest import lease_test_domain
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
-NEW = ("osm_adp_sampled", "osm_adp_fixed", "osm_adp_noppc", "pid", "smc")
+NEW = ("osm_adp_sampled", "osm_adp_fixed", "osm_adp_noppc", "pid", "smc", "osm_adp_robust")
 DURATION = 3.0
 
 

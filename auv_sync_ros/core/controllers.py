@@ -44,13 +44,19 @@ from auv_sync_ros.errors import ConfigError
 _LN2 = math.log(2.0)
 _THETA_CAP = 18.0  # tanh(18) = 1 - 4.4e-16 < 1
 
-ControllerName = Literal["osm_adp", "adp", "osm_adp_sampled", "osm_adp_fixed", "osm_adp_noppc", "pid", "smc"]
+ControllerName = Literal["osm_adp", "adp", "osm_adp_sampled", "osm_adp_fixed", "osm_adp_noppc", "pid", "smc",
+                         "osm_adp_robust", "osm_adp_robust_no_dob", "osm_adp_robust_no_filter",
+                         "osm_adp_robust_no_gain_cap", "osm_adp_robust_no_pitch", "osm_adp_robust_no_widen"]
 CONTROLLERS: tuple[ControllerName, ...] = (
     "osm_adp", "adp", "osm_adp_sampled", "osm_adp_fixed", "osm_adp_noppc", "pid", "smc",
+    # core/robust.py (docs/robust-at-sea.md): the variant for the sea and its ablations
+    "osm_adp_robust", "osm_adp_robust_no_dob", "osm_adp_robust_no_filter", "osm_adp_robust_no_gain_cap",
+    "osm_adp_robust_no_pitch", "osm_adp_robust_no_widen",
 )  # fmt: skip
 """Every controller :func:`~auv_sync_ros.core.scenario.make_controller` builds: the paper's two, the
-sampling-aware OSM-ADP, two ablations of OSM-ADP (no learning, no performance mapping) and the
-PID and sliding-mode baselines (:mod:`auv_sync_ros.core.baselines`)."""
+sampling-aware OSM-ADP, two ablations of OSM-ADP (no learning, no performance mapping), the
+PID and sliding-mode baselines (:mod:`auv_sync_ros.core.baselines`), and the variant for the sea
+with its ablations (:mod:`auv_sync_ros.core.robust`)."""
 
 
 _GAIN: dict[str, Any] = dict(lo=0.0, lo_open=True)

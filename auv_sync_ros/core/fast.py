@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.core import baselines, conditions, controllers, performance, vehicle
+from auv_sync_ros.core import baselines, conditions, controllers, performance, robust, vehicle
 from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
 from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, measured
 from auv_sync_ros.core.controllers import (
@@ -52,6 +52,7 @@ from auv_sync_ros.core.controllers import (
     weight_step,
 )
 from auv_sync_ros.core.link import MasterChannel, needs_channel
+from auv_sync_ros.core.robust import OsmAdpRobust, project_weights, robust_law
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
 from auv_sync_ros.core.vehicle import VehicleParams, in_domain, integrate, plant_step
@@ -66,6 +67,7 @@ KERNELS: dict[types.ModuleType, tuple[str, ...]] = {
     controllers: ("errors_model", "errors_measured", "body_wrench", "weight_step", "osm_adp_law",
                   "osm_adp_dof", "sampled_law", "sampled_dof", "adp_law", "adp_dof"),
     baselines: ("envelope", "envelope_dof", "pid_law", "pid_dof", "smc_law", "smc_dof"),
+    robust: ("robust_law", "robust_dof", "project_weights"),
 }  # fmt: skip
 """The kernels compiled, by module: the one source of each equation the compiled mission runs."""
 
@@ -253,6 +255,14 @@ def _smc(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: A
     return wrench, tau, e1, e2, s, r, S, cost, 0.0, 0.0, reached, w, mem
 
 
+def _robust(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: Any, c: Consts) -> Any:
+    e1, e2, da, f_m = _errors(xm, xs, accel, measured_, c)
+    tau, s, r, S, om, cost, critic, hjb, guard, mem1 = robust_law(t, c.dt, xm, e1, e2, da, w, mem, c.dof)
+    wrench, _ = body_wrench(c.ps, c.lim, xs, tau, f_m)
+    return wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, project_weights(_adapt(w, hjb, om, c),
+                                                                                   c.env[0][0]), mem1
+
+
 def _put(a: Any, k: int, v: Any) -> None:
     for i in range(len(v)):
         a[k, i] = v[i]
@@ -301,8 +311,8 @@ _COLUMNS = ("xs", "e1", "e2", "tau", "wrench_s", "s", "rho", "S", "weights", "sc
 :func:`~auv_sync_ros.core.sim.trajectory_of`."""
 
 _LOOP = ("_row", "_sea_step", "_measure", "_master_run", "_errors", "_adapt", "_osm_adp", "_sampled", "_adp",
-         "_pid", "_smc", "_put")  # fmt: skip
-_STEPS = ("_osm_adp", "_sampled", "_adp", "_pid", "_smc")
+         "_pid", "_smc", "_put", "_robust")  # fmt: skip
+_STEPS = ("_osm_adp", "_sampled", "_adp", "_pid", "_smc", "_robust")
 _INLINE = ("rk4_step", "map_surface")
 """Kernels inlined into their callers: ``rk4_step`` takes a kernel as argument (a function value
 cannot be cached by numba, a call after inlining can); ``map_surface``, the mapping of every DOF of
@@ -385,6 +395,11 @@ def controller_consts(ctrl: Controller) -> tuple[str, Consts]:
     if isinstance(ctrl, Adp):
         base.update(k1=float(ctrl.params.k1), limit=float(ctrl.params.weight_limit))
         return "_adp", Consts(**base)
+    if isinstance(ctrl, OsmAdpRobust):
+        # env carries the weight floor of the projection (the robust step has no envelope table).
+        base.update(k1=float(ctrl.params.k1), limit=float(ctrl.params.weight_limit),
+                    env=((float(ctrl.robust.weight_floor),) * 4,) * 5)
+        return "_robust", Consts(**base)
     if isinstance(ctrl, Pid | Smc):
         base.update(env=_table(ctrl._env))
         return ("_pid" if isinstance(ctrl, Pid) else "_smc"), Consts(**base)

@@ -30,6 +30,7 @@ from auv_sync_ros.core.controllers import (
     Plants,
 )
 from auv_sync_ros.core.link import KNOWLEDGE, LinkParams, MasterEstimatorParams
+from auv_sync_ros.core.robust import ROBUST_CONTROLLERS, RobustParams, make_robust
 from auv_sync_ros.core.schema import param, validate
 from auv_sync_ros.core.vehicle import THETA_LIMIT, State, Vec5, VehicleParams
 from auv_sync_ros.errors import ConfigError
@@ -93,6 +94,7 @@ class ControllerConfig:
     adp: AdpParams = field(default_factory=AdpParams)
     pid: PidParams = field(default_factory=PidParams)
     smc: SmcParams = field(default_factory=SmcParams)
+    robust: RobustParams = field(default_factory=RobustParams)
     master_knowledge: str = param(
         "model", "what AUV-S knows of AUV-M: model (its model and input, the paper) or measured (only "
         "its states over the link; acceleration estimated)", choices=KNOWLEDGE, read_only=True,
@@ -202,4 +204,6 @@ def make_controller(name: str, config: ControllerConfig) -> Controller:
         return Pid(c.pid, pl, dt, c.osm_adp)
     if name == "smc":
         return Smc(c.smc, pl, dt, c.osm_adp)
+    if name in ROBUST_CONTROLLERS:
+        return make_robust(name, c.osm_adp, c.robust, pl, dt)
     raise ConfigError("controller", f"must be one of {', '.join(CONTROLLERS)}, got {name!r}")

@@ -144,7 +144,8 @@ class ControllerSettings(PairInputs):
 
     controller: str = param(
         "osm_adp", "controller: osm_adp (OSM-ADP, Section 3.2), adp (baseline, 3.1), osm_adp_sampled, "
-        "osm_adp_fixed, osm_adp_noppc, pid, smc (docs/sampled-osm-adp.md, docs/tuning.md)",
+        "osm_adp_fixed, osm_adp_noppc, pid, smc, osm_adp_robust[_no_dob|_no_filter|_no_gain_cap|_no_pitch|"
+        "_no_widen] (docs/sampled-osm-adp.md, docs/tuning.md, docs/robust-at-sea.md)",
         choices=CONTROLLERS, read_only=True,
     )  # fmt: skip
     state_timeout: float = param(
@@ -355,6 +356,7 @@ def controller_specs(sc: Scenario) -> list[NodeParam]:
         *_group(sc, "adp", tunable=True),
         *_group(sc, "pid", tunable=True),
         *_group(sc, "smc", tunable=True),
+        *_group(sc, "robust", tunable=True),
         # Whether AUV-M comes over the link node (core/link.needs_channel): then master_accel if measured.
         _select(sc, "master_knowledge", "master_knowledge"),
         _select(sc, "link.enabled", "link.enabled"),
