@@ -17,6 +17,8 @@
     slave_child_frame_id: auv_s/base_link_frd
     slave_convention: ned_frd
     envelope_warn: 0.8
+    infeasible_window: 10.0
+    infeasible_share: 0.1
     state_timeout: 0.05
     diagnostics_period: 1.0
     use_sim_time: false

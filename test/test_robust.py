@@ -177,3 +177,36 @@ def test_on_the_paper_scenario_it_keeps_the_transient_and_improves_the_steady_st
     assert r.cost[0] == pytest.approx(p.cost[0], rel=1e-9)  # U(0): the same policy at t = 0
     late = r.t > 30.0
     assert np.all(np.mean(np.abs(r.e1[late]), axis=0) <= np.mean(np.abs(p.e1[late]), axis=0))
+
+
+def test_the_envelope_rule_says_infeasible_only_after_rho_converged_and_a_full_window() -> None:
+    from auv_sync_ros.core.performance import EnvelopeCheck
+
+    chk = EnvelopeCheck((3.0,) * 5, (0.2,) * 5, (0.5,) * 5, window=10.0, share=0.1)
+    assert chk.t_converged == pytest.approx(math.log(2.8 / 0.01) / 0.5)  # 11.27 s
+    rng = np.random.default_rng(0)
+    ratios = np.abs(rng.normal(0.0, 0.5, 4000))  # |s|/rho >= 1 in 4.6 % of the samples
+    for k, r in enumerate(ratios):
+        chk.add(k * DT, float(r) if k < 2500 else float(r) * 3.0)  # x3 from t = 25 s: 50 % violated
+        if k * DT < chk.t_converged + 9.9:
+            assert chk.verdict() is None  # a converging bound, or not a full window yet
+        if k == 2499:
+            assert chk.verdict() is None and chk.violation_share < 0.1  # 4.6 %: violated, not infeasible
+    msg = chk.verdict()
+    assert msg is not None and msg.startswith("envelope infeasible: ")
+    q99 = float(np.quantile(ratios[3000:] * 3.0, 0.99))
+    assert f"{q99:.2f} x rho" in msg or abs(float(msg.split(" at ")[1].split(" x")[0]) - q99) < 0.05
+
+
+def test_the_harsh_sea_makes_the_paper_envelope_infeasible_for_both_controllers() -> None:
+    # Measured s of the harsh sea (odometry noise alone: sigma_s ~ 0.06 against rho_inf = 0.2) and the
+    # rule of the monitor: infeasible within the first 60 s, for the paper's law and the variant.
+    from auv_sync_ros.core.performance import EnvelopeCheck
+
+    sc = load_scenario(scenario="harsh", overrides=["duration=60"])
+    for name in ("osm_adp", "osm_adp_robust"):
+        tr = fast.simulate_fast(sc, name)
+        chk = EnvelopeCheck(sc.osm_adp.rho0, sc.osm_adp.rho_inf, sc.osm_adp.mu)
+        for t, r in zip(tr.t, np.max(np.abs(tr.s) / tr.rho, axis=1), strict=True):
+            chk.add(float(t), float(r))
+        assert chk.verdict() is not None, name

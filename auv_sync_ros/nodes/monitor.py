@@ -14,7 +14,10 @@ lockstep clock follows it.
 It compares its ``s`` with the one in the controller's status (same stamp) and publishes a
 ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` every ``diagnostics_period`` of ROS time:
 
-* ``envelope``: max |s_i| / rho_i; OK below ``envelope_warn``, WARN up to 1, ERROR at or beyond 1;
+* ``envelope``: max |s_i| / rho_i; OK below ``envelope_warn``, WARN up to 1, ERROR at or beyond 1 —
+  unless the bound is infeasible by the rule of :class:`~auv_sync_ros.core.performance.EnvelopeCheck`
+  (violated in more than ``infeasible_share`` of the last ``infeasible_window`` s after rho
+  converged): then WARN ``envelope infeasible: ...`` with the bound that would hold;
 * ``saturation``: WARN if a command hit ``wrench_limit`` in the last period;
 * ``inputs``: ERROR if an input (either odometry, the status) is older than ``state_timeout`` or
   never arrived; WARN if the controller's s disagrees with ours (> 1e-6);
@@ -49,7 +52,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, body_to_earth
-from auv_sync_ros.core.performance import rho
+from auv_sync_ros.core.performance import EnvelopeCheck, rho
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import diagnostics as D
@@ -97,6 +100,8 @@ class MonitorNode:
         self.K, self.rho0, self.rho_inf, self.mu = gains.K, gains.rho0, gains.rho_inf, gains.mu
         self.limit = tuple(v["wrench_limit"])
         self.warn = float(v["envelope_warn"])
+        self.feasibility = EnvelopeCheck(self.rho0, self.rho_inf, self.mu, float(v["infeasible_window"]),
+                                         float(v["infeasible_share"]))  # fmt: skip
         self.timeout_ns = round(v["state_timeout"] * NS_PER_S)
         self.inputs = {T.ODOM_MASTER: OdometryInput.of(v, "master"),
                        T.ODOM_SLAVE: OdometryInput.of(v, "slave")}  # fmt: skip
@@ -184,6 +189,7 @@ class MonitorNode:
         ratio = max(abs(s[i]) / r[i] for i in range(5))
         self.ratio_now = ratio
         self.ratio_max = max(self.ratio_max, ratio)
+        self.feasibility.add(t, ratio)
         self.e1_norm = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
         self.s_by_ns[ns] = tuple(s)
         if len(self.s_by_ns) > RECENT:
@@ -261,13 +267,18 @@ class MonitorNode:
 
     def _envelope(self) -> DiagnosticStatus:
         r = self.ratio_max
-        if r >= 1.0:
+        infeasible = self.feasibility.verdict()
+        if infeasible is not None:
+            level, msg = DiagnosticStatus.WARN, infeasible
+        elif r >= 1.0:
             level, msg = DiagnosticStatus.ERROR, f"|s|/rho reached {r:.3f}: outside the performance envelope"
         elif r >= self.warn:
             level, msg = DiagnosticStatus.WARN, f"|s|/rho reached {r:.3f} (margin {1.0 - r:.3f})"
         else:
             level, msg = DiagnosticStatus.OK, f"margin {1.0 - r:.3f}"
-        return self._status("envelope", level, msg, {"max_s_over_rho": r, "margin": 1.0 - r})
+        return self._status("envelope", level, msg, {"max_s_over_rho": r, "margin": 1.0 - r,
+                            "violation_share": self.feasibility.violation_share,
+                            "infeasible": infeasible is not None})  # fmt: skip
 
     def _saturation(self) -> DiagnosticStatus:
         n = self.saturated_in_period

@@ -168,6 +168,14 @@ class MonitorSettings(PairInputs):
     envelope_warn: float = param(
         0.8, "WARN when max |s_i|/rho_i reaches this", unit="1", lo=0.0, hi=1.0, read_only=True
     )
+    infeasible_window: float = param(
+        10.0, "window of the envelope-infeasible rule (after rho converged; docs/robust-at-sea.md)",
+        unit="s", lo=0.1, hi=3600.0, read_only=True,
+    )  # fmt: skip
+    infeasible_share: float = param(
+        0.1, "the envelope is infeasible (WARN, not ERROR) when violated in more than this share of "
+        "the window's samples", unit="1", lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
     state_timeout: float = param(
         0.05, "an input older than this (ROS time) is stale: ERROR", unit="s", lo=1e-3, hi=10.0,
         read_only=True,
