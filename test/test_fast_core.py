@@ -113,3 +113,12 @@ def test_missions_sharing_auv_m_reuse_its_mission_and_stay_simulate() -> None:
     other = dataclasses.replace(moved, eta0_master=(2.5, 2.0, 2.0, 0.0, 0.0))
     assert_same(fast.simulate_fast(other, "osm_adp"), simulate(other, "osm_adp"))
     assert next(iter(fast._master_memo)) != key
+
+
+def test_the_compiled_channel_is_the_link_nodes_channel_past_a_block_of_loss_draws() -> None:
+    # 50 Hz for 30 s: 1,500 transmissions, past the first block of 1,024 loss draws; half lost, so
+    # long runs of losses age the prediction past its acceleration horizon.
+    sc = load_scenario(scenario="acoustic", overrides=["duration=30", "link.rate=50", "link.loss=0.5"])
+    a, b = fast.simulate_fast(sc, "osm_adp"), simulate(sc, "osm_adp")
+    assert_same(a, b)
+    assert a.master_age is not None and float(np.max(a.master_age)) > 0.1

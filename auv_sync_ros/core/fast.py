@@ -10,8 +10,8 @@ adds only the orchestration: the mission loop in the order of ``simulate()`` (me
 in as NamedTuples with the attribute names the kernels read (:class:`VehicleConsts`, :class:`Consts`).
 
 AUV-M's motion does not depend on AUV-S (fixed input), so it is integrated first, then
-:class:`~auv_sync_ros.core.link.MasterChannel` runs in Python over it (link/measured scenarios
-only), then AUV-S with its controller. A lost vehicle stops the compiled loop at the failing
+:class:`~auv_sync_ros.core.link.MasterChannel`'s step kernel runs compiled over it (link/measured
+scenarios only), then AUV-S with its controller. A lost vehicle stops the compiled loop at the failing
 sample; that one plant step is then re-run by :func:`~auv_sync_ros.core.vehicle.plant_step`, so
 the :class:`~auv_sync_ros.errors.ModelError` is the one ``simulate()`` raises.
 
@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.core import baselines, conditions, controllers, performance, robust, vehicle
+from auv_sync_ros.core import baselines, conditions, controllers, link, performance, robust, vehicle
 from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
 from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, measured
 from auv_sync_ros.core.controllers import (
@@ -51,7 +51,7 @@ from auv_sync_ros.core.controllers import (
     sampled_law,
     weight_step,
 )
-from auv_sync_ros.core.link import MasterChannel, needs_channel
+from auv_sync_ros.core.link import MasterChannel, channel_step, loss_draws, needs_channel
 from auv_sync_ros.core.robust import OsmAdpRobust, project_weights, robust_law
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
@@ -61,13 +61,14 @@ Array = NDArray[np.float64]
 
 KERNELS: dict[types.ModuleType, tuple[str, ...]] = {
     vehicle: ("body_rhs", "rk4_step", "_relative", "integrate", "in_domain", "earth_terms", "input_gain",
-              "body_input_for", "body_to_earth"),
+              "body_input_for", "body_to_earth", "earth_to_body"),
     conditions: ("lag_step", "add_wrench", "measured"),
     performance: ("map_surface",),
     controllers: ("errors_model", "errors_measured", "body_wrench", "weight_step", "osm_adp_law",
                   "osm_adp_dof", "sampled_law", "sampled_dof", "adp_law", "adp_dof"),
     baselines: ("envelope", "envelope_dof", "pid_law", "pid_dof", "smc_law", "smc_dof"),
     robust: ("robust_law", "robust_dof", "project_weights"),
+    link: ("channel_step", "_deliver", "_extrapolate"),
 }  # fmt: skip
 """The kernels compiled, by module: the one source of each equation the compiled mission runs."""
 
@@ -263,6 +264,22 @@ def _robust(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem
                                                                                    c.env[0][0]), mem1
 
 
+def _channel_run(
+    n: int, ym: Any, draws: Any, ints: Any, floats: Any, ring_k: Any, ring_x: Any, par: Any, measured_: bool,
+    seen: Any,
+) -> None:  # fmt: skip
+    """:meth:`~auv_sync_ros.core.link.MasterChannel.step` at samples 0..n into the rows of ``seen``
+    (the state given, its age, the acceleration estimate if ``measured_``, as ``simulate()`` records)."""
+    for k in range(n + 1):
+        out, _, age, acc = channel_step(k, _row(ym, k), ints, floats, ring_k, ring_x, draws[ints[6]], par)
+        for i in range(10):
+            seen[k, i] = out[i]
+        seen[k, 10] = age
+        if measured_:
+            for i in range(5):
+                seen[k, 11 + i] = acc[i]
+
+
 def _put(a: Any, k: int, v: Any) -> None:
     for i in range(len(v)):
         a[k, i] = v[i]
@@ -311,7 +328,7 @@ _COLUMNS = ("xs", "e1", "e2", "tau", "wrench_s", "s", "rho", "S", "weights", "sc
 :func:`~auv_sync_ros.core.sim.trajectory_of`."""
 
 _LOOP = ("_row", "_sea_step", "_measure", "_master_run", "_errors", "_adapt", "_osm_adp", "_sampled", "_adp",
-         "_pid", "_smc", "_put", "_robust")  # fmt: skip
+         "_pid", "_smc", "_put", "_robust", "_channel_run")  # fmt: skip
 _STEPS = ("_osm_adp", "_sampled", "_adp", "_pid", "_smc", "_robust")
 _INLINE = ("rk4_step", "map_surface")
 """Kernels inlined into their callers: ``rk4_step`` takes a kernel as argument (a function value
@@ -495,13 +512,10 @@ def _master_side(scenario: Scenario, sea_m: Any) -> _MasterSide:
     end = n if km < 0 else km
     channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
     seen = np.zeros((end + 1, 16))  # the master state given, its age, the acceleration estimate
-    if channel is not None:
-        rows = []
-        zero = (0.0,) * 5
-        for k, y in enumerate(ym[: end + 1].tolist()):
-            c = channel.step(k, y)
-            rows.append((*c.x, c.age, *(c.accel or zero)))
-        seen = np.array(rows)
+    if channel is not None:  # the channel's own step kernel, compiled, on the channel's arrays
+        ch = channel
+        compiled().loop["_channel_run"](end, ym, loss_draws(ch.link, end + 2), ch.ints, ch.floats, ch.ring_k,
+                                        ch.ring_x, ch.params, ch.measured, seen)  # fmt: skip
     _master_memo.clear()
     _master_memo[key] = side = _MasterSide(km, x, u, cur, tm, xm, ym, seen, channel)
     return side

@@ -40,10 +40,9 @@ mission plan's rendezvous point), counted neither as received nor as lost.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -151,23 +150,26 @@ class MasterChannel:
 
     Call :meth:`step` once per controller sample, with increasing sample indices (a gap, e.g. a
     sample lost in the ROS graph, is allowed: a transmission due in it goes out at the next one).
+    The work of a sample is :func:`channel_step`, a kernel on this object's arrays: the link node
+    and ``simulate()`` call it here, the compiled mission (``core/fast.py``) calls it compiled.
     """
 
     link: LinkParams
     estimator: MasterEstimatorParams
     measured: bool
     dt: float
-    received: int = field(default=0, init=False)
-    lost: int = field(default=0, init=False)
 
     def __post_init__(self) -> None:
         self.link.check_rate(self.dt)
         on = self.link.enabled
-        self._period = 1.0 / (self.link.rate * self.dt) if on else 1.0
-        self._latency = math.ceil(self.link.latency / self.dt - _EPS) if on else 0
-        self._loss = self.link.loss if on else 0.0
-        self._predict = on and self.link.between == "predict"
-        self._horizon = 2 * (math.ceil(self._period - _EPS) + self._latency) * self.dt
+        period = 1.0 / (self.link.rate * self.dt) if on else 1.0
+        latency = math.ceil(self.link.latency / self.dt - _EPS) if on else 0
+        predict = on and self.link.between == "predict"
+        horizon = 2 * (math.ceil(period - _EPS) + latency) * self.dt
+        self.params = (period, float(latency), self.link.loss if on else 0.0, 1.0 if predict else 0.0,
+                       horizon, float(self.estimator.tau), float(self.dt))  # fmt: skip
+        """``(period, latency, loss, predict, horizon, T, dt)`` of :func:`channel_step` (samples, s)."""
+        self.capacity = latency + 2  # in flight: at most one sent per sample, each for L samples
         self.reset()
 
     @classmethod
@@ -176,16 +178,19 @@ class MasterChannel:
 
     def reset(self) -> None:
         """Back to the start of a mission (no state received, the loss draws from their start)."""
-        seq = np.random.SeedSequence([self.link.seed, self.link.stream])
-        self._rng = np.random.Generator(np.random.PCG64(seq))
-        self._next_j = 0
-        self._in_flight: deque[tuple[int, int, tuple[float, ...]]] = deque()
-        self._k_last = -1
-        self._x_last: tuple[float, ...] = ()
-        self._v_last: Sequence[float] = ()
-        self._acc: Vec5 = (0.0, 0.0, 0.0, 0.0, 0.0)
-        self.received = 0
-        self.lost = 0
+        self.ints, self.floats, self.ring_k, self.ring_x = channel_state(self.capacity)
+        self._draws = loss_draws(self.link, 0)
+        self._u = self._draws.tolist()
+
+    @property
+    def received(self) -> int:
+        """States delivered so far."""
+        return int(self.ints[_RECEIVED])
+
+    @property
+    def lost(self) -> int:
+        """Transmissions lost so far."""
+        return int(self.ints[_LOST])
 
     def step(self, k: int, x_meas: Sequence[float]) -> ChannelOutput:
         """The master state (and acceleration estimate) the controller is given at sample ``k``.
@@ -197,49 +202,102 @@ class MasterChannel:
         x_meas : 10 floats
             AUV-M's measured state at t_k, ``(eta, nu)``.
         """
-        x = tuple(x_meas)
-        if self._k_last < 0:  # the known initial fix
-            self._deliver(k, x)
-        if k >= math.ceil(self._next_j * self._period - _EPS):
-            # Every transmission due by k goes out now (one, unless samples were skipped).
-            while k >= math.ceil(self._next_j * self._period - _EPS):
-                self._next_j += 1
-            if self._rng.random() < self._loss:
-                self.lost += 1
-            else:
-                self._in_flight.append((k + self._latency, k, x))
-        fresh = False
-        fl = self._in_flight
-        while fl and fl[0][0] <= k:
-            _, ks, xs = fl.popleft()
-            self.received += 1
-            self._deliver(ks, xs)
-            fresh = True
-        age_k = k - self._k_last
-        age = age_k * self.dt
-        out = self._x_last
-        if self._predict and age_k > 0:
-            out = _extrapolate(self._x_last, self._v_last, self._acc, age, self._horizon)
-        return ChannelOutput(out, self._acc if self.measured else None, fresh, age)
+        ev = int(self.ints[_EVENTS])
+        if ev >= len(self._u):  # the next block of loss draws (the same stream as one draw each)
+            self._draws = loss_draws(self.link, len(self._u) + _DRAW_BLOCK)
+            self._u = self._draws.tolist()
+        out, fresh, age, acc = channel_step(
+            k, tuple(x_meas), self.ints, self.floats, self.ring_k, self.ring_x, self._u[ev], self.params
+        )
+        return ChannelOutput(out, acc if self.measured else None, fresh, age)
 
-    def _deliver(self, ks: int, x: tuple[float, ...]) -> None:
-        """Take the delivered state of sample ``ks`` as the latest; update the estimate from it."""
-        v = body_to_earth(x)[5:]
-        if self._k_last >= 0 and ks > self._k_last:
-            h = (ks - self._k_last) * self.dt
-            T = self.estimator.tau
-            g = 1.0 - math.exp(-h / T) if T > 0.0 else 1.0
-            a, vl = self._acc, self._v_last
-            self._acc = (
-                a[0] + g * ((v[0] - vl[0]) / h - a[0]),
-                a[1] + g * ((v[1] - vl[1]) / h - a[1]),
-                a[2] + g * ((v[2] - vl[2]) / h - a[2]),
-                a[3] + g * ((v[3] - vl[3]) / h - a[3]),
-                a[4] + g * ((v[4] - vl[4]) / h - a[4]),
-            )
-        elif self._k_last >= 0:
-            return  # a copy of a sample already held (the initial fix sent again)
-        self._k_last, self._x_last, self._v_last = ks, x, v
+
+_DRAW_BLOCK = 1024
+# Indices of MasterChannel.ints (the channel's integer state).
+_NEXT_J, _K_LAST, _HEAD, _COUNT, _RECEIVED, _LOST, _EVENTS = range(7)
+
+
+def loss_draws(link: LinkParams, n: int) -> np.ndarray:
+    """The first ``max(n, 1024)`` uniform draws of the link's loss stream (``PCG64(SeedSequence([seed,
+    stream]))``): the j-th decides the j-th transmission (``random(n)`` is the stream of ``n`` scalar
+    draws)."""
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([link.seed, link.stream])))
+    return rng.random(max(n, _DRAW_BLOCK))
+
+
+def channel_state(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A channel at the start of a mission: ``ints`` (next transmission j, k of the last delivered
+    state, ring head, ring count, received, lost, transmissions drawn), ``floats`` (the last delivered
+    state (10), its earth velocity (5), the acceleration estimate (5)), the ring of states in flight
+    (send sample, state), ``capacity`` deep."""
+    ints = np.zeros(7, dtype=np.int64)
+    ints[_K_LAST] = -1
+    return ints, np.zeros(20), np.zeros(capacity, dtype=np.int64), np.zeros((capacity, 10))
+
+
+def channel_step(
+    k: int, x: Any, ints: Any, floats: Any, ring_k: Any, ring_x: Any, u: float, par: tuple[float, ...]
+) -> tuple[tuple[float, ...], bool, float, tuple[float, float, float, float, float]]:
+    """One sample of :class:`MasterChannel` (the module docstring's model) on its arrays, updated in place.
+
+    ``u`` is the loss draw of the next transmission (used only if one is due at ``k``); ``par`` is
+    :attr:`MasterChannel.params`. Returns the state given (10), whether one was delivered, its age
+    (s) and the acceleration estimate (5).
+    """
+    period, latency, loss, predict, horizon, T, dt = par
+    if ints[1] < 0:  # the known initial fix
+        _deliver(k, x, ints, floats, T, dt)
+    if k >= math.ceil(ints[0] * period - _EPS):
+        # Every transmission due by k goes out now (one, unless samples were skipped).
+        while k >= math.ceil(ints[0] * period - _EPS):
+            ints[0] += 1
+        ints[6] += 1
+        if u < loss:
+            ints[5] += 1
+        else:
+            cap = len(ring_k)
+            i = (ints[2] + ints[3]) % cap
+            ring_k[i] = k
+            for c in range(10):
+                ring_x[i, c] = x[c]
+            ints[3] += 1
+    fresh = False
+    lat = int(latency)
+    while ints[3] > 0 and ring_k[ints[2]] + lat <= k:
+        h = ints[2]
+        xs = (ring_x[h, 0], ring_x[h, 1], ring_x[h, 2], ring_x[h, 3], ring_x[h, 4], ring_x[h, 5],
+              ring_x[h, 6], ring_x[h, 7], ring_x[h, 8], ring_x[h, 9])  # fmt: skip
+        ints[2] = (h + 1) % len(ring_k)
+        ints[3] -= 1
+        ints[4] += 1
+        _deliver(ring_k[h], xs, ints, floats, T, dt)
+        fresh = True
+    age_k = k - ints[1]
+    age = age_k * dt
+    f = floats
+    out = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9])
+    acc = (f[15], f[16], f[17], f[18], f[19])
+    if predict > 0.0 and age_k > 0:
+        out = _extrapolate(out, (f[10], f[11], f[12], f[13], f[14]), acc, age, horizon)
+    return out, fresh, age, acc
+
+
+def _deliver(ks: int, x: Any, ints: Any, floats: Any, T: float, dt: float) -> None:
+    """Take the delivered state of sample ``ks`` as the latest; update the estimate from it."""
+    v = body_to_earth(x)
+    if ints[1] >= 0 and ks > ints[1]:
+        h = (ks - ints[1]) * dt
+        g = 1.0 - math.exp(-h / T) if T > 0.0 else 1.0
+        for i in range(5):
+            a = floats[15 + i]
+            floats[15 + i] = a + g * ((v[5 + i] - floats[10 + i]) / h - a)
+    elif ints[1] >= 0:
+        return  # a copy of a sample already held (the initial fix sent again)
+    ints[1] = ks
+    for i in range(10):
+        floats[i] = x[i]
+    for i in range(5):
+        floats[10 + i] = v[5 + i]
 
 
 def _extrapolate(
