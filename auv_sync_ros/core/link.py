@@ -275,7 +275,7 @@ def channel_step(
     age_k = k - ints[1]
     age = age_k * dt
     f = floats
-    out = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9])
+    out: tuple[float, ...] = (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9])
     acc = (f[15], f[16], f[17], f[18], f[19])
     if predict > 0.0 and age_k > 0:
         out = _extrapolate(out, (f[10], f[11], f[12], f[13], f[14]), acc, age, horizon)
