@@ -257,7 +257,8 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain):
     ids = {f["id"] for f in report["figures"]}
     # Every row of the table is present, measured or explained.
     for prefix in ("step.osm_adp", "step.adp", "offline.osm_adp", "lockstep.", "realtime.jitter_p99",
-                   "realtime.latency_p99", "recorder.", "analyze.", "rss.", "fast.", "campaign."):
+                   "realtime.latency_p99", "recorder.", "analyze.", "rss.", "fast.", "campaign.",
+                   "fast.harsh_over_nominal."):
         assert any(i.startswith(prefix) for i in ids), prefix
     # The core figures need no ROS graph: they are always measured.
     core = [f for f in report["figures"] if f["id"].startswith(("step.", "offline."))]

@@ -24,8 +24,8 @@ from auv_sync_ros.errors import ModelError
 
 SPEEDUP_TARGET = 20.0
 GROUP = "compiled mission (core/fast.py) beside simulate()"
-CONTROLLERS = ("osm_adp", "adp", "osm_adp_sampled", "pid", "smc")
-"""One per compiled step (the two OSM-ADP ablations run OSM-ADP's)."""
+CONTROLLERS = ("osm_adp", "adp", "osm_adp_sampled", "pid", "smc", "osm_adp_robust")
+"""One per compiled step (the two OSM-ADP ablations run OSM-ADP's, the robust ones the robust step)."""
 
 
 def _timed(run: Callable[[Scenario, str], Trajectory], sc: Scenario, controller: str) -> tuple[float, float]:
@@ -56,6 +56,24 @@ def mission_pairs(sc: Scenario, controller: str, runs: int) -> tuple[list[float]
         f_w.append(w)
         s_c.append(_timed(simulate, sc, controller)[1])
     return f_c, s_c, f_w
+
+
+def harsh_over_nominal(nominal: Scenario, harsh: Scenario, controller: str, runs: int) -> list[float]:
+    """CPU-time ratios of alternating compiled harsh and nominal missions (each without the kept
+    AUV-M side): what the sea, the noise and the acoustic link's channel add to a compiled mission."""
+    from auv_sync_ros.core import fast
+    from auv_sync_ros.core.fast import simulate_fast
+
+    for sc in (nominal, harsh):
+        _timed(simulate_fast, dataclasses.replace(sc, duration=1.0), controller)
+    out = []
+    for _ in range(runs):
+        fast._master_memo.clear()
+        c_h = _timed(simulate_fast, harsh, controller)[1]
+        fast._master_memo.clear()
+        c_n = _timed(simulate_fast, nominal, controller)[1]
+        out.append(c_h / c_n)
+    return out
 
 
 _FIRST_MISSION = (
@@ -104,6 +122,12 @@ def fast_figures(
                        spread(ratio)["median"], spread_=spread(ratio),
                        target=(">=", SPEEDUP_TARGET) if sea == "nominal" else None, conditions=cond),
             ]  # fmt: skip
+    for c in controllers:
+        r = harsh_over_nominal(scenario, conditions_on(scenario), c, runs)
+        cond = {"controller": c, "mission_s": scenario.duration, "runs": runs,
+                "statistic": "median of CPU-time ratios of alternating compiled harsh / nominal missions"}
+        figs.append(figure(f"fast.harsh_over_nominal.{c}", GROUP, f"{c}: compiled harsh mission / nominal",
+                           "x", spread(r)["median"], spread_=spread(r), conditions=cond))  # fmt: skip
     cond = {"controllers": list(controllers), "statistic": "one fresh process: imports, compiled code "
             "loaded from numba's cache, one 1-s mission per controller"}  # fmt: skip
     figs.append(figure("fast.first_missions_warm_s", GROUP, "worker start, cache warm", "s",
