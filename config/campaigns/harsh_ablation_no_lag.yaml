@@ -4,7 +4,7 @@
 # auv-sync campaign config/campaigns/harsh_ablation_no_lag.yaml --out campaign_ablation_no_lag
 scenario: harsh
 duration: 200
-controllers: [osm_adp, smc]
+controllers: [osm_adp, smc, osm_adp_robust]
 seed: 11
 samples: 200
 vary:
