@@ -1,13 +1,13 @@
 """The tables and figure of ``docs/robust-at-sea.md`` from finished campaigns (the harsh ablations).
 
-``python -m auv_sync_ros.analysis.ablation LABEL=DIR [LABEL=DIR ...] [--out FIG.png]`` reads each
+``python -m auv_sync_ros.campaign.ablation LABEL=DIR [LABEL=DIR ...] [--out FIG.png]`` reads each
 campaign directory's ``runs.parquet`` and prints, per (campaign, controller), the completion rate
 with its 95 % Clopper-Pearson interval, which vehicle the lost missions lost (AUV-M pitched over on
 its own, or AUV-S), and the median of the aggregates of ``campaign/summary.py`` with a 95 %
 distribution-free interval of the median (order statistics of the binomial(n, 1/2)). ``--out``
 draws the completion rates and median TV per row.
 
-``python -m auv_sync_ros.analysis.ablation --pitch-figure FIG.png [--set KEY=VALUE ...]`` flies the
+``python -m auv_sync_ros.campaign.ablation --pitch-figure FIG.png [--set KEY=VALUE ...]`` flies the
 harsh scenario (with the overrides) with ``osm_adp`` and ``osm_adp_robust`` up to the end or the
 loss (``simulate()`` raises at a loss and keeps nothing) and draws AUV-M's pitch, the pitch the link
 gives AUV-S, AUV-S's pitch and its pitch moment around the largest |theta_S|.
@@ -190,7 +190,7 @@ def pitch_figure(overrides: Sequence[str], path: Path) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m auv_sync_ros.analysis.ablation", description=__doc__)
+    ap = argparse.ArgumentParser(prog="python -m auv_sync_ros.campaign.ablation", description=__doc__)
     ap.add_argument("campaigns", nargs="*", metavar="LABEL=DIR")
     ap.add_argument("--out", type=Path, help="figure file (png)")
     ap.add_argument("--pitch-figure", type=Path, help="the pitch-loss figure of one harsh mission (png)")
