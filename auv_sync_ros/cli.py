@@ -29,6 +29,7 @@ COMMANDS = (
     "bench",
     "campaign",
     "node",
+    "ctl",
 )
 
 

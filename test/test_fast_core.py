@@ -122,3 +122,14 @@ def test_the_compiled_channel_is_the_link_nodes_channel_past_a_block_of_loss_dra
     a, b = fast.simulate_fast(sc, "osm_adp"), simulate(sc, "osm_adp")
     assert_same(a, b)
     assert a.master_age is not None and float(np.max(a.master_age)) > 0.1
+
+
+def test_a_standoff_mission_is_simulate() -> None:
+    """The shaped offset (core/standoff.py) and its feed-forward, compiled: every controller, over
+    the link (measured knowledge) too."""
+    sc = _mission("nominal", SHORT)
+    sc = dataclasses.replace(sc, offset=(-5.0, 1.0, 1.0, 0.3))
+    for controller in CONTROLLERS:
+        assert_same(fast.simulate_fast(sc, controller), simulate(sc, controller))
+    measured = load_scenario(scenario="acoustic", overrides=[f"duration={SHORT:g}", "offset=[-5, 1, 1, 0.3]"])
+    assert_same(fast.simulate_fast(measured, "osm_adp"), simulate(measured, "osm_adp"))

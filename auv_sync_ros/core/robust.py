@@ -302,8 +302,9 @@ class OsmAdpRobust:
         *,
         adapt: bool = True,
         master_accel: Sequence[float] | None = None,
+        ref: Sequence[float] | None = None,
     ) -> StepResult:
-        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel)
+        e1, e2, da, f_m = _errors(self.plants, x_master, x_slave, master_accel, ref)
         w = state.weights
         mem = state.memory if len(state.memory) == MEMORY else (0.0,) * MEMORY
         tau, s_out, r_out, S_out, omega, cost, critic, hjb, guard, mem1 = robust_law(
