@@ -147,7 +147,8 @@ class ControllerSettings(PairInputs):
 
     controller: str = param(
         "osm_adp", "controller: osm_adp (OSM-ADP, Section 3.2), adp (baseline, 3.1), osm_adp_sampled, "
-        "osm_adp_fixed, osm_adp_noppc, pid, smc (docs/sampled-osm-adp.md, docs/tuning.md)",
+        "osm_adp_fixed, osm_adp_noppc, pid, smc, osm_adp_robust[_no_dob|_no_filter|_no_gain_cap|_no_pitch|"
+        "_no_widen] (docs/sampled-osm-adp.md, docs/tuning.md, docs/robust-at-sea.md)",
         choices=CONTROLLERS, read_only=True,
     )  # fmt: skip
     state_timeout: float = param(
@@ -174,6 +175,14 @@ class MonitorSettings(PairInputs):
     envelope_warn: float = param(
         0.8, "WARN when max |s_i|/rho_i reaches this", unit="1", lo=0.0, hi=1.0, read_only=True
     )
+    infeasible_window: float = param(
+        10.0, "window of the envelope-infeasible rule (after rho converged; docs/robust-at-sea.md)",
+        unit="s", lo=0.1, hi=3600.0, read_only=True,
+    )  # fmt: skip
+    infeasible_share: float = param(
+        0.1, "the envelope is infeasible (WARN, not ERROR) when violated in more than this share of "
+        "the window's samples", unit="1", lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
     state_timeout: float = param(
         0.05, "an input older than this (ROS time) is stale: ERROR", unit="s", lo=1e-3, hi=10.0,
         read_only=True,
@@ -448,6 +457,7 @@ def controller_specs(sc: Scenario) -> list[NodeParam]:
         *_group(sc, "adp", tunable=True),
         *_group(sc, "pid", tunable=True),
         *_group(sc, "smc", tunable=True),
+        *_group(sc, "robust", tunable=True),
         # Whether AUV-M comes over the link node (core/link.needs_channel): then master_accel if measured.
         _select(sc, "master_knowledge", "master_knowledge"),
         _select(sc, "link.enabled", "link.enabled"),
