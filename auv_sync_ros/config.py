@@ -33,6 +33,27 @@ LEAVES: dict[str, Leaf] = {leaf.path: leaf for leaf in leaves(Scenario)}
 _GROUPS = {path.rsplit(".", n)[0] for path in LEAVES for n in range(1, path.count(".") + 1)}
 
 
+class YamlLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads YAML 1.2 floats without a dot or an exponent sign.
+
+    PyYAML resolves plain scalars by YAML 1.1's float pattern, which needs a ``.`` and a signed
+    exponent: ``1e-7``, ``1E+3`` and ``1.5e3`` stay strings there, and a user writing them gets
+    "must be a number". Every scenario file, ``--set`` value and campaign spec is read with this.
+    """
+
+
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str) -> Any:
+    """Parse YAML text with :class:`YamlLoader` (YAML 1.2 floats; otherwise ``yaml.safe_load``)."""
+    return yaml.load(text, Loader=YamlLoader)
+
+
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     """The nested mapping of ``sc`` in the scenario-file layout (lists, floats, ints, strings)."""
     top: dict[str, Any] = {}
@@ -90,7 +111,7 @@ def _override(flat: dict[str, Any], item: str) -> None:
         raise ConfigError(item, "override must look like KEY=VALUE, e.g. osm_adp.rho_inf=0.15")
     key, index = m["key"], m["index"]
     try:
-        value = yaml.safe_load(m["value"])
+        value = load_yaml(m["value"])
     except yaml.YAMLError:
         raise ConfigError(key, f"value {m['value']!r} is not valid YAML") from None
     leaf = LEAVES.get(key)
@@ -124,7 +145,7 @@ def read_scenario_file(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(str(p), f"cannot read the scenario file ({exc.strerror})") from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

@@ -35,6 +35,27 @@ def test_partial_file_keeps_paper_values(tmp_path):
     assert sc.duration == 10.0 and sc.osm_adp.k1 == 0.0 and sc.slave == Scenario().slave
 
 
+YAML12_FLOATS = [("1e-7", 1e-7), ("1E-3", 1e-3), ("+2.5e-2", 0.025), ("3.0e-1", 0.3), ("1_0e-2", 0.1)]
+
+
+@pytest.mark.parametrize(("text", "value"), YAML12_FLOATS)
+def test_yaml_1_2_floats_are_numbers_in_files_and_overrides(tmp_path, text, value):
+    # PyYAML's YAML 1.1 resolver reads 1e-7 (no dot) as the string '1e-7'.
+    (tmp_path / "s.yaml").write_text(f"osm_adp:\n  rho_inf: {text}\n")
+    assert load_scenario(tmp_path / "s.yaml").osm_adp.rho_inf == (value,) * 5
+    assert load_scenario(None, [f"osm_adp.rho_inf={text}"]).osm_adp.rho_inf == (value,) * 5
+    assert load_scenario(None, [f"osm_adp.rho_inf[1]={text}"]).osm_adp.rho_inf[1] == value
+
+
+def test_yaml_ints_and_strings_stay_what_they_were():
+    from auv_sync_ros.config import load_yaml
+
+    got = load_yaml("a: 12\nb: e5\nc: 1e\nd: '1e-7'\ne: 0x10")
+    assert got == {"a": 12, "b": "e5", "c": "1e", "d": "1e-7", "e": 16}
+    assert isinstance(load_yaml("12"), int)
+    assert load_yaml("[1E+3, -2.5e2, .5e1]") == [1e3, -250.0, 5.0]
+
+
 BAD = [
     (["--set", "osm_adp.bogus=1"], "osm_adp.bogus: unknown key"),
     (["--set", "osm_adp.gamma=[1, 2, 3]"], "osm_adp.gamma: must have 5 elements, got 3"),
