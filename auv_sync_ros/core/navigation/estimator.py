@@ -300,8 +300,9 @@ def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple
     p2 = p.copy()
     d2 = 0.0
     for i, j, z, r, angle in rows:
+        # ph = P H^T; a view of p2 is safe: the product below is formed before p2 is written.
         if j < 0:
-            ph = p2[:, i].copy()
+            ph = p2[:, i]
             y = z - s2[i]
             sv = ph[i] + r
         else:
@@ -315,7 +316,7 @@ def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple
         d2 += y * y / sv
         k = ph / sv
         s2 += k * y
-        p2 -= np.outer(k, ph)
+        p2 -= k[:, None] * ph
     if not d2 < gate * gate:
         return s, p, d2, False
     return s2, p2, d2, True
