@@ -45,3 +45,15 @@ class BagError(AuvSyncError):
 
 class GraphError(AuvSyncError):
     """The ROS graph could not be started or a node died; the message names the node."""
+
+
+class Unsupported(AuvSyncError):
+    """The compiled mission core (``core/fast.py``) cannot run this mission: ``feature`` names what
+    (a scenario key set away from its default, or a controller) it does not implement.
+
+    ``simulate()`` runs every mission; ``--engine auto`` falls back to it and says why.
+    """
+
+    def __init__(self, feature: str, detail: str = "") -> None:
+        self.feature = feature
+        super().__init__(f"the compiled core does not support {feature}" + (f" ({detail})" if detail else ""))

@@ -1,15 +1,23 @@
-"""Shared fixtures of the graph tests: private DDS domains and one recorded lockstep graph.
+"""Shared fixtures of the test set: private DDS domains, one recorded lockstep graph, the compiled
+core; and what keeps a parallel run (pytest-xdist, ``tools/test.sh``) honest (docs/testing.md).
 
 Graph tests take their ROS_DOMAIN_ID from 10-39 (the range of this test set) through
-:class:`auv_sync_ros.ros.dds.DomainLease`, so concurrent test runs never share a domain. The
-``lockstep_run`` fixture runs the launcher once per session (20 s of sim time with the recorder and
-a test tap capturing the states and commands, :class:`test.faults.tap.Tap`) and every lockstep test
-reads its results:
-this keeps the whole graph test set to a few wall minutes on 2 cores.
+:class:`auv_sync_ros.ros.dds.DomainLease`, so concurrent tests and test runs never share a domain.
+The ``lockstep_run`` fixture runs the launcher once per session (20 s of sim time with the recorder
+and a test tap capturing the states and commands, :class:`test.faults.tap.Tap`) and every lockstep
+test reads its results.
+
+Under xdist every worker has its own session, so a session- or module-scoped fixture would run once
+per worker that happens to get one of its tests: :func:`pytest_collection_modifyitems` puts the tests
+sharing such a fixture of this directory into one ``xdist_group`` (``--dist loadgroup`` keeps a group
+on one worker), so the graph behind it runs once. A test that starts a graph without the ``graph``
+marker fails (:func:`_graph_marker_guard`), so ``-m "not graph"`` never starts one.
 """
 
 from __future__ import annotations
 
+import inspect
+import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -26,6 +34,86 @@ from auv_sync_ros.ros import dds
 
 TEST_DOMAINS = range(10, 40)
 LOCKSTEP_DURATION = 20.0
+TEST_DIR = Path(__file__).resolve().parent
+
+PER_WORKER = frozenset({"compiled_core"})
+"""Shared fixtures cheap enough to set up once per xdist worker (loading compiled code from the cache):
+their tests are not grouped."""
+
+
+# --- parallel runs (pytest-xdist) -------------------------------------------------------------------
+
+
+def _shared_fixtures(item: pytest.Item) -> list[str]:
+    """Keys of the session/package/module/class-scoped fixtures of this test directory ``item`` uses."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return []
+    keys = []
+    for name in item.fixturenames:
+        defs = info.name2fixturedefs.get(name)
+        if not defs or name in PER_WORKER:
+            continue
+        fd = defs[-1]
+        if fd.scope == "function":
+            continue
+        src = inspect.getsourcefile(fd.func)
+        if src is None or not Path(src).resolve().is_relative_to(TEST_DIR):
+            continue  # a plugin's (tmp_path_factory, ...): cheap
+        if fd.scope in ("session", "package"):
+            keys.append(f"{fd.scope}:{name}")
+        else:  # module or class: one instance per module at most
+            keys.append(f"module:{item.nodeid.split('::')[0]}:{name}")
+    return keys
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Put the tests that share an expensive fixture into one ``xdist_group`` (connected components:
+    two fixtures used by one test land in the same group); explicit ``xdist_group`` markers stay."""
+    parent: dict[str, str] = {}
+
+    def find(k: str) -> str:
+        while parent.setdefault(k, k) != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    per_item = []
+    for item in items:
+        keys = _shared_fixtures(item)
+        per_item.append(keys)
+        for a, b in itertools.pairwise(keys):
+            parent[find(a)] = find(b)
+    for item, keys in zip(items, per_item, strict=True):
+        if keys and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(find(keys[0]).replace(":", "-")))
+
+
+@pytest.fixture(autouse=True)
+def _graph_marker_guard(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail a test that leases a ROS domain (every graph the launcher or a test starts does) without
+    the ``graph`` marker: the fast tier ``-m "not graph and not slow"`` must never start a graph."""
+    if request.node.get_closest_marker("graph") is not None:
+        return
+    nodeid = request.node.nodeid
+
+    def refuse(*_: object, **__: object) -> None:
+        pytest.fail(f"{nodeid} leases a ROS domain (starts a graph) but is not marked @pytest.mark.graph",
+                    pytrace=False)
+
+    monkeypatch.setattr(dds.DomainLease, "_try_lock", staticmethod(refuse))
+
+
+@pytest.fixture(scope="session")
+def compiled_core() -> float:
+    """The compiled mission core loaded in this process; the wall seconds it took.
+
+    :func:`auv_sync_ros.core.fast.warm_up` compiles under the cache's lock, so parallel workers (and
+    other runs on this machine) compile once per source version: the others wait, then load (~2 s).
+    """
+    from auv_sync_ros.core import fast
+
+    return fast.warm_up()
 
 
 def lease_test_domain() -> dds.DomainLease:

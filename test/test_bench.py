@@ -243,7 +243,7 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
 
 
 @pytest.mark.graph
-def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain):
+def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain, compiled_core):
     out, md = tmp_path / "bench.json", tmp_path / "bench.md"
     p = subprocess.run(
         [sys.executable, "-m", "auv_sync_ros", "bench", "--quick", "--out", str(out), "--markdown", str(md),

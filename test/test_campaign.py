@@ -28,6 +28,8 @@ from auv_sync_ros.campaign.store import CHUNKS, Store, read_table
 from auv_sync_ros.core import DOF_NAMES
 from auv_sync_ros.errors import ConfigError
 
+pytestmark = pytest.mark.usefixtures("compiled_core")  # one compile per machine and source version
+
 ENV = {**os.environ, "MPLBACKEND": "Agg"}
 SPEC: dict[str, Any] = {
     "scenario": "nominal",

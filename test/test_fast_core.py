@@ -15,6 +15,8 @@ from auv_sync_ros.errors import ModelError
 SHORT = 12.0  # s: every condition has acted (the link's first losses, the lag, waves, noise)
 HARSH = 60.0  # s: the harsh sea's current and waves have pushed every controller for a while
 
+pytestmark = pytest.mark.usefixtures("compiled_core")  # one compile per machine and source version
+
 
 def assert_same(a: Trajectory, b: Trajectory) -> None:
     """Every field of the two trajectories equal, arrays to <= 1e-9 (None where the other is None)."""

@@ -217,6 +217,7 @@ def test_ctrl_c_at_any_moment_leaves_nothing_and_closes_the_bag(tmp_path: Path, 
             assert chk.counts_rosbags.get("/auv_s/wrench_cmd", 0) >= 100
 
 
+@pytest.mark.graph  # takes the launcher's domain leases, which graph runs on this machine hold
 def test_launchers_picking_domains_at_once_get_different_ones() -> None:
     """Without ``--domain-id`` each launcher takes the first domain no other holds (a lock file);
     the graph test below pins its domains to the fault-test range instead, so as not to land on

@@ -43,6 +43,7 @@ BAD = [
 ]
 
 
+@pytest.mark.graph  # each case starts the node's rclpy process on a leased domain
 @pytest.mark.parametrize(("node", "args", "message"), BAD)
 def test_bad_startup_parameter_exits_2_with_one_line(
     ros_env, node: str, args: list[str], message: str

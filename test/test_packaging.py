@@ -97,6 +97,7 @@ def test_layout(install: Path) -> None:
         assert (share / "config" / f).is_file(), f
 
 
+@pytest.mark.graph  # runs the installed nodes' processes on a leased domain
 def test_installed_nodes_import_nothing_pip_only(
     install: Path, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
@@ -125,6 +126,7 @@ def test_installed_nodes_import_nothing_pip_only(
     assert profile.startswith(str(install)), profile
 
 
+@pytest.mark.graph
 def test_installed_nodes_run(install: Path, ros_env: dict[str, str], tmp_path: Path) -> None:
     lib = install / "auv_sync_ros" / "lib" / "auv_sync_ros"
     share = install / "auv_sync_ros" / "share" / "auv_sync_ros" / "config"

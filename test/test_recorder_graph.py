@@ -66,8 +66,8 @@ def _record(tmp_path: Path, domain: int, count: int, rate: float,
     return pub, stats[0], bag, err
 
 
-def test_zero_loss_at_2khz_and_stats_match_the_bag(tmp_path: Path) -> None:
-    pub, rec, bag, _ = _record(tmp_path, 50, 1500, 2000.0)
+def test_zero_loss_at_2khz_and_stats_match_the_bag(tmp_path: Path, domain: int) -> None:
+    pub, rec, bag, _ = _record(tmp_path, domain, 1500, 2000.0)
     assert pub["acked"]
     counts = _bag_counts(bag)
     for topic, n in pub["published"].items():
@@ -84,17 +84,17 @@ def test_zero_loss_at_2khz_and_stats_match_the_bag(tmp_path: Path) -> None:
     assert by_name[T.DIAGNOSTICS]["message_count"] == 0
 
 
-def test_zero_loss_unpaced(tmp_path: Path) -> None:
+def test_zero_loss_unpaced(tmp_path: Path, domain: int) -> None:
     """As fast as the publisher can go (lockstep speed and beyond)."""
-    pub, rec, bag, _ = _record(tmp_path, 51, 4000, 0.0)
+    pub, rec, bag, _ = _record(tmp_path, domain, 4000, 0.0)
     counts = _bag_counts(bag)
     assert pub["rate_hz"] > 1000
     for topic, n in pub["published"].items():
         assert counts[topic] == n == rec["received"][topic], topic
 
 
-def test_sigterm_closes_the_bag(tmp_path: Path) -> None:
-    env = h.ros_env(52)
+def test_sigterm_closes_the_bag(tmp_path: Path, domain: int) -> None:
+    env = h.ros_env(domain)
     bag = tmp_path / "bag"
     rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER])
     pub = h.run_synthetic(env, 300, 1000.0, topics=[T.ODOM_MASTER])
@@ -104,8 +104,8 @@ def test_sigterm_closes_the_bag(tmp_path: Path) -> None:
     assert _bag_counts(bag) == {T.ODOM_MASTER: 300}
 
 
-def test_sigkill_leaves_complete_chunks_that_recover(tmp_path: Path) -> None:
-    env = h.ros_env(53)
+def test_sigkill_leaves_complete_chunks_that_recover(tmp_path: Path, domain: int) -> None:
+    env = h.ros_env(domain)
     bag = tmp_path / "bag"
     # Small chunks and a short flush period: a kill loses at most ~0.2 s of messages.
     rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER, T.ODOM_SLAVE],
@@ -122,8 +122,8 @@ def test_sigkill_leaves_complete_chunks_that_recover(tmp_path: Path) -> None:
     assert _indices(bag, T.ODOM_SLAVE) == list(range(1000))
 
 
-def test_sigkill_mid_stream_keeps_a_gapless_prefix(tmp_path: Path) -> None:
-    env = h.ros_env(54)
+def test_sigkill_mid_stream_keeps_a_gapless_prefix(tmp_path: Path, domain: int) -> None:
+    env = h.ros_env(domain)
     bag = tmp_path / "bag"
     rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER], params={"chunk_size": "4096"})
     import subprocess
@@ -146,9 +146,9 @@ def test_sigkill_mid_stream_keeps_a_gapless_prefix(tmp_path: Path) -> None:
     assert _indices(bag, T.ODOM_MASTER) == list(range(n))
 
 
-def test_recorder_keeps_up_with_the_nominal_graph_in_realtime(tmp_path: Path) -> None:
+def test_recorder_keeps_up_with_the_nominal_graph_in_realtime(tmp_path: Path, domain: int) -> None:
     """A short realtime run at the graph's rates: /clock + 4 topics at 100 Hz of sim time."""
-    env = h.ros_env(55)
+    env = h.ros_env(domain)
     bag = tmp_path / "bag"
     topics = [T.CLOCK, *DEFAULT_TOPICS]
     rec = h.start_recorder(bag, env, topics=topics, use_sim_time=True)
@@ -169,8 +169,8 @@ def test_recorder_keeps_up_with_the_nominal_graph_in_realtime(tmp_path: Path) ->
     assert max(abs(x) for x in lags[10:]) <= 250_000_000  # a few samples; more when the machine is loaded
 
 
-def test_params_file_records_every_graph_topic(tmp_path: Path) -> None:
-    env = h.ros_env(58)
+def test_params_file_records_every_graph_topic(tmp_path: Path, domain: int) -> None:
+    env = h.ros_env(domain)
     bag = tmp_path / "bag"
     params = Path(__file__).resolve().parents[1] / "config" / "recorder.yaml"
     rec = h.start_recorder(bag, env, use_sim_time=True, params_file=params)
@@ -184,11 +184,11 @@ def test_params_file_records_every_graph_topic(tmp_path: Path) -> None:
     assert _bag_counts(bag) == received
 
 
-def test_wildcard_records_discovered_topics(tmp_path: Path) -> None:
+def test_wildcard_records_discovered_topics(tmp_path: Path, domain: int) -> None:
     import subprocess
     import sys
 
-    env = h.ros_env(44)
+    env = h.ros_env(domain)
     bag = tmp_path / "bag"
     rec = h.start_recorder(bag, env, topics=[T.ODOM_MASTER, "*"])
     code = (
@@ -216,8 +216,7 @@ def test_wildcard_records_discovered_topics(tmp_path: Path) -> None:
     assert types["/extra/chatter"] == "std_msgs/msg/String"
 
 
-@pytest.mark.parametrize("split, domain", [({"max_bag_size": "10000"}, 45),
-                                           ({"max_bag_duration": "0.5"}, 46)])
+@pytest.mark.parametrize("split", [{"max_bag_size": "10000"}, {"max_bag_duration": "0.5"}])
 def test_split_bag_is_loss_free_and_opens_in_every_reader(tmp_path: Path, split: dict[str, str],
                                                           domain: int) -> None:
     """Splitting like rosbag2: <name>_0.mcap, _1, ...; metadata.yaml lists each; zstd chunks."""
@@ -254,9 +253,9 @@ def test_split_bag_is_loss_free_and_opens_in_every_reader(tmp_path: Path, split:
 
 
 @pytest.mark.slow
-def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path) -> None:
+def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path, domain: int) -> None:
     """The nominal graph's traffic in realtime for 60 s of sim time: /clock + 4 topics at 100 Hz."""
-    env = h.ros_env(59)
+    env = h.ros_env(domain)
     bag = tmp_path / "bag"
     rec = h.start_recorder(bag, env, topics=[T.CLOCK, *DEFAULT_TOPICS], use_sim_time=True)
     pub = h.run_synthetic(env, 6000, 400.0, clock_dt=0.01, timeout=200.0)
@@ -274,8 +273,9 @@ def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path) -> None:
     ({"max_bag_size": "-1"}, "max_bag_size: must be an integer >= 0"),
     ({"max_bag_duration": "-2.0"}, "max_bag_duration: must be a number >= 0 s"),
 ])
-def test_bad_parameters_exit_2_with_one_line(tmp_path: Path, params: dict[str, str], needle: str) -> None:
-    env = h.ros_env(56)
+def test_bad_parameters_exit_2_with_one_line(tmp_path: Path, domain: int, params: dict[str, str],
+                                             needle: str) -> None:
+    env = h.ros_env(domain)
     topics = params.pop("topics", None)
     rec = h.start_recorder(tmp_path / "bag", env, params=params,
                            topics=None if topics is None else [topics.strip("[]'")])
@@ -285,9 +285,9 @@ def test_bad_parameters_exit_2_with_one_line(tmp_path: Path, params: dict[str, s
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in err
 
 
-def test_existing_bag_path_exits_2(tmp_path: Path) -> None:
+def test_existing_bag_path_exits_2(tmp_path: Path, domain: int) -> None:
     (tmp_path / "bag").mkdir()
-    rec = h.start_recorder(tmp_path / "bag", h.ros_env(57))
+    rec = h.start_recorder(tmp_path / "bag", h.ros_env(domain))
     _, err = rec.communicate(timeout=30)
     assert rec.returncode == 2 and "already exists" in err and "Traceback" not in err
 

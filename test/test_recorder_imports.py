@@ -10,6 +10,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 ANALYSIS_SIDE = ("numpy", "scipy", "matplotlib", "rosbags", "mcap_ros2", "auv_sync_ros.analysis",
                  "auv_sync_ros.core")
 
@@ -41,6 +43,7 @@ def test_the_reader_side_loads_numpy_but_never_rclpy() -> None:
     assert p.returncode == 0 and p.stdout.strip() == "True False", p.stderr[-2000:]
 
 
+@pytest.mark.graph  # starts the recorder's rclpy process on a leased domain
 def test_every_recorder_parameter_is_declared_read_only_with_a_descriptor(ros_env: dict[str, str]) -> None:
     """``ros2 param describe`` on the recorder shows what each parameter is and its rule."""
     code = (

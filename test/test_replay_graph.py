@@ -16,6 +16,7 @@ from auv_sync_ros.bench.synthetic import trajectory_to_bag
 from auv_sync_ros.core import Scenario, simulate
 from auv_sync_ros.interface import topics as T
 from test import harness as h
+from test.conftest import lease_test_domain
 
 pytestmark = pytest.mark.graph
 
@@ -61,8 +62,10 @@ def _record_replay(tmp_path: Path, bag: Path, domain: int, *args: str,
     return out, stats, wall
 
 
-def test_replay_republishes_the_same_bytes_with_the_original_timing(tmp_path: Path, source: Path) -> None:
-    out, stats, wall = _record_replay(tmp_path, source, 62, "--rate", "2")
+def test_replay_republishes_the_same_bytes_with_the_original_timing(
+    tmp_path: Path, domain: int, source: Path
+) -> None:
+    out, stats, wall = _record_replay(tmp_path, source, domain, "--rate", "2")
     a, b = read_raw(source), read_raw(out)
     for topic in TOPICS:
         assert stats["published"][topic] == len(a.raw[topic])
@@ -82,8 +85,10 @@ def test_replay_republishes_the_same_bytes_with_the_original_timing(tmp_path: Pa
     assert np.max(np.abs(lag)) <= 250_000_000  # a few samples; more when the machine is loaded
 
 
-def test_topics_filter_start_offset_and_derived_clock(tmp_path: Path, source_noclock: Path) -> None:
-    out, stats, _ = _record_replay(tmp_path, source_noclock, 63, "--rate", "4", "--topics", T.ODOM_MASTER,
+def test_topics_filter_start_offset_and_derived_clock(
+    tmp_path: Path, domain: int, source_noclock: Path
+) -> None:
+    out, stats, _ = _record_replay(tmp_path, source_noclock, domain, "--rate", "4", "--topics", T.ODOM_MASTER,
                                    "--start-offset", "0.5", topics=[T.CLOCK, T.ODOM_MASTER, T.ODOM_SLAVE])
     a, b = read_raw(source_noclock), read_raw(out)
     # Only the master odometry, from 0.5 s on; /clock derived from the log times (one per sample).
@@ -93,21 +98,21 @@ def test_topics_filter_start_offset_and_derived_clock(tmp_path: Path, source_noc
     assert stats["published"][T.CLOCK] == n_keep == len(b.raw[T.CLOCK])
 
 
-def test_replay_of_a_split_lz4_bag_without_metadata(tmp_path: Path) -> None:
+def test_replay_of_a_split_lz4_bag_without_metadata(tmp_path: Path, domain: int) -> None:
     """A bare directory of 12 MCAP files written by the mcap library (lz4): replayed in order, whole."""
     from test.bagfiles import write_library_bag
 
     traj = simulate(dataclasses.replace(Scenario(), duration=1.0))
     bag = write_library_bag(traj, tmp_path / "split", "lz4", files=12, metadata=False)[0].parent
-    out, stats, _ = _record_replay(tmp_path, bag, 61, "--rate", "4")
+    out, stats, _ = _record_replay(tmp_path, bag, domain, "--rate", "4")
     a, b = read_raw(bag), read_raw(out)
     for topic in TOPICS:
         assert stats["published"][topic] == len(a.raw[topic]) == len(traj.t)
         assert b.raw[topic] == a.raw[topic], topic
 
 
-def test_replay_bad_input_exits_2(tmp_path: Path, source: Path) -> None:
-    env = h.ros_env(64)
+def test_replay_bad_input_exits_2(tmp_path: Path, domain: int, source: Path) -> None:
+    env = h.ros_env(domain)
     for args, needle in ((["--topics", "/nope"], "--topics: /nope not in"),
                          (["--rate", "0"], "--rate: must be a positive number"),
                          (["--start-offset", "99"], "is past the end")):
@@ -129,10 +134,14 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     from auv_sync_ros.launch.graph import Graph
 
     bag = tmp_path_factory.mktemp("live") / "bag"
-    with Graph(Scenario(), controller="osm_adp", duration=4.0, mode="lockstep", record_dir=bag,
-               domain_id=69) as g:
-        g.wait_ready()
-        g.wait()
+    lease = lease_test_domain()
+    try:
+        with Graph(Scenario(), controller="osm_adp", duration=4.0, mode="lockstep", record_dir=bag,
+                   domain_id=lease.domain_id) as g:
+            g.wait_ready()
+            g.wait()
+    finally:
+        lease.release()
     assert all(c == 0 for c in g.exit_codes.values()), g.exit_codes
     return bag, g.stats
 
@@ -176,14 +185,16 @@ def test_lockstep_bag_metrics_equal_the_offline_simulator(live: tuple[Path, dict
 
 
 @pytest.mark.slow
-def test_replay_into_the_monitor_gives_the_live_diagnostics(tmp_path: Path, live: tuple[Path, dict]) -> None:
+def test_replay_into_the_monitor_gives_the_live_diagnostics(
+    tmp_path: Path, domain: int, live: tuple[Path, dict]
+) -> None:
     import yaml
     from rosbags.typesys import Stores, get_typestore
 
     from auv_sync_ros.ros import params as P
 
     bag, _ = live
-    env = h.ros_env(47)
+    env = h.ros_env(domain)
     sc = dataclasses.replace(Scenario(), duration=4.0)
     params = tmp_path / "monitor.yaml"
     params.write_text(yaml.safe_dump(P.params_document(P.scenario_values(sc, "monitor"), use_sim_time=True)))

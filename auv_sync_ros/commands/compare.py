@@ -23,6 +23,7 @@ from auv_sync_ros.errors import ConfigError
 # module to build its parser, and `auv-sync --help` should not pay for matplotlib.
 if TYPE_CHECKING:
     from auv_sync_ros.analysis.compare import RunsAndMetrics
+    from auv_sync_ros.commands.engine import Engine
     from auv_sync_ros.core.scenario import Scenario
     from auv_sync_ros.core.sim import Trajectory
 
@@ -70,12 +71,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated duration in s (default: the scenario's, 200 s in the paper)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR",
                         help="output directory (created): report.md, metrics.json, figures/*.png")
+    from auv_sync_ros.commands.engine import add_engine_argument
+
+    add_engine_argument(parser)
 
 
 def simulate_runs(
-    scenario: Scenario, controllers: Sequence[str] = CONTROLLERS, lost: dict[str, str] | None = None
+    scenario: Scenario, controllers: Sequence[str] = CONTROLLERS, lost: dict[str, str] | None = None,
+    engine: Engine | None = None,
 ) -> RunsAndMetrics:
-    """Simulate each controller on ``scenario``: the trajectories and their metrics (with wall time).
+    """Simulate each controller on ``scenario``: the trajectories and their metrics (with wall time),
+    on ``engine`` (default: the Python core, :func:`~auv_sync_ros.core.simulate`).
 
     A controller whose mission ends because a vehicle left the model's domain (``ModelError``:
     AUV-S pitched to the model's limit) is a result, not a crash: it is left out of the runs and
@@ -84,11 +90,12 @@ def simulate_runs(
     from auv_sync_ros.core import compute_metrics, timed_simulate
     from auv_sync_ros.errors import ModelError
 
+    run = timed_simulate if engine is None else engine.simulate
     runs: dict[str, Trajectory] = {}
     metrics: dict[str, dict[str, Any]] = {}
     for name in controllers:
         try:
-            traj, wall = timed_simulate(scenario, name)
+            traj, wall = run(scenario, name)
         except ModelError as exc:
             if lost is None:
                 raise
@@ -133,13 +140,18 @@ def run(args: argparse.Namespace) -> int:
                               "apply to the offline simulation, not to bags")
         if args.controllers != ",".join(CONTROLLERS):
             raise ConfigError("--controllers", "applies to the offline simulation, not to bags")
+        if args.engine != "auto":
+            raise ConfigError("--engine", "applies to the offline simulation, not to bags")
         runs, metrics = read_bag_runs(args.bags)
         source = "recorded bags: " + ", ".join(str(Path(b)) for b in args.bags)
     else:
+        from auv_sync_ros.commands.engine import Engine, choose
+
         names = parse_controllers(args.controllers)
         scenario = _load_scenario(args)
+        engine = Engine(choose(args.engine, scenario, names), "auv-sync compare")
         lost: dict[str, str] = {}
-        runs, metrics = simulate_runs(scenario, names, lost)
+        runs, metrics = simulate_runs(scenario, names, lost, engine)
         if not runs:
             print("auv-sync compare: error: every mission was lost: "
                   + "; ".join(f"{n}: {why}" for n, why in lost.items()), file=sys.stderr)
@@ -149,7 +161,8 @@ def run(args: argparse.Namespace) -> int:
              *([f"scenario file {args.config}"] if args.config else [])]) or "the paper's scenario"
         sets = f", overrides {' '.join(args.overrides)}" if args.overrides else ""
         gone = "".join(f"; {n}: MISSION LOST ({why}), not in the tables" for n, why in lost.items())
-        source = (f"offline simulation (auv_sync_ros.core.simulate) of {what}{sets}; "
+        core = "auv_sync_ros.core.simulate" if engine.choice.engine == "python" else "auv_sync_ros.core.fast"
+        source = (f"offline simulation ({core}) of {what}{sets}; "
                   f"duration {scenario.duration:g} s, dt {scenario.dt:g} s{gone}")
     written = write_comparison(runs, metrics, out, source)
     for name, m in metrics.items():

@@ -11,7 +11,8 @@ from auv_sync_ros.commands.common import (
     scenario_from_args,
     write_json,
 )
-from auv_sync_ros.core import DOF_NAMES, compute_metrics, timed_simulate
+from auv_sync_ros.commands.engine import Engine, add_engine_argument, choose
+from auv_sync_ros.core import DOF_NAMES, compute_metrics
 from auv_sync_ros.progress import ProgressBar
 
 HELP = "simulate one controller offline; writes trajectory.npz and metrics.json"
@@ -20,13 +21,15 @@ HELP = "simulate one controller offline; writes trajectory.npz and metrics.json"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_engine_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
+    engine = Engine(choose(args.engine, scenario, (args.controller,)), "auv-sync simulate")
     out = prepare_out_dir(args.out)
     bar = ProgressBar(f"simulate {args.controller}")
-    traj, wall = timed_simulate(scenario, args.controller, bar)
+    traj, wall = engine.simulate(scenario, args.controller, bar)
     bar.close()
     metrics = compute_metrics(traj, wall)
     traj.save_npz(out / "trajectory.npz")

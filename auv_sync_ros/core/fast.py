@@ -23,10 +23,14 @@ kernels' sources, so an edited equation is never served from a stale cache.
 
 from __future__ import annotations
 
+import dataclasses
+import fcntl
 import hashlib
+import json
 import os
 import types
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -52,9 +56,10 @@ from auv_sync_ros.core.controllers import (
     weight_step,
 )
 from auv_sync_ros.core.link import MasterChannel, needs_channel
-from auv_sync_ros.core.scenario import Scenario
+from auv_sync_ros.core.scenario import Scenario, make_controller
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
 from auv_sync_ros.core.vehicle import VehicleParams, in_domain, integrate, plant_step
+from auv_sync_ros.errors import Unsupported
 
 Array = NDArray[np.float64]
 
@@ -388,7 +393,66 @@ def controller_consts(ctrl: Controller) -> tuple[str, Consts]:
     if isinstance(ctrl, Pid | Smc):
         base.update(env=_table(ctrl._env))
         return ("_pid" if isinstance(ctrl, Pid) else "_smc"), Consts(**base)
-    raise TypeError(f"simulate_fast: no compiled step for {type(ctrl).__name__}")
+    raise Unsupported(f"the controller {ctrl.name!r}", f"no compiled step for {type(ctrl).__name__}")
+
+
+SUPPORTED: dict[str, tuple[str, ...]] = {
+    "master": ("name", "mass", "inertia", "linear_damping", "quadratic_damping", "weight", "buoyancy", "bg",
+               "inv_inertia"),
+    "slave": ("name", "mass", "inertia", "linear_damping", "quadratic_damping", "weight", "buoyancy", "bg",
+              "inv_inertia"),
+    "master_input": (), "dt": (), "wrench_limit": (),
+    "osm_adp": ("K", "Q1", "R1", "gamma", "rho0", "rho_inf", "mu", "k1", "W0", "sdot", "weight_limit",
+                "gain_bound"),
+    "adp": ("Q", "R", "gamma", "k1", "W0", "weight_limit"),
+    "pid": ("kp", "ki", "kd", "integral_limit", "gamma"),
+    "smc": ("K", "k", "boundary_layer", "gamma"),
+    "master_knowledge": (), "link": ("enabled", "rate", "latency", "loss", "seed", "stream", "between"),
+    "master_estimator": ("tau",), "eta0_master": (), "nu0_master": (), "eta0_slave": (), "nu0_slave": (),
+    "duration": (), "plant_substeps": (), "seed": (),
+    "current": ("speed", "direction", "vertical", "variation", "time_constant", "max_speed"),
+    "waves": ("master", "slave"), "noise": ("master", "slave"), "thruster_lag": ("time_constant",),
+    "mismatch": ("master", "slave"),
+}  # fmt: skip
+"""The scenario keys the compiled mission implements (a group's sub-keys; () for a plain value). A
+key added to :class:`~auv_sync_ros.core.scenario.Scenario` later is refused by :func:`check_supported`
+whenever it is set away from its default, until it is compiled here and listed."""
+
+
+_defaults: dict[type, Scenario] = {}
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return f"set to {text}" if len(text) <= 60 else "set away from its default"
+
+
+def check_supported(scenario: Scenario, controller: str | None = None) -> None:
+    """Raise :class:`~auv_sync_ros.errors.Unsupported` naming the first scenario key the compiled
+    mission does not implement that ``scenario`` sets away from its default (or ``controller``, if
+    given and it has no compiled step).
+
+    Raises
+    ------
+    Unsupported
+        ``feature`` is the dotted key, e.g. ``"the scenario key navigation.filter"``.
+    """
+    default = _defaults.get(type(scenario))
+    if default is None:
+        default = _defaults[type(scenario)] = type(scenario)()
+    for f in dataclasses.fields(scenario):
+        value, ref = getattr(scenario, f.name), getattr(default, f.name)
+        known = SUPPORTED.get(f.name)
+        if known is None:
+            if value != ref:
+                raise Unsupported(f"the scenario key {f.name}", _short(value))
+            continue
+        if known and dataclasses.is_dataclass(value):
+            for g in dataclasses.fields(value):
+                if g.name not in known and getattr(value, g.name) != getattr(ref, g.name):
+                    raise Unsupported(f"the scenario key {f.name}.{g.name}", _short(getattr(value, g.name)))
+    if controller is not None:
+        controller_consts(make_controller(controller, scenario.controller_model()))
 
 
 def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory:
@@ -401,18 +465,22 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     ------
     ModelError
         If a vehicle pitches to the model's theta limit (the run cannot continue).
+    Unsupported
+        If the mission uses a scenario key or a controller the compiled core does not implement
+        (:func:`check_supported`); ``simulate()`` runs it.
     """
+    check_supported(scenario)
     ctrl, sea_m, sea_s, noisy = mission_setup(scenario, controller)
     x0s = scenario.x0_slave
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
     ts = _OFF if sea_s is None else sea_s.tables(n)
     pm, ps = scenario.master, scenario.slave
+    name, consts = controller_consts(ctrl)  # before any compile: Unsupported for a new controller
     m = _master_side(scenario, sea_m)
     km, x, u, cur, tm, xm, ym, seen = m.km, m.x, m.u, m.cur, m.tables, m.xm, m.ym, m.seen
     end = n if km < 0 else km
     channel = m.channel
     accel = seen[:, 11:]
-    name, consts = controller_consts(ctrl)
     state = ctrl.initial_state()
     nw = len(state.weights)
     widths = dict(zip(_COLUMNS, (10, 5, 5, 5, 5, 5, 5, 5, nw, 4, 10), strict=True))
@@ -503,12 +571,78 @@ def warm_up(controllers: Iterable[str] = CONTROLLERS) -> float:
     """Compile (or load from the cache) the mission of each controller; returns the wall time (s).
 
     Call it once in a parent process before starting workers: they then load the compiled code
-    from the disk cache (~2 s each) instead of each compiling it (~1 min; docs/fast-core.md).
+    from the disk cache (~2 s each) instead of each compiling it (~1 min; docs/fast-core.md). It
+    holds the cache's lock (:func:`cache_lock`): processes warming up at once (test workers, a
+    campaign beside a CLI run) compile once, the others wait and load. Afterwards
+    :func:`cache_is_warm` knows these controllers.
     """
     import time
 
     t0 = time.perf_counter()
+    names = tuple(controllers)
     sc = Scenario(duration=1.0)
-    for c in controllers:
-        simulate_fast(sc, c)
+    with cache_lock():
+        for c in names:
+            simulate_fast(sc, c)
+        _write_stamp(names)
     return time.perf_counter() - t0
+
+
+@contextmanager
+def cache_lock() -> Iterator[None]:
+    """An exclusive ``flock`` of this source version's cache directory, for the block."""
+    d = _cache_dir()
+    d.mkdir(parents=True, exist_ok=True)
+    with open(d.with_name(d.name + ".lock"), "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+_STAMP = "warm.json"
+
+
+def _sources_stamp() -> list[list[Any]]:
+    # numba's cache index is keyed by each source file's mtime and size: a fresh clone recompiles.
+    files = (*(str(m.__file__) for m in KERNELS), __file__)
+    return [[p, os.stat(p).st_mtime_ns, os.stat(p).st_size] for p in files]
+
+
+def _write_stamp(controllers: Iterable[str]) -> None:
+    path = _cache_dir() / _STAMP
+    warm = set(controllers) | (_read_stamp() or set())
+    path.write_text(json.dumps({"sources": _sources_stamp(), "controllers": sorted(warm)}))
+
+
+def _read_stamp() -> set[str] | None:
+    try:
+        data = json.loads((_cache_dir() / _STAMP).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("sources") != _sources_stamp():
+        return None
+    return set(data.get("controllers", ()))
+
+
+def cache_is_warm(controllers: Iterable[str]) -> bool:
+    """Whether the disk cache holds the compiled missions of ``controllers`` for these sources (a
+    :func:`warm_up` or :func:`simulate_fast` left them), so a new process loads instead of compiling."""
+    warm = _read_stamp()
+    return warm is not None and set(controllers) <= warm
+
+
+def compiles_seen() -> int:
+    """How many signatures this process compiled rather than loaded from the cache (numba's counters
+    of the kernels and loops built so far): > 0 after a cold mission."""
+    if _compiled is None:
+        return 0
+    ds = [*_compiled.kernels.values(), *_compiled.loop.values(), *_compiled.missions.values()]
+    return sum(sum(d.stats.cache_misses.values()) for d in ds)
+
+
+def note_warm(controller: str) -> None:
+    """Record that ``controller``'s mission is in the cache now (after a :func:`simulate_fast` of it)."""
+    with cache_lock():
+        _write_stamp((controller,))
