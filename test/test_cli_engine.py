@@ -8,13 +8,13 @@ import dataclasses
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from auv_sync_ros.cli import main
 from auv_sync_ros.commands import engine as E
 from auv_sync_ros.core import CONTROLLERS, Scenario, Trajectory, fast
 from auv_sync_ros.errors import ConfigError, Unsupported
+from test.test_fast_core import assert_same
 
 pytestmark = pytest.mark.usefixtures("compiled_core")
 
@@ -40,13 +40,7 @@ def test_simulate_writes_the_same_outputs_on_both_engines(tmp_path: Path, scenar
     mp.pop("wall_time_s")
     mc.pop("wall_time_s")
     assert mc == mp
-    for f in dataclasses.fields(Trajectory):
-        a, b = getattr(tp, f.name), getattr(tc, f.name)
-        if isinstance(a, np.ndarray):
-            assert b is not None and a.shape == b.shape, f.name
-            assert np.max(np.abs(a - b), initial=0.0) <= 1e-9, f.name
-        else:
-            assert a == b, f.name
+    assert_same(tc, tp)
 
 
 def test_compare_runs_every_controller_on_the_compiled_core(tmp_path: Path, capsys) -> None:
