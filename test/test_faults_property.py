@@ -147,6 +147,7 @@ def _check_result(name: str, res: object) -> None:
     assert all(math.isfinite(v) and abs(v) <= wl for v in weights), weights
 
 
+@pytest.mark.slow  # 400 examples: 8-16 s of CPU per controller on an idle machine
 @pytest.mark.parametrize("name", ["osm_adp", "adp"])
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
