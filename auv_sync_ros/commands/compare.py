@@ -69,6 +69,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"(default: {','.join(CONTROLLERS)}); any of the --controller choices")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="simulated duration in s (default: the scenario's, 200 s in the paper)")
+    parser.add_argument("--namespace", metavar="NS",
+                        help="with two bags: the pair's namespace in them (needed when a bag holds several)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR",
                         help="output directory (created): report.md, metrics.json, figures/*.png")
     from auv_sync_ros.commands.engine import add_engine_argument
@@ -142,9 +144,11 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("--controllers", "applies to the offline simulation, not to bags")
         if args.engine != "auto":
             raise ConfigError("--engine", "applies to the offline simulation, not to bags")
-        runs, metrics = read_bag_runs(args.bags)
+        runs, metrics = read_bag_runs(args.bags, args.namespace)
         source = "recorded bags: " + ", ".join(str(Path(b)) for b in args.bags)
     else:
+        if args.namespace is not None:
+            raise ConfigError("--namespace", "applies to bags, not to the offline simulation")
         from auv_sync_ros.commands.engine import Engine, choose
 
         names = parse_controllers(args.controllers)
