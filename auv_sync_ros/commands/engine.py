@@ -29,11 +29,13 @@ ENGINES = ("auto", "python", "compiled")
 
 WARM_LOAD_S = 2.0
 """Wall time of a fresh process's first compiled mission with a warm cache: numba's import and the
-load of the compiled code (measured 1.5-2.5 s; docs/fast-core.md)."""
+load of the compiled code (~2 s idle; docs/fast-core.md, "One mission from the command line")."""
 
-PYTHON_S_PER_MISSION_S = 0.004
+PYTHON_S_PER_MISSION_S = 0.005
 """Python core's wall time per simulated second of one controller's mission (0.5-1 s per 200 s
-nominal; the harsh sea takes ~2x: the figure is the nominal one, so ``auto`` leans to Python)."""
+nominal idle; the harsh sea takes ~2x: the figure is the nominal one, so ``auto`` leans to Python).
+With :data:`WARM_LOAD_S` the break-even is 400 s of missions: one 200-s mission stays in Python
+(measured side by side: the warm compiled run is no faster), three controllers go compiled."""
 
 
 def add_engine_argument(parser: argparse.ArgumentParser) -> None:
