@@ -18,6 +18,10 @@ from __future__ import annotations
 
 import inspect
 import itertools
+import json
+import os
+import tempfile
+import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -67,9 +71,32 @@ def _shared_fixtures(item: pytest.Item) -> list[str]:
     return keys
 
 
+def _groups_file(config: pytest.Config) -> Path:
+    worker = getattr(config, "workerinput", None)
+    uid = worker["testrunuid"] if worker is not None else config.getoption("testrunuid")
+    return Path(tempfile.gettempdir()) / f"auv_sync_ros-xdist-groups-{uid}.json"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """In the xdist controller: a run id known before the workers start, so that the controller and
+    the workers name the same group file (:func:`pytest_xdist_make_scheduler`)."""
+    if config.pluginmanager.hasplugin("xdist") and not hasattr(config, "workerinput"):
+        if config.getoption("testrunuid", None) is None:
+            config.option.testrunuid = uuid.uuid4().hex
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if config.pluginmanager.hasplugin("xdist") and not hasattr(config, "workerinput"):
+        _groups_file(config).unlink(missing_ok=True)
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Put the tests that share an expensive fixture into one ``xdist_group`` (connected components:
-    two fixtures used by one test land in the same group); explicit ``xdist_group`` markers stay."""
+    two fixtures used by one test land in the same group); explicit ``xdist_group`` markers stay.
+
+    xdist 3.8 passes a group to its scheduler as a ``@group`` suffix of ``item._nodeid``, which
+    pytest 9 no longer reads: the first worker writes ``{nodeid: group}`` to a file instead, and
+    :func:`pytest_xdist_make_scheduler` schedules by it."""
     parent: dict[str, str] = {}
 
     def find(k: str) -> str:
@@ -84,9 +111,44 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         per_item.append(keys)
         for a, b in itertools.pairwise(keys):
             parent[find(a)] = find(b)
+    groups: dict[str, str] = {}
     for item, keys in zip(items, per_item, strict=True):
         if keys and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(find(keys[0]).replace(":", "-")))
+        mark = item.get_closest_marker("xdist_group")
+        if mark is not None:
+            name = mark.args[0] if mark.args else mark.kwargs.get("name", "default")
+            groups[item.nodeid] = f"group:{name}"
+    worker = getattr(config, "workerinput", None)
+    if worker is not None and worker.get("workerid") == "gw0" and config.getvalue("loadgroup"):
+        path = _groups_file(config)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(groups))
+        os.replace(tmp, path)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
+    """``--dist loadgroup``: xdist's scope scheduling over the groups the workers wrote (a test of no
+    group is a unit of its own, as under ``--dist load``)."""
+    if config.getvalue("dist") != "loadgroup":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    path = _groups_file(config)
+
+    class _FixtureGroups(LoadScopeScheduling):  # type: ignore[misc]
+        _groups: dict[str, str] | None = None
+
+        def _split_scope(self, nodeid: str) -> str:
+            if self._groups is None:
+                try:
+                    self._groups = json.loads(path.read_text())
+                except (OSError, ValueError):
+                    self._groups = {}
+            return self._groups.get(nodeid, nodeid)
+
+    return _FixtureGroups(config, log)
 
 
 @pytest.fixture(autouse=True)
