@@ -16,6 +16,9 @@ NODES = {
     "recorder": "auv_sync_ros.nodes.recorder:main",
     "markers": "auv_sync_ros.nodes.markers:main",
     "link": "auv_sync_ros.nodes.link:main",
+    "allocator": "auv_sync_ros.nodes.allocator:main",
+    "foxglove": "auv_sync_ros.nodes.foxglove:main",
+    "estimator": "auv_sync_ros.nodes.estimator:main",
 }
 
 # The node executables are console scripts only for colcon's ament_python build, which runs
@@ -37,6 +40,7 @@ setup(
         (f"share/{package_name}/config", sorted(glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.json"))),
         (f"share/{package_name}/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
         (f"share/{package_name}/config/campaigns", sorted(glob("config/campaigns/*.yaml"))),
+        (f"share/{package_name}/config/thrusters", sorted(glob("config/thrusters/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -39,21 +39,24 @@ class ModelError(AuvSyncError, ValueError):
     """A state or input cannot be used by the model (non-finite, or |theta| too close to 90 deg)."""
 
 
+class UnsupportedError(AuvSyncError):
+    """An engine does not support a feature the scenario uses (the message names the feature and what to use).
+
+    Parameters
+    ----------
+    feature : str
+        The scenario key of the feature, e.g. ``navigation.mode``.
+    message : str
+    """
+
+    def __init__(self, feature: str, message: str) -> None:
+        self.feature = feature
+        super().__init__(message)
+
+
 class BagError(AuvSyncError):
     """A path is not a readable rosbag2 bag, or a bag lacks what the analysis needs."""
 
 
 class GraphError(AuvSyncError):
     """The ROS graph could not be started or a node died; the message names the node."""
-
-
-class Unsupported(AuvSyncError):
-    """The compiled mission core (``core/fast.py``) cannot run this mission: ``feature`` names what
-    (a scenario key set away from its default, or a controller) it does not implement.
-
-    ``simulate()`` runs every mission; ``--engine auto`` falls back to it and says why.
-    """
-
-    def __init__(self, feature: str, detail: str = "") -> None:
-        self.feature = feature
-        super().__init__(f"the compiled core does not support {feature}" + (f" ({detail})" if detail else ""))

@@ -15,6 +15,7 @@
     watchdog_rate: 100.0
     wrench_frame_id: auv_s/base_link_frd
     wrench_convention: ned_frd
+    autostart: true
     dt: 0.01
     master:
       mass: 30.5
@@ -67,6 +68,25 @@
       boundary_layer: [9.174311926605505, 9.174311926605505, 9.174311926605505, 4.587155963302752,
         4.587155963302752]
       gamma: [10.0, 10.0, 10.0, 5.0, 5.0]
+    robust:
+      observer_bandwidth: [3.0, 3.0, 3.0, 3.0, 3.0]
+      position_bandwidth: [3.0, 3.0, 3.0, 1.0, 1.0]
+      gain_bound: [0.3, 0.3, 0.3, 0.5, 0.5]
+      compensation_limit: 0.9
+      pitch_limit: 0.5235987755982988
+      pitch_rate_limit: 0.3
+      weight_floor: 1.0
+      widen_threshold: 0.9
+      recovery_time: 5.0
     master_knowledge: model
     link: {enabled: false}
+    offset: [0.0, 0.0, 0.0, 0.0]
+    standoff:
+      dock_offset: [0.0, 0.0, 0.0, 0.0]
+      dock_time: 0.0
+      bandwidth: 0.2
+      max_rate: [0.5, 0.5, 0.5, 0.1]
+      dock_max_rate: [0.1, 0.1, 0.1, 0.05]
+      max_accel: [0.1, 0.1, 0.1, 0.02]
+      min_distance: 1.5
     use_sim_time: false

@@ -13,7 +13,7 @@ import pytest
 from auv_sync_ros.cli import main
 from auv_sync_ros.commands import engine as E
 from auv_sync_ros.core import CONTROLLERS, Scenario, Trajectory, fast
-from auv_sync_ros.errors import ConfigError, Unsupported
+from auv_sync_ros.errors import ConfigError, UnsupportedError
 from test.test_fast_core import assert_same
 
 pytestmark = pytest.mark.usefixtures("compiled_core")
@@ -84,9 +84,9 @@ class _Future(Scenario):
 
 def test_a_key_the_compiled_core_lacks_is_refused_by_name_only_when_set() -> None:
     fast.check_supported(_Future())  # at its default: the compiled mission is the same
-    with pytest.raises(Unsupported) as exc:
+    with pytest.raises(UnsupportedError) as exc:
         fast.simulate_fast(_Future(duration=1.0, sonar_rate=2.0))
-    assert exc.value.feature == "the scenario key sonar_rate"
+    assert exc.value.feature == "sonar_rate"
     assert str(exc.value) == "the compiled core does not support the scenario key sonar_rate (set to 2.0)"
     auto = E.choose("auto", _Future(sonar_rate=2.0), ("osm_adp",))
     assert auto.engine == "python" and "sonar_rate" in auto.reason
@@ -97,7 +97,7 @@ def test_a_key_the_compiled_core_lacks_is_refused_by_name_only_when_set() -> Non
 def test_a_sub_key_the_compiled_core_lacks_is_refused(monkeypatch) -> None:
     monkeypatch.setitem(fast.SUPPORTED, "current", ("speed", "direction"))  # as if 'vertical' were new
     sc = dataclasses.replace(Scenario(), current=dataclasses.replace(Scenario().current, vertical=0.1))
-    with pytest.raises(Unsupported, match=r"current\.vertical \(set to 0\.1\)"):
+    with pytest.raises(UnsupportedError, match=r"current\.vertical \(set to 0\.1\)"):
         fast.check_supported(sc)
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from auv_sync_ros.config import load_scenario, scenario_names
 from auv_sync_ros.core import CONTROLLERS, Scenario, Trajectory, fast, simulate
-from auv_sync_ros.errors import ModelError
+from auv_sync_ros.errors import ModelError, UnsupportedError
 
 SHORT = 12.0  # s: every condition has acted (the link's first losses, the lag, waves, noise)
 HARSH = 60.0  # s: the harsh sea's current and waves have pushed every controller for a while
@@ -39,6 +39,10 @@ def _mission(name: str, duration: float) -> Scenario:
 @pytest.mark.parametrize("name", scenario_names())
 def test_every_controller_in_every_sea_is_simulate(name: str) -> None:
     sc = _mission(name, HARSH if name == "harsh" else SHORT)
+    if sc.navigation.on:  # not compiled yet (docs/navigation.md): refused by name, never run wrong
+        with pytest.raises(UnsupportedError, match=r"navigation\.mode"):
+            fast.simulate_fast(sc, "osm_adp")
+        return
     for controller in CONTROLLERS:
         assert_same(fast.simulate_fast(sc, controller), simulate(sc, controller))
 
@@ -115,3 +119,23 @@ def test_missions_sharing_auv_m_reuse_its_mission_and_stay_simulate() -> None:
     other = dataclasses.replace(moved, eta0_master=(2.5, 2.0, 2.0, 0.0, 0.0))
     assert_same(fast.simulate_fast(other, "osm_adp"), simulate(other, "osm_adp"))
     assert next(iter(fast._master_memo)) != key
+
+
+def test_the_compiled_channel_is_the_link_nodes_channel_past_a_block_of_loss_draws() -> None:
+    # 50 Hz for 30 s: 1,500 transmissions, past the first block of 1,024 loss draws; half lost, so
+    # long runs of losses age the prediction past its acceleration horizon.
+    sc = load_scenario(scenario="acoustic", overrides=["duration=30", "link.rate=50", "link.loss=0.5"])
+    a, b = fast.simulate_fast(sc, "osm_adp"), simulate(sc, "osm_adp")
+    assert_same(a, b)
+    assert a.master_age is not None and float(np.max(a.master_age)) > 0.1
+
+
+def test_a_standoff_mission_is_simulate() -> None:
+    """The shaped offset (core/standoff.py) and its feed-forward, compiled: every controller, over
+    the link (measured knowledge) too."""
+    sc = _mission("nominal", SHORT)
+    sc = dataclasses.replace(sc, offset=(-5.0, 1.0, 1.0, 0.3))
+    for controller in CONTROLLERS:
+        assert_same(fast.simulate_fast(sc, controller), simulate(sc, controller))
+    measured = load_scenario(scenario="acoustic", overrides=[f"duration={SHORT:g}", "offset=[-5, 1, 1, 0.3]"])
+    assert_same(fast.simulate_fast(measured, "osm_adp"), simulate(measured, "osm_adp"))

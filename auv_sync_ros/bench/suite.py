@@ -59,6 +59,10 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     from auv_sync_ros.bench import conditions
 
     figs += conditions.conditions_figures(sc, budget)
+    log("thrust allocation beside the controller step")
+    from auv_sync_ros.bench import thrusters
+
+    figs += thrusters.thruster_figures(sc, budget)
     log("compiled mission (core/fast.py) beside simulate()")
     from auv_sync_ros.bench import fast
 
@@ -71,6 +75,10 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     figs += graph.graph_figures(sc, budget, domain_id, log)
     log("lockstep graph with the link node, beside the nominal one")
     figs += link.link_figures(sc, budget, domain_id, log)
+    log("navigation: estimator step beside the controller step, the estimator graph beside the nominal")
+    from auv_sync_ros.bench import navigation
+
+    figs += navigation.navigation_figures(sc, budget, domain_id, log)
     log("recorder and analyze")
     figs += bagfigs.bag_figures(sc, budget, domain_id, log)
     return {

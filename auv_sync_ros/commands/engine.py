@@ -6,7 +6,7 @@ the same Trajectory; a fresh process pays a compile, ~1 min, or a load from numb
 ~2 s; then a 200-s mission takes ~0.05 s). ``auto`` (the default) takes the compiled core only
 when it pays: its cache is warm and the Python missions would take longer than loading it
 (:data:`WARM_LOAD_S`, :data:`PYTHON_S_PER_MISSION_S`; measured in docs/fast-core.md). Where the
-compiled core does not implement what the mission asks (:class:`~auv_sync_ros.errors.Unsupported`),
+compiled core does not implement what the mission asks (:class:`~auv_sync_ros.errors.UnsupportedError`),
 ``auto`` runs Python and says why; ``compiled`` refuses with that line (exit 2).
 """
 
@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from auv_sync_ros.errors import ConfigError, Unsupported
+from auv_sync_ros.errors import ConfigError, UnsupportedError
 
 if TYPE_CHECKING:
     from auv_sync_ros.core.scenario import Scenario
@@ -61,7 +61,7 @@ def choose(engine: str, scenario: Scenario, controllers: Sequence[str]) -> Choic
     Raises
     ------
     ConfigError
-        ``--engine compiled`` on a mission the compiled core does not implement (the Unsupported line).
+        ``--engine compiled`` on a mission the compiled core does not implement (the UnsupportedError line).
     """
     if engine == "python":
         return Choice("python", "asked for")
@@ -70,7 +70,7 @@ def choose(engine: str, scenario: Scenario, controllers: Sequence[str]) -> Choic
     try:
         for c in controllers:
             fast.check_supported(scenario, c)
-    except Unsupported as exc:
+    except UnsupportedError as exc:
         if engine == "compiled":
             raise ConfigError("--engine compiled", f"{exc}; use --engine python") from None
         return Choice("python", f"auto: {exc}")

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     bar = ProgressBar(f"simulate {args.controller}")
     traj, wall = engine.simulate(scenario, args.controller, bar)
     bar.close()
-    metrics = compute_metrics(traj, wall)
+    metrics = compute_metrics(traj, wall, scenario)
     traj.save_npz(out / "trajectory.npz")
     write_json(out / "metrics.json", metrics)
     print(format_summary(metrics))

@@ -10,8 +10,8 @@ adds only the orchestration: the mission loop in the order of ``simulate()`` (me
 in as NamedTuples with the attribute names the kernels read (:class:`VehicleConsts`, :class:`Consts`).
 
 AUV-M's motion does not depend on AUV-S (fixed input), so it is integrated first, then
-:class:`~auv_sync_ros.core.link.MasterChannel` runs in Python over it (link/measured scenarios
-only), then AUV-S with its controller. A lost vehicle stops the compiled loop at the failing
+:class:`~auv_sync_ros.core.link.MasterChannel`'s step kernel runs compiled over it (link/measured
+scenarios only), then AUV-S with its controller. A lost vehicle stops the compiled loop at the failing
 sample; that one plant step is then re-run by :func:`~auv_sync_ros.core.vehicle.plant_step`, so
 the :class:`~auv_sync_ros.errors.ModelError` is the one ``simulate()`` raises.
 
@@ -38,7 +38,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_sync_ros.core import baselines, conditions, controllers, performance, vehicle
+from auv_sync_ros.core import baselines, conditions, controllers, link, performance, robust, standoff, vehicle
 from auv_sync_ros.core.baselines import Pid, Smc, envelope, pid_law, smc_law
 from auv_sync_ros.core.conditions import SeaTables, add_wrench, lag_step, measured
 from auv_sync_ros.core.controllers import (
@@ -55,22 +55,27 @@ from auv_sync_ros.core.controllers import (
     sampled_law,
     weight_step,
 )
-from auv_sync_ros.core.link import MasterChannel, needs_channel
+from auv_sync_ros.core.link import MasterChannel, channel_step, loss_draws, needs_channel
+from auv_sync_ros.core.robust import OsmAdpRobust, project_weights, robust_law
 from auv_sync_ros.core.scenario import Scenario, make_controller
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
+from auv_sync_ros.core.standoff import master_yaw_accel, standoff_errors
 from auv_sync_ros.core.vehicle import VehicleParams, in_domain, integrate, plant_step
-from auv_sync_ros.errors import Unsupported
+from auv_sync_ros.errors import ConfigError, UnsupportedError
 
 Array = NDArray[np.float64]
 
 KERNELS: dict[types.ModuleType, tuple[str, ...]] = {
     vehicle: ("body_rhs", "rk4_step", "_relative", "integrate", "in_domain", "earth_terms", "input_gain",
-              "body_input_for", "body_to_earth"),
+              "body_input_for", "body_to_earth", "earth_to_body"),
     conditions: ("lag_step", "add_wrench", "measured"),
     performance: ("map_surface",),
     controllers: ("errors_model", "errors_measured", "body_wrench", "weight_step", "osm_adp_law",
                   "osm_adp_dof", "sampled_law", "sampled_dof", "adp_law", "adp_dof"),
     baselines: ("envelope", "envelope_dof", "pid_law", "pid_dof", "smc_law", "smc_dof"),
+    robust: ("robust_law", "robust_dof", "project_weights"),
+    link: ("channel_step", "_deliver", "_extrapolate"),
+    standoff: ("master_yaw_accel", "standoff_errors"),
 }  # fmt: skip
 """The kernels compiled, by module: the one source of each equation the compiled mission runs."""
 
@@ -152,6 +157,8 @@ class Consts(NamedTuple):
     dt: float
     mapping: bool
     exact: bool
+    standoff: bool = False
+    """The standoff is engaged: the columns 5..16 of the controller's given row are its reference."""
 
 
 _OFF = SeaTables(False, np.zeros((0, 3)), False, np.zeros((0, 5)), False, np.zeros((0, 10)),
@@ -207,9 +214,18 @@ def _master_run(
 
 
 def _errors(xm: Any, xs: Any, accel: Any, measured_: bool, c: Consts) -> Any:
+    """``controllers._errors``; ``accel`` is the row given besides the states: AUV-M's acceleration
+    estimate (5) and the standoff reference (12, ``core/standoff.py``)."""
     if measured_:
-        return errors_measured(xm, xs, c.ps, accel)
-    return errors_model(xm, xs, c.pm, c.ps, c.um)
+        e = errors_measured(xm, xs, c.ps, accel)
+    else:
+        e = errors_model(xm, xs, c.pm, c.ps, c.um)
+    if c.standoff:
+        psi_dd = accel[4] if measured_ else master_yaw_accel(xm, c.pm, c.um)
+        ref = (accel[5], accel[6], accel[7], accel[8], accel[9], accel[10], accel[11], accel[12], accel[13],
+               accel[14], accel[15], accel[16])  # fmt: skip
+        return standoff_errors(e, xm, psi_dd, ref)
+    return e
 
 
 def _adapt(w: Any, hjb: float, omega: Any, c: Consts) -> Any:
@@ -258,6 +274,30 @@ def _smc(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: A
     return wrench, tau, e1, e2, s, r, S, cost, 0.0, 0.0, reached, w, mem
 
 
+def _robust(t: float, xm: Any, xs: Any, accel: Any, measured_: bool, w: Any, mem: Any, c: Consts) -> Any:
+    e1, e2, da, f_m = _errors(xm, xs, accel, measured_, c)
+    tau, s, r, S, om, cost, critic, hjb, guard, mem1 = robust_law(t, c.dt, xm, e1, e2, da, w, mem, c.dof)
+    wrench, _ = body_wrench(c.ps, c.lim, xs, tau, f_m)
+    return wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, project_weights(_adapt(w, hjb, om, c),
+                                                                                   c.env[0][0]), mem1
+
+
+def _channel_run(
+    n: int, ym: Any, draws: Any, ints: Any, floats: Any, ring_k: Any, ring_x: Any, par: Any, measured_: bool,
+    seen: Any,
+) -> None:  # fmt: skip
+    """:meth:`~auv_sync_ros.core.link.MasterChannel.step` at samples 0..n into the rows of ``seen``
+    (the state given, its age, the acceleration estimate if ``measured_``, as ``simulate()`` records)."""
+    for k in range(n + 1):
+        out, _, age, acc = channel_step(k, _row(ym, k), ints, floats, ring_k, ring_x, draws[ints[6]], par)
+        for i in range(10):
+            seen[k, i] = out[i]
+        seen[k, 10] = age
+        if measured_:
+            for i in range(5):
+                seen[k, 11 + i] = acc[i]
+
+
 def _put(a: Any, k: int, v: Any) -> None:
     for i in range(len(v)):
         a[k, i] = v[i]
@@ -276,7 +316,9 @@ def _slave_run(
         t = k * dt
         ys = _measure(k, x, sea)
         xc = _row(seen, k) if channel else _row(ym, k)
-        ak = (accel[k, 0], accel[k, 1], accel[k, 2], accel[k, 3], accel[k, 4])
+        ak = (accel[k, 0], accel[k, 1], accel[k, 2], accel[k, 3], accel[k, 4], accel[k, 5], accel[k, 6],
+              accel[k, 7], accel[k, 8], accel[k, 9], accel[k, 10], accel[k, 11], accel[k, 12], accel[k, 13],
+              accel[k, 14], accel[k, 15], accel[k, 16])  # fmt: skip
         wrench, tau, e1, e2, s, r, S, cost, critic, hjb, guard, w1, mem1 = _step(
             t, xc, ys, ak, measured_, w, mem, c
         )
@@ -306,8 +348,8 @@ _COLUMNS = ("xs", "e1", "e2", "tau", "wrench_s", "s", "rho", "S", "weights", "sc
 :func:`~auv_sync_ros.core.sim.trajectory_of`."""
 
 _LOOP = ("_row", "_sea_step", "_measure", "_master_run", "_errors", "_adapt", "_osm_adp", "_sampled", "_adp",
-         "_pid", "_smc", "_put")  # fmt: skip
-_STEPS = ("_osm_adp", "_sampled", "_adp", "_pid", "_smc")
+         "_pid", "_smc", "_put", "_robust", "_channel_run")  # fmt: skip
+_STEPS = ("_osm_adp", "_sampled", "_adp", "_pid", "_smc", "_robust")
 _INLINE = ("rk4_step", "map_surface")
 """Kernels inlined into their callers: ``rk4_step`` takes a kernel as argument (a function value
 cannot be cached by numba, a call after inlining can); ``map_surface``, the mapping of every DOF of
@@ -390,10 +432,16 @@ def controller_consts(ctrl: Controller) -> tuple[str, Consts]:
     if isinstance(ctrl, Adp):
         base.update(k1=float(ctrl.params.k1), limit=float(ctrl.params.weight_limit))
         return "_adp", Consts(**base)
+    if isinstance(ctrl, OsmAdpRobust):
+        # env carries the weight floor of the projection (the robust step has no envelope table).
+        base.update(k1=float(ctrl.params.k1), limit=float(ctrl.params.weight_limit),
+                    env=((float(ctrl.robust.weight_floor),) * 4,) * 5)
+        return "_robust", Consts(**base)
     if isinstance(ctrl, Pid | Smc):
         base.update(env=_table(ctrl._env))
         return ("_pid" if isinstance(ctrl, Pid) else "_smc"), Consts(**base)
-    raise Unsupported(f"the controller {ctrl.name!r}", f"no compiled step for {type(ctrl).__name__}")
+    raise UnsupportedError("controller", f"the compiled core does not support the controller {ctrl.name!r} "
+                           f"(no compiled step for {type(ctrl).__name__})")
 
 
 SUPPORTED: dict[str, tuple[str, ...]] = {
@@ -413,6 +461,15 @@ SUPPORTED: dict[str, tuple[str, ...]] = {
     "current": ("speed", "direction", "vertical", "variation", "time_constant", "max_speed"),
     "waves": ("master", "slave"), "noise": ("master", "slave"), "thruster_lag": ("time_constant",),
     "mismatch": ("master", "slave"),
+    "robust": ("observer_bandwidth", "position_bandwidth", "gain_bound", "compensation_limit", "pitch_limit",
+               "pitch_rate_limit", "weight_floor", "widen_threshold", "recovery_time"),
+    "offset": (),
+    "standoff": ("dock_offset", "dock_time", "bandwidth", "max_rate", "dock_max_rate", "max_accel",
+                 "min_distance"),
+    "docking": ("position_tolerance", "heading_tolerance", "dwell"),
+    # Not compiled, refused by name in check_supported when on (navigation.mode, thrusters.layout):
+    "sensors": ("master", "slave"), "navigation": ("mode", "master", "slave"),
+    "thrusters": ("layout", "allocation", "weight", "failures", "spec"),
 }  # fmt: skip
 """The scenario keys the compiled mission implements (a group's sub-keys; () for a plain value). A
 key added to :class:`~auv_sync_ros.core.scenario.Scenario` later is refused by :func:`check_supported`
@@ -422,21 +479,33 @@ whenever it is set away from its default, until it is compiled here and listed."
 _defaults: dict[type, Scenario] = {}
 
 
-def _short(value: Any) -> str:
+def _refusal(key: str, value: Any) -> str:
     text = repr(value)
-    return f"set to {text}" if len(text) <= 60 else "set away from its default"
+    how = f"set to {text}" if len(text) <= 60 else "set away from its default"
+    return f"the compiled core does not support the scenario key {key} ({how})"
 
 
 def check_supported(scenario: Scenario, controller: str | None = None) -> None:
-    """Raise :class:`~auv_sync_ros.errors.Unsupported` naming the first scenario key the compiled
-    mission does not implement that ``scenario`` sets away from its default (or ``controller``, if
-    given and it has no compiled step).
+    """Raise :class:`~auv_sync_ros.errors.UnsupportedError` naming the first feature the compiled
+    mission does not implement that ``scenario`` uses: the navigation chain, a thruster layout, or
+    any scenario key not in :data:`SUPPORTED` set away from its default (or ``controller``, if given
+    and it has no compiled step).
 
     Raises
     ------
-    Unsupported
-        ``feature`` is the dotted key, e.g. ``"the scenario key navigation.filter"``.
+    UnsupportedError
+        ``feature`` is the dotted key (e.g. ``navigation.mode``) or ``controller``.
     """
+    if scenario.navigation.on:
+        raise UnsupportedError(
+            "navigation.mode",
+            "the compiled core does not run navigation.mode: estimator (sensors and estimators, "
+            "core/navigation/); use the Python engine (core.sim.simulate)",
+        )
+    if scenario.thrusters.on:
+        raise UnsupportedError("thrusters.layout", f"the compiled core does not run thrusters.layout: "
+                               f"{scenario.thrusters.layout} (allocation and thruster dynamics); use the "
+                               "Python engine (core.sim.simulate)")  # fmt: skip
     default = _defaults.get(type(scenario))
     if default is None:
         default = _defaults[type(scenario)] = type(scenario)()
@@ -445,12 +514,13 @@ def check_supported(scenario: Scenario, controller: str | None = None) -> None:
         known = SUPPORTED.get(f.name)
         if known is None:
             if value != ref:
-                raise Unsupported(f"the scenario key {f.name}", _short(value))
+                raise UnsupportedError(f.name, _refusal(f.name, value))
             continue
         if known and dataclasses.is_dataclass(value):
             for g in dataclasses.fields(value):
                 if g.name not in known and getattr(value, g.name) != getattr(ref, g.name):
-                    raise Unsupported(f"the scenario key {f.name}.{g.name}", _short(getattr(value, g.name)))
+                    key = f"{f.name}.{g.name}"
+                    raise UnsupportedError(key, _refusal(key, getattr(value, g.name)))
     if controller is not None:
         controller_consts(make_controller(controller, scenario.controller_model()))
 
@@ -465,22 +535,34 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     ------
     ModelError
         If a vehicle pitches to the model's theta limit (the run cannot continue).
-    Unsupported
+    ConfigError
+        For a scenario with a thruster layout (not compiled: ``thrusters.layout`` must be none).
+    UnsupportedError
         If the mission uses a scenario key or a controller the compiled core does not implement
         (:func:`check_supported`); ``simulate()`` runs it.
     """
+    if scenario.thrusters.on:
+        raise ConfigError("thrusters.layout", f"{scenario.thrusters.layout!r}: thruster allocation and "
+                          "dynamics are not compiled; run it with simulate(), the Python engine")  # fmt: skip
     check_supported(scenario)
     ctrl, sea_m, sea_s, noisy = mission_setup(scenario, controller)
     x0s = scenario.x0_slave
     n, dt, sub = scenario.steps, scenario.dt, scenario.plant_substeps
     ts = _OFF if sea_s is None else sea_s.tables(n)
     pm, ps = scenario.master, scenario.slave
-    name, consts = controller_consts(ctrl)  # before any compile: Unsupported for a new controller
+    controller_consts(ctrl)  # before any compile: UnsupportedError for a new controller
     m = _master_side(scenario, sea_m)
     km, x, u, cur, tm, xm, ym, seen = m.km, m.x, m.u, m.cur, m.tables, m.xm, m.ym, m.seen
     end = n if km < 0 else km
     channel = m.channel
     accel = seen[:, 11:]
+    refs = _standoff_rows(scenario, end, seen, ym, sea_s, noisy)
+    given = np.zeros((end + 1, 17))
+    given[:, :5] = accel[: end + 1]
+    name, consts = controller_consts(ctrl)
+    if refs is not None:
+        given[:, 5:] = refs
+        consts = consts._replace(standoff=True)
     state = ctrl.initial_state()
     nw = len(state.weights)
     widths = dict(zip(_COLUMNS, (10, 5, 5, 5, 5, 5, 5, 5, nw, 4, 10), strict=True))
@@ -488,7 +570,7 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
     ks, xs, us, curs = compiled().missions[name](
         end, dt, sub, consts, _floats(x0s), np.array(state.weights, dtype=float),
         _floats(state.memory or (0.0,) * 5), VehicleConsts.of(ps), ts, xm, ym, channel is not None,
-        channel is not None and channel.measured, seen, accel, noisy, out,
+        channel is not None and channel.measured, seen, given, noisy, out,
     )  # fmt: skip
     if ks >= 0:
         _lost(ks, xs, us, curs, ps, dt, sub, ts.current_on)
@@ -496,6 +578,8 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
         _lost(km, x, u, cur, pm, dt, sub, tm.current_on)
     # Copies: the memo keeps AUV-M's arrays for the next mission, the caller owns its Trajectory.
     cols = dict(zip(_COLUMNS, out, strict=True), xm=xm[: end + 1].copy())
+    if refs is not None:
+        cols["standoff_ref"] = refs
     if noisy:
         cols["ym"] = ym[: end + 1].copy()
     else:
@@ -505,6 +589,20 @@ def simulate_fast(scenario: Scenario, controller: str = "osm_adp") -> Trajectory
         return traj
     return replace(traj, eta_m_seen=seen[:, :5].copy(), master_age=seen[:, 10].copy(),
                    master_accel_est=accel.copy())  # fmt: skip
+
+
+def _standoff_rows(scenario: Scenario, end: int, seen: Any, ym: Any, sea_s: Any, noisy: bool) -> Any:
+    """The shaped standoff of samples 0..end (None: not engaged). It depends on the states only at
+    the first sample (where it starts from AUV-S's relative pose), so it is tabulated ahead, by
+    the very :class:`~auv_sync_ros.core.standoff.Standoff` ``simulate()`` steps."""
+    sd = scenario.make_standoff()
+    if sd is None:
+        return None
+    x0s = scenario.x0_slave
+    ys0 = sea_s.measure(0, x0s) if noisy and sea_s is not None else x0s
+    xc0 = tuple(seen[0, :10]) if needs_channel(scenario) else tuple(ym[0])
+    dt = scenario.dt
+    return np.array([sd.reference(k * dt, xc0, ys0) for k in range(end + 1)], dtype=float)
 
 
 class _MasterSide(NamedTuple):
@@ -548,13 +646,10 @@ def _master_side(scenario: Scenario, sea_m: Any) -> _MasterSide:
     end = n if km < 0 else km
     channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
     seen = np.zeros((end + 1, 16))  # the master state given, its age, the acceleration estimate
-    if channel is not None:
-        rows = []
-        zero = (0.0,) * 5
-        for k, y in enumerate(ym[: end + 1].tolist()):
-            c = channel.step(k, y)
-            rows.append((*c.x, c.age, *(c.accel or zero)))
-        seen = np.array(rows)
+    if channel is not None:  # the channel's own step kernel, compiled, on the channel's arrays
+        ch = channel
+        compiled().loop["_channel_run"](end, ym, loss_draws(ch.link, end + 2), ch.ints, ch.floats, ch.ring_k,
+                                        ch.ring_x, ch.params, ch.measured, seen)  # fmt: skip
     _master_memo.clear()
     _master_memo[key] = side = _MasterSide(km, x, u, cur, tm, xm, ym, seen, channel)
     return side

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from auv_sync_ros.core.actuation.thrusters import Thrusters
 from auv_sync_ros.core.baselines import Pid, PidParams, Smc, SmcParams, check_sampling
 from auv_sync_ros.core.conditions import (
     Current,
@@ -30,7 +31,10 @@ from auv_sync_ros.core.controllers import (
     Plants,
 )
 from auv_sync_ros.core.link import KNOWLEDGE, LinkParams, MasterEstimatorParams
+from auv_sync_ros.core.navigation import Navigation, Sensors, check_navigation
+from auv_sync_ros.core.robust import ROBUST_CONTROLLERS, RobustParams, make_robust
 from auv_sync_ros.core.schema import param, validate
+from auv_sync_ros.core.standoff import DockingParams, Standoff, StandoffParams, offset_problem
 from auv_sync_ros.core.vehicle import THETA_LIMIT, State, Vec5, VehicleParams
 from auv_sync_ros.errors import ConfigError
 
@@ -93,17 +97,33 @@ class ControllerConfig:
     adp: AdpParams = field(default_factory=AdpParams)
     pid: PidParams = field(default_factory=PidParams)
     smc: SmcParams = field(default_factory=SmcParams)
+    robust: RobustParams = field(default_factory=RobustParams)
     master_knowledge: str = param(
         "model", "what AUV-S knows of AUV-M: model (its model and input, the paper) or measured (only "
         "its states over the link; acceleration estimated)", choices=KNOWLEDGE, read_only=True,
     )  # fmt: skip
     link: LinkParams = field(default_factory=LinkParams)
     master_estimator: MasterEstimatorParams = field(default_factory=MasterEstimatorParams)
+    # The standoff (core/standoff.py, docs/operations.md): zero is the paper's synchronization.
+    offset: tuple[float, float, float, float] = param(
+        (0.0, 0.0, 0.0, 0.0), "desired pose of AUV-S relative to AUV-M: x ahead, y starboard, z down in "
+        "AUV-M's heading frame, and relative heading; 0 = the paper's co-located synchronization",
+        unit="m, m, m, rad", lo=-1e3, hi=1e3,
+    )  # fmt: skip
+    standoff: StandoffParams = field(default_factory=StandoffParams)
 
     def __post_init__(self) -> None:
         validate(self)
         check_sampling(self.pid, self.smc, self.dt)
         self.link.check_rate(self.dt)
+        problem = offset_problem(self.offset, self.standoff.min_distance)
+        if problem:
+            raise ConfigError("offset", problem)
+
+    def make_standoff(self) -> Standoff | None:
+        """The shaped standoff of a mission (None: offset zero and no docking, the paper's)."""
+        sd = Standoff(self.offset, self.standoff, self.dt)
+        return sd if sd.engaged else None
 
     @property
     def plants(self) -> Plants:
@@ -140,9 +160,20 @@ class Scenario(ControllerConfig):
     noise: SensorNoise = field(default_factory=SensorNoise)
     thruster_lag: ThrusterLag = field(default_factory=ThrusterLag)
     mismatch: Mismatch = field(default_factory=Mismatch)
+    # Navigation (core/navigation/, docs/navigation.md): sensors and each vehicle's estimator, off by default.
+    sensors: Sensors = field(default_factory=Sensors)
+    navigation: Navigation = field(default_factory=Navigation)
+    docking: DockingParams = field(default_factory=DockingParams)
+    # AUV-S's thrusters (core/actuation, docs/thrusters.md): none by default (the body wrench as is).
+    thrusters: Thrusters = field(default_factory=Thrusters)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        check_navigation(self.navigation, self.sensors,
+                         {"master": self.noise.master.on, "slave": self.noise.slave.on}, self.dt)  # fmt: skip
+        if self.thrusters.on and self.thruster_lag.on:
+            raise ConfigError("thruster_lag.time_constant", "must be 0 with a thrusters.layout (each "
+                              "thruster's time_constant is the lag then)")  # fmt: skip
         n = self.duration / self.dt
         if abs(n - round(n)) > 1e-6 * max(1.0, n):
             raise ConfigError("duration", f"must be a whole number of dt ({self.dt} s), got {self.duration}")
@@ -202,4 +233,6 @@ def make_controller(name: str, config: ControllerConfig) -> Controller:
         return Pid(c.pid, pl, dt, c.osm_adp)
     if name == "smc":
         return Smc(c.smc, pl, dt, c.osm_adp)
+    if name in ROBUST_CONTROLLERS:
+        return make_robust(name, c.osm_adp, c.robust, pl, dt)
     raise ConfigError("controller", f"must be one of {', '.join(CONTROLLERS)}, got {name!r}")

@@ -18,10 +18,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_sync_ros.core.actuation.dynamics import Actuation
 from auv_sync_ros.core.conditions import Sea, make_sea
 from auv_sync_ros.core.controllers import Controller
 from auv_sync_ros.core.link import MasterChannel, needs_channel
+from auv_sync_ros.core.navigation.loop import NavigationLoop
 from auv_sync_ros.core.scenario import Scenario, make_controller
+from auv_sync_ros.core.standoff import shift_table
 from auv_sync_ros.core.vehicle import check_state, plant_step
 from auv_sync_ros.errors import AuvSyncError
 
@@ -65,6 +68,9 @@ class Trajectory:
         What the controller was given of AUV-M (``core/link.py``): its pose (held or predicted),
         the age of the delivered state it came from (s), the acceleration estimate (``measured``;
         else zeros). None when the controller saw AUV-M's state and model directly (the paper).
+    nees_m, nees_s, nav_std_m, nav_std_s : (N+1,), (N+1, 10) arrays or None
+        With ``navigation.mode: estimator`` (``*_meas`` then hold the estimates): each vehicle's
+        NEES of the 10-state against the true state and the estimate's standard deviations.
     """
 
     controller: str
@@ -93,6 +99,15 @@ class Trajectory:
     eta_m_seen: Array | None = None
     master_age: Array | None = None
     master_accel_est: Array | None = None
+    nees_m: Array | None = None
+    nees_s: Array | None = None
+    nav_std_m: Array | None = None
+    nav_std_s: Array | None = None
+    standoff_ref: Array | None = None
+    thrust_cmd: Array | None = None
+    thrust: Array | None = None
+    wrench_produced: Array | None = None
+    thrust_limits: Array | None = None
 
     def save_npz(self, path: str | Path) -> None:
         """Write every field to ``path`` (``numpy.savez``; strings as 0-d arrays; None fields left out)."""
@@ -151,18 +166,31 @@ def simulate(
     every = max(1, n // 100)
     channel = MasterChannel.for_config(scenario) if needs_channel(scenario) else None
     seen = array("d")  # per row: the master pose the controller was given, its age, the estimate
+    nav = NavigationLoop(scenario) if scenario.navigation.on else None
+    measured = noisy or nav is not None  # the controller is fed something other than the true states
+    us = (0.0,) * 5  # AUV-S's command over the previous sample (its estimator's model input)
+    standoff = scenario.make_standoff()
+    refs = array("d")
+    act = Actuation(scenario.thrusters, dt) if scenario.thrusters.on else None
+    thr = array("d")  # per row: thrust commands, mean thrusts, the wrench produced
     for k in range(n + 1):
         t = k * dt
         # True states -> measured (odometry noise) -> [AUV-M over the link] -> controller -> plants.
-        if noisy:
+        if nav is not None:  # sensors -> each vehicle's estimator (core/navigation/)
+            ym, ys = nav.feed(k, xm, xs, um, us)
+        elif noisy:
             ym = xm if sea_m is None else sea_m.measure(k, xm)
             ys = xs if sea_s is None else sea_s.measure(k, xs)
         if channel is None:
-            res = ctrl.step(t, ym, ys, state)
+            xc, acc = ym, None
         else:  # AUV-M's state over the link (core/link.py); the estimate replaces its model if measured
             c = channel.step(k, ym)
-            res = ctrl.step(t, c.x, ys, state, master_accel=c.accel)
+            xc, acc = c.x, c.accel
             seen.extend((*c.x[:5], c.age, *(c.accel or (0.0,) * 5)))
+        ref = None if standoff is None else standoff.reference(t, xc, ys)
+        if ref is not None:
+            refs.extend(ref)
+        res = ctrl.step(t, xc, ys, state, master_accel=acc, ref=ref)
         ext(xm)
         ext(xs)
         ext(res.e1)
@@ -174,9 +202,15 @@ def simulate(
         ext(res.S)
         ext(state.weights)
         ext((res.cost, res.critic, res.hjb, 1.0 if res.guard else 0.0))
-        if noisy:
+        if measured:
             ext(ym)
             ext(ys)
+        u_s = res.wrench
+        if act is not None:  # controller wrench -> allocator -> thrusters -> the wrench applied
+            cmd, thrust, u_s = act.step(k, u_s)
+            thr.extend(cmd.tolist())
+            thr.extend(thrust)
+            thr.extend(u_s)
         if k == n:
             break
         if sea_m is None:
@@ -184,18 +218,29 @@ def simulate(
         else:
             xm = sea_m.step(k, xm, um, pm, sub)
         if sea_s is None:
-            xs = plant_step(t, xs, res.wrench, ps, dt, sub)
+            xs = plant_step(t, xs, u_s, ps, dt, sub)
         else:
-            xs = sea_s.step(k, xs, res.wrench, ps, sub)
-        if not noisy:
+            xs = sea_s.step(k, xs, u_s, ps, sub)
+        if not measured:
             ym, ys = xm, xs
+        us = res.wrench
         state = res.state
         if progress is not None and k % every == 0:
             progress(k, n)
     if progress is not None:
         progress(n, n)
-    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, noisy,
-                          linked=channel is not None)  # fmt: skip
+    ref_rows = None if standoff is None else np.frombuffer(refs, dtype=float).reshape(n + 1, 12).copy()
+    traj = _to_trajectory(ctrl.name, dt, np.frombuffer(buf, dtype=float).reshape(n + 1, -1), nw, measured,
+                          linked=channel is not None, ref=ref_rows)  # fmt: skip
+    if nav is not None:
+        nm, sm, ns, ss = nav.columns()
+        traj = replace(traj, nees_m=nm, nav_std_m=sm, nees_s=ns, nav_std_s=ss)
+    if act is not None:
+        nt = act.dynamics.layout.n
+        a = np.frombuffer(thr, dtype=float).reshape(n + 1, 2 * nt + 5)
+        traj = replace(traj, thrust_cmd=a[:, :nt].copy(), thrust=a[:, nt : 2 * nt].copy(),
+                       wrench_produced=a[:, 2 * nt :].copy(),
+                       thrust_limits=np.array([act.dynamics.lo, act.dynamics.hi]))  # fmt: skip
     if channel is None:
         return traj
     m = np.frombuffer(seen, dtype=float).reshape(n + 1, 11)
@@ -218,7 +263,7 @@ def mission_setup(scenario: Scenario, controller: str) -> tuple[Controller, Sea 
 
 
 def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = False, *,
-                   linked: bool = False) -> Trajectory:  # fmt: skip
+                   linked: bool = False, ref: Array | None = None) -> Trajectory:  # fmt: skip
     """Split the row buffer of :func:`simulate` into the Trajectory's arrays (copies, so they own memory)."""
     cols = {}
     i = 0
@@ -227,6 +272,8 @@ def _to_trajectory(name: str, dt: float, m: Array, nw: int, measured: bool = Fal
                        *((("ym", 10), ("ys", 10)) if measured else ())):  # fmt: skip
         cols[key] = m[:, i : i + width].copy()
         i += width
+    if ref is not None:
+        cols["standoff_ref"] = ref
     return trajectory_of(name, dt, cols, measured, linked=linked)
 
 
@@ -243,6 +290,10 @@ def trajectory_of(name: str, dt: float, cols: dict[str, Array], measured: bool =
         # (what the bag's analysis computes, analysis/read.py), so every metric is of the truth.
         cols["e1"] = xs[:, :5] - xm[:, :5]
         cols["e2"] = earth_rates(xs) - earth_rates(xm)
+        if cols.get("standoff_ref") is not None:  # relative to the standoff the controller tracked
+            d1, d2 = shift_table(xm, cols["standoff_ref"])
+            cols["e1"] -= d1
+            cols["e2"] -= d2
     if measured:
         ym, ys = cols.pop("ym"), cols.pop("ys")
         cols.update(eta_m_meas=ym[:, :5], nu_m_meas=ym[:, 5:], eta_s_meas=ys[:, :5], nu_s_meas=ys[:, 5:])

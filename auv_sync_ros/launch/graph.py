@@ -37,6 +37,7 @@ from typing import Any
 
 import yaml
 
+from auv_sync_ros.config import layout_file
 from auv_sync_ros.core import CONTROLLERS, Scenario
 from auv_sync_ros.core.link import needs_channel
 from auv_sync_ros.errors import ConfigError, GraphError
@@ -63,6 +64,28 @@ POLL_S = 0.05
 """How often the launcher looks at its processes (s): a dead node is noticed within this."""
 STALL_TIMEOUT_S = 30.0
 RUN_DIR_SUFFIX = ".launch"
+
+
+def navigation_topics(sc: Scenario) -> set[str]:
+    """The navigation topics a graph of ``sc`` has: each enabled sensor's, the estimators' outputs."""
+    out: set[str] = set()
+    for role in ("master", "slave"):
+        vs = getattr(sc.sensors, role)
+        if vs.on:
+            out.add(T.SENSOR_SAMPLE[role])
+        for on, topics in ((vs.imu.enabled, (T.IMU,)), (vs.dvl.enabled, (T.DVL,)),
+                           (vs.depth.enabled, (T.DEPTH, T.PRESSURE)),
+                           (vs.usbl.enabled, (T.USBL,))):  # fmt: skip
+            out.update(t[role] for t in topics if on)
+        if sc.navigation.on:
+            out.add(T.FILTERED[role])
+    return out
+
+
+def estimator_remaps(roles: tuple[str, ...]) -> tuple[str, ...]:
+    """``--ros-args`` remaps of a node's odometry inputs of ``roles`` to the estimators' outputs."""
+    odom = {"master": T.ODOM_MASTER, "slave": T.ODOM_SLAVE}
+    return tuple(a for r in roles for a in ("-r", f"{T.rel(odom[r])}:={T.rel(T.FILTERED[r])}"))
 
 
 @dataclass
@@ -151,6 +174,8 @@ class Graph:
         starts: ``{topic: count}`` (:data:`~auv_sync_ros.ros.protocol.GRAPH_OBSERVERS_VAR`).
     markers : bool
         Run the markers node (the 3-D view on ``/sync/markers``; a leaf, off the loop).
+    foxglove : int, optional
+        Run the foxglove node, the live view on this TCP port (127.0.0.1 unless ``network``).
     """
 
     def __init__(
@@ -171,6 +196,7 @@ class Graph:
         namespace: str = "",
         observers: dict[str, int] | None = None,
         markers: bool = True,
+        foxglove: int | None = None,
     ) -> None:
         sc = scenario if scenario is not None else Scenario()
         if duration is not None:
@@ -207,6 +233,9 @@ class Graph:
         self.progress_cb = progress
         self.rt_priority = int(rt_priority)
         self.markers = markers
+        if foxglove is not None and not 0 <= int(foxglove) <= 65535:
+            raise ConfigError("--foxglove", f"must be a TCP port in [0, 65535], got {foxglove}")
+        self.foxglove = None if foxglove is None else int(foxglove)
         # Last of the checks: the run directory is created here.
         if work_dir is not None:
             self.work_dir = Path(work_dir)
@@ -279,18 +308,24 @@ class Graph:
         # AUV-M's odometry in the controller's place), so the overrides are written for that graph.
         self._members = {"clock", "auv_m_plant", "auv_s_plant", "controller", "monitor",
                          *((T.LINK,) if needs_channel(sc) else ()), *(("markers",) if self.markers else ()),
-                         *((T.RECORDER,) if self.record_dir is not None else ())}  # fmt: skip
+                         *((T.ALLOCATOR,) if sc.thrusters.on else ()),
+                         *((T.RECORDER,) if self.record_dir is not None else ()),
+                         *(("foxglove",) if self.foxglove is not None else ()),
+                         *(T.ESTIMATORS.values() if sc.navigation.on else ())}  # fmt: skip
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
+            remap = kw.pop("remap", ())
             prio = node_priority(name, self.mode, self.rt_priority)
             params = self._write_params(name, values, sim_time=sim_time)
             log = self.log_dir / f"{name}.log"
             ns = ("-r", f"__ns:={self.namespace}", *T.clock_remap(self.namespace)) if self.namespace else ()
-            self.nodes[name] = NodeProcess(name, module, params, log, rt_priority=prio, ros_args=ns, **kw)
+            self.nodes[name] = NodeProcess(name, module, params, log, rt_priority=prio,
+                                           ros_args=(*ns, *remap), **kw)  # fmt: skip
 
         if self.record_dir is not None:
-            add(T.RECORDER, "recorder", {"bag_path": str(self.record_dir), "topics": list(T.TOPICS),
+            topics = [t for t in T.TOPICS if t not in T.NAV_TOPICS or t in navigation_topics(sc)]
+            add(T.RECORDER, "recorder", {"bag_path": str(self.record_dir), "topics": topics,
                                          "custom_data": [f"controller={self.controller}"]},
                 stop_last=True)  # fmt: skip
         clock = P.scenario_values(sc, "clock")
@@ -299,18 +334,34 @@ class Graph:
         clock.update(mode=self.mode, rtf=self.rtf, paused=True, duration=sc.duration, dt=sc.dt,
                      stall_timeout=STALL_TIMEOUT_S)  # fmt: skip
         add("clock", "clock", clock, ends_run=True, sim_time=False)
+        # A thruster layout: the nodes read its file (a library name resolved here, config.py).
+        layout = {"thrusters.layout": str(layout_file(sc.thrusters.layout).resolve())} if sc.thrusters.on \
+            else {}  # fmt: skip
         for role, name in (("master", "auv_m_plant"), ("slave", "auv_s_plant")):
             v = P.scenario_values(sc, "plant", role=role)
             v["time_mode"] = self.mode
-            add(name, "plant", v)
+            add(name, "plant", {**v, **layout} if role == "slave" else v)
         ctrl = P.scenario_values(sc, "controller")
         ctrl["controller"] = self.controller
-        add("controller", "controller", ctrl)
+        # With the estimators (docs/navigation.md) the controller, and the link, read their odometry.
+        nav = sc.navigation.on
+        add("controller", "controller", ctrl, remap=estimator_remaps(("master", "slave")) if nav else ())
         if needs_channel(sc):  # AUV-M reaches the controller over the link node (core/link.py)
-            add(T.LINK, "link", P.scenario_values(sc, "link"))
+            add(T.LINK, "link", P.scenario_values(sc, "link"),
+                remap=estimator_remaps(("master",)) if nav else ())
+        if nav:
+            for role, name in T.ESTIMATORS.items():
+                est = P.scenario_values(sc, "estimator", role=role)
+                est["time_mode"] = self.mode
+                add(name, "estimator", est)
+        if sc.thrusters.on:  # controller -> allocator -> slave plant (core/actuation)
+            add(T.ALLOCATOR, "allocator", {**P.scenario_values(sc, "allocator"), **layout})
         add("monitor", "monitor", P.scenario_values(sc, "monitor"))
         if self.markers:  # the 3-D view: a leaf reader of both odometries
             add("markers", "markers", P.scenario_values(sc, "markers"))
+        if self.foxglove is not None:  # the live view: a leaf reader of every topic
+            host = "0.0.0.0" if self.network else "127.0.0.1"  # --network: the opt-in beyond loopback
+            add("foxglove", "foxglove", {"port": self.foxglove, "host": host})
         assert set(self.nodes) == self._members, (sorted(self.nodes), sorted(self._members))
 
     # -- lifecycle -----------------------------------------------------------------------------

@@ -38,9 +38,12 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 
 from auv_sync_ros.core import CONTROLLERS, OsmAdpParams, Scenario, VehicleParams
+from auv_sync_ros.core.actuation.thrusters import Thrusters, layout_from_mapping
 from auv_sync_ros.core.conditions import PlantConditions
+from auv_sync_ros.core.navigation import EstimatorParams, VehicleSensors
 from auv_sync_ros.core.scenario import ControllerConfig
 from auv_sync_ros.core.schema import Leaf, Param, build, leaves, param
+from auv_sync_ros.core.standoff import DockingParams, StandoffParams, offset_problem
 from auv_sync_ros.errors import ConfigError, ParameterError
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.markers import MarkersSettings
@@ -144,7 +147,8 @@ class ControllerSettings(PairInputs):
 
     controller: str = param(
         "osm_adp", "controller: osm_adp (OSM-ADP, Section 3.2), adp (baseline, 3.1), osm_adp_sampled, "
-        "osm_adp_fixed, osm_adp_noppc, pid, smc (docs/sampled-osm-adp.md, docs/tuning.md)",
+        "osm_adp_fixed, osm_adp_noppc, pid, smc, osm_adp_robust[_no_dob|_no_filter|_no_gain_cap|_no_pitch|"
+        "_no_widen] (docs/sampled-osm-adp.md, docs/tuning.md, docs/robust-at-sea.md)",
         choices=CONTROLLERS, read_only=True,
     )  # fmt: skip
     state_timeout: float = param(
@@ -158,6 +162,10 @@ class ControllerSettings(PairInputs):
                                  read_only=True)  # fmt: skip
     wrench_convention: str = param("ned_frd", f"axes of the published wrench command ({_CONV})",
                                    choices=CONVENTIONS, read_only=True)  # fmt: skip
+    autostart: bool = param(
+        True, "configure and activate at startup (the managed node's transitions done by itself); "
+        "false: wait unconfigured for controller/change_state (docs/operations.md)", read_only=True,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -167,9 +175,44 @@ class MonitorSettings(PairInputs):
     envelope_warn: float = param(
         0.8, "WARN when max |s_i|/rho_i reaches this", unit="1", lo=0.0, hi=1.0, read_only=True
     )
+    infeasible_window: float = param(
+        10.0, "window of the envelope-infeasible rule (after rho converged; docs/robust-at-sea.md)",
+        unit="s", lo=0.1, hi=3600.0, read_only=True,
+    )  # fmt: skip
+    infeasible_share: float = param(
+        0.1, "the envelope is infeasible (WARN, not ERROR) when violated in more than this share of "
+        "the window's samples", unit="1", lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
     state_timeout: float = param(
         0.05, "an input older than this (ROS time) is stale: ERROR", unit="s", lo=1e-3, hi=10.0,
         read_only=True,
+    )  # fmt: skip
+    diagnostics_period: float = param(
+        1.0, "period of /diagnostics on ROS time", unit="s", lo=0.01, hi=60.0, read_only=True
+    )
+
+
+@dataclass(frozen=True)
+class FoxgloveSettings:
+    """Parameters of the foxglove node (the live view: nothing here reaches the control loop)."""
+
+    host: str = param("127.0.0.1", "address the WebSocket server binds (loopback unless asked)",
+                      read_only=True)  # fmt: skip
+    port: int = param(8765, "TCP port of the WebSocket server (0: any free one)", unit="1", lo=0,
+                      hi=65535, read_only=True)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class AllocatorSettings:
+    """Parameters of the allocator node that are not the scenario's."""
+
+    out_of_service: str = param(
+        "", "thrusters taken out of service at runtime, comma-separated indices (e.g. '1,4'): the "
+        "allocation re-plans without them from the next sample and commands them 0 N",
+    )  # fmt: skip
+    per_thruster_topics: bool = param(
+        True, "also publish each thruster's command on auv_s/thrusters/<name>/cmd_thrust (std_msgs/Float64, "
+        "N: the Gazebo Thruster plugin's input)", read_only=True,
     )  # fmt: skip
     diagnostics_period: float = param(
         1.0, "period of /diagnostics on ROS time", unit="s", lo=0.01, hi=60.0, read_only=True
@@ -321,7 +364,66 @@ def plant_specs(sc: Scenario, role: str) -> list[NodeParam]:
         _select(sc, "body_input", "master.input"),  # used by the master only
         _select(sc, "wrench_limit", "wrench_limit"),  # the slave refuses larger commands
         *_conditions(sc, role),
+        *_sensors(sc, role),
+        *(_thrusters(sc, _PLANT_THRUSTERS) if role == "slave" else ()),  # the slave's thrusters
     ]
+
+
+def _sensors(sc: Scenario, role: str) -> list[NodeParam]:
+    """The vehicle's navigation sensors (core/navigation/sensors.py) as ``sensors.<sensor>.*``."""
+    src = f"sensors.{role}."
+    return [_select(sc, "sensors." + p[len(src) :], p) for p in _SCENARIO if p.startswith(src)]
+
+
+def plant_sensors(values: dict[str, Any], role: str) -> VehicleSensors:
+    """The VehicleSensors of a plant (or estimator) node from its declared values."""
+    sources = {s.name: s.source for s in _sensors(Scenario(), role)}
+    attrs = {_SCENARIO[sources[k]].attrs: v for k, v in values.items() if k in sources}
+    sensors: VehicleSensors = getattr(_build(Scenario, attrs, None).sensors, role)
+    return sensors
+
+
+_PLANT_THRUSTERS = ("layout", "failures")
+
+
+def _thrusters(sc: Scenario, fields: Iterable[str] | None = None) -> list[NodeParam]:
+    """The scenario's ``thrusters.*`` (core/actuation; ``thrusters.layout`` a layout file in a node)."""
+    return _group(sc, "thrusters", fields, tunable=False)
+
+
+def allocator_specs(sc: Scenario) -> list[NodeParam]:
+    """Parameters of the allocator node: the layout, method, weights, scheduled failures, the
+    controller's wrench limit (larger commands are refused) and dt (failures are per sample)."""
+    return [
+        _select(sc, "dt", "dt"),
+        _select(sc, "wrench_limit", "wrench_limit"),
+        *_thrusters(sc),
+        *_settings(AllocatorSettings),
+    ]
+
+
+def thrusters_config(values: dict[str, Any]) -> Thrusters:
+    """The :class:`~auv_sync_ros.core.actuation.thrusters.Thrusters` of a node's declared values, its
+    layout read from the file ``thrusters.layout`` names (a node reads a file: the launcher turns a
+    library name into its file); ParameterError naming the key on any problem."""
+    kw: dict[str, Any] = {k.split(".", 1)[1]: tuple(v) if isinstance(v, list) else v
+                          for k, v in values.items() if k.startswith("thrusters.")}  # fmt: skip
+    try:
+        if kw.get("layout", "none") == "none":
+            return Thrusters(**kw)
+        path = Path(kw["layout"])
+        if not path.is_file():
+            raise ConfigError("thrusters.layout", f"{path}: no such layout file (nodes read a file; "
+                                                  "`auv-sync launch` resolves library names)")  # fmt: skip
+        import yaml
+
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError("thrusters.layout", f"{path}: cannot read the layout ({exc})") from None
+        return Thrusters(**kw, spec=layout_from_mapping(data, path.stem, str(path)))
+    except ConfigError as exc:
+        raise ParameterError(exc.key, exc.constraint) from None
 
 
 def _conditions(sc: Scenario, role: str) -> list[NodeParam]:
@@ -355,9 +457,13 @@ def controller_specs(sc: Scenario) -> list[NodeParam]:
         *_group(sc, "adp", tunable=True),
         *_group(sc, "pid", tunable=True),
         *_group(sc, "smc", tunable=True),
+        *_group(sc, "robust", tunable=True),
         # Whether AUV-M comes over the link node (core/link.needs_channel): then master_accel if measured.
         _select(sc, "master_knowledge", "master_knowledge"),
         _select(sc, "link.enabled", "link.enabled"),
+        # The standoff (core/standoff.py): the goal tunable, its schedule and shaping fixed.
+        _select(sc, "offset", "offset", tunable=True),
+        *_group(sc, "standoff", tunable=False),
     ]
 
 
@@ -371,6 +477,11 @@ def monitor_specs(sc: Scenario) -> list[NodeParam]:
         *_group(sc, "osm_adp", MONITOR_GAINS, tunable=False),
         _select(sc, "wrench_limit", "wrench_limit"),
         *_settings(MonitorSettings),
+        # Its own copy of the standoff schedule (it follows auv_s/sync/offset) and the docking check.
+        _select(sc, "dt", "dt"),
+        _select(sc, "offset", "offset"),
+        *_group(sc, "standoff", tunable=False),
+        *_group(sc, "docking", tunable=False),
     ]
 
 
@@ -395,15 +506,72 @@ def link_specs(sc: Scenario) -> list[NodeParam]:
     ]
 
 
-NODES = ("plant", "controller", "monitor", "clock", "markers", "link")
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Parameters of the estimator node that are not the scenario's (robot_localization's names)."""
+
+    role: str = param("master", "which vehicle's sensors it fuses: master (AUV-M) or slave (AUV-S)",
+                      choices=("master", "slave"), read_only=True)  # fmt: skip
+    world_frame: str = param(T.FRAME_WORLD, "header.frame_id of the odometry (the earth frame)",
+                             read_only=True)  # fmt: skip
+    base_link_frame: str = param(T.FRAME_MASTER, "child_frame_id of the odometry: the body frame (per role)",
+                                 read_only=True)  # fmt: skip
+    odom_convention: str = param("ned_frd", f"axes of the published odometry ({_CONV})", choices=CONVENTIONS,
+                                 read_only=True)  # fmt: skip
+    sensor_convention: str = param("ned_frd", f"axes of the sensor messages ({_CONV})", choices=CONVENTIONS,
+                                   read_only=True)  # fmt: skip
+    wrench_convention: str = param("ned_frd", f"axes of the wrench command, slave ({_CONV})",
+                                   choices=CONVENTIONS, read_only=True)  # fmt: skip
+    time_mode: str = param(
+        "realtime", "lockstep: AUV-S's filter waits for the command stamped t_k-1; realtime: it holds the "
+        "last command once its plant is two samples further without it", choices=_MODES, read_only=True,
+    )  # fmt: skip
+
+
+def estimator_specs(sc: Scenario, role: str) -> list[NodeParam]:
+    """Parameters of the estimator node of ``role``: its filter (``navigation.<role>.*`` under their
+    robot_localization names), its sensors, its model (the controller's copy), its start."""
+    model = sc.controller_model()
+    src = f"navigation.{role}."
+    return [
+        *_settings(EstimatorSettings, role=role, base_link_frame=_BODY_FRAME[role]),
+        _select(sc, "dt", "dt"),
+        *[_select(sc, p[len(src) :], p) for p in _SCENARIO if p.startswith(src)],
+        *_sensors(sc, role),
+        *_vehicle(model, "vehicle.", role),
+        _select(sc, "initial_eta", f"{role}.eta0"),
+        _select(sc, "initial_nu", f"{role}.nu0"),
+        _select(sc, "body_input", "master.input"),  # AUV-M's own command (model-aided)
+        _select(sc, "seed", "seed"),
+    ]
+
+
+def estimator_params(values: dict[str, Any], role: str) -> EstimatorParams:
+    """The EstimatorParams of an estimator node from its declared values (messages name the ROS names)."""
+    src = f"navigation.{role}."
+    names = {p[len(src) :] for p in _SCENARIO if p.startswith(src)}
+    est: EstimatorParams = _build(EstimatorParams, {(k,): v for k, v in values.items() if k in names}, None)
+    return est
+
+
+def foxglove_specs(sc: Scenario) -> list[NodeParam]:
+    """Parameters of the foxglove node (the live view's server)."""
+    return _settings(FoxgloveSettings)
+
+
+NODES = ("plant", "controller", "monitor", "clock", "markers", "link", "allocator", "foxglove",
+         "estimator")
 
 
 def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]:
     """Parameters of ``node`` (one of :data:`NODES`) for scenario ``sc``."""
     if node == "plant":
         return plant_specs(sc, role)
+    if node == "estimator":
+        return estimator_specs(sc, role)
     tables = {"controller": controller_specs, "monitor": monitor_specs, "clock": clock_specs,
-              "markers": markers_specs, "link": link_specs}  # fmt: skip
+              "markers": markers_specs, "link": link_specs, "allocator": allocator_specs,
+              "foxglove": foxglove_specs}  # fmt: skip
     if node not in tables:
         raise ValueError(f"unknown node {node!r}")
     return tables[node](sc)
@@ -411,6 +579,7 @@ def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]
 
 PLANT_ROLE = plant_specs(Scenario(), "master")[0]
 """The plant's ``role``, declared before the rest (whose defaults depend on it)."""
+ESTIMATOR_ROLE = estimator_specs(Scenario(), "master")[0]
 
 _CONTROLLER_SOURCES = {s.name: s.source for s in controller_specs(Scenario()) if s.source}
 
@@ -445,6 +614,22 @@ def vehicle(values: dict[str, Any], prefix: str) -> VehicleParams:
     attrs = {leaf.attrs: values[prefix + leaf.path] for leaf in leaves(VehicleParams)}
     attrs[("name",)] = prefix.rstrip(".")
     return _build(VehicleParams, attrs, None)
+
+
+def standoff(values: dict[str, Any]) -> tuple[tuple[float, ...], StandoffParams]:
+    """The offset and the StandoffParams of a node's declared ``offset`` and ``standoff.*`` values."""
+    attrs = {leaf.attrs: values[f"standoff.{leaf.path}"] for leaf in leaves(StandoffParams)}
+    sp = _build(StandoffParams, attrs, None)
+    problem = offset_problem(values["offset"], sp.min_distance)
+    if problem:
+        raise ParameterError("offset", problem)
+    return tuple(float(v) for v in values["offset"]), sp
+
+
+def docking(values: dict[str, Any]) -> DockingParams:
+    """DockingParams from the declared ``docking.*`` values."""
+    attrs = {leaf.attrs: values[f"docking.{leaf.path}"] for leaf in leaves(DockingParams)}
+    return _build(DockingParams, attrs, None)
 
 
 def osm_adp(values: dict[str, Any]) -> OsmAdpParams:
@@ -515,6 +700,10 @@ PARAMS_FILES: dict[str, tuple[str, str]] = {
     "clock.yaml": ("clock", ""),
     "markers.yaml": ("markers", ""),
     "link.yaml": ("link", ""),
+    "allocator.yaml": ("allocator", ""),
+    "foxglove.yaml": ("foxglove", ""),
+    "estimator_master.yaml": ("estimator", "master"),
+    "estimator_slave.yaml": ("estimator", "slave"),
 }
 """The ROS 2 parameter files shipped in ``config/``: file name -> (node, role)."""
 
