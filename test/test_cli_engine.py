@@ -36,7 +36,9 @@ def test_simulate_writes_the_same_outputs_on_both_engines(tmp_path: Path, scenar
     mc, tc, _ = _simulate(tmp_path, "c", "--scenario", scenario, "--engine", "compiled")
     err_c = capsys.readouterr().err
     assert "engine python (asked for)" in err_py
-    assert "engine compiled (asked for; osm_adp: loaded from the cache" in err_c, err_c
+    # The session's warm-up compiled the nominal mission; a link mission may compile its channel's kernels.
+    want = "loaded from the cache" if scenario == "nominal" else ""
+    assert f"engine compiled (asked for; osm_adp: {want}" in err_c, err_c
     mp.pop("wall_time_s")
     mc.pop("wall_time_s")
     assert mc == mp
