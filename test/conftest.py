@@ -1,15 +1,27 @@
-"""Shared fixtures of the graph tests: private DDS domains and one recorded lockstep graph.
+"""Shared fixtures of the test set: private DDS domains, one recorded lockstep graph, the compiled
+core; and what keeps a parallel run (pytest-xdist, ``tools/test.sh``) honest (docs/testing.md).
 
 Graph tests take their ROS_DOMAIN_ID from 10-39 (the range of this test set) through
-:class:`auv_sync_ros.ros.dds.DomainLease`, so concurrent test runs never share a domain. The
-``lockstep_run`` fixture runs the launcher once per session (20 s of sim time with the recorder and
-a test tap capturing the states and commands, :class:`test.faults.tap.Tap`) and every lockstep test
-reads its results:
-this keeps the whole graph test set to a few wall minutes on 2 cores.
+:class:`auv_sync_ros.ros.dds.DomainLease`, so concurrent tests and test runs never share a domain.
+The ``lockstep_run`` fixture runs the launcher once per session (20 s of sim time with the recorder
+and a test tap capturing the states and commands, :class:`test.faults.tap.Tap`) and every lockstep
+test reads its results.
+
+Under xdist every worker has its own session, so a session- or module-scoped fixture would run once
+per worker that happens to get one of its tests: :func:`pytest_collection_modifyitems` puts the tests
+sharing such a fixture of this directory into one ``xdist_group`` (``--dist loadgroup`` keeps a group
+on one worker), so the graph behind it runs once. A test that starts a graph without the ``graph``
+marker fails (:func:`_graph_marker_guard`), so ``-m "not graph"`` never starts one.
 """
 
 from __future__ import annotations
 
+import inspect
+import itertools
+import json
+import os
+import tempfile
+import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -26,6 +38,144 @@ from auv_sync_ros.ros import dds
 
 TEST_DOMAINS = range(10, 40)
 LOCKSTEP_DURATION = 20.0
+TEST_DIR = Path(__file__).resolve().parent
+
+PER_WORKER = frozenset({"compiled_core"})
+"""Shared fixtures cheap enough to set up once per xdist worker (loading compiled code from the cache):
+their tests are not grouped."""
+
+
+# --- parallel runs (pytest-xdist) -------------------------------------------------------------------
+
+
+def _shared_fixtures(item: pytest.Item) -> list[str]:
+    """Keys of the session/package/module/class-scoped fixtures of this test directory ``item`` uses."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return []
+    keys = []
+    for name in item.fixturenames:
+        defs = info.name2fixturedefs.get(name)
+        if not defs or name in PER_WORKER:
+            continue
+        fd = defs[-1]
+        if fd.scope == "function":
+            continue
+        src = inspect.getsourcefile(fd.func)
+        if src is None or not Path(src).resolve().is_relative_to(TEST_DIR):
+            continue  # a plugin's (tmp_path_factory, ...): cheap
+        if fd.scope in ("session", "package"):
+            keys.append(f"{fd.scope}:{name}")
+        else:  # module or class: one instance per module at most
+            keys.append(f"module:{item.nodeid.split('::')[0]}:{name}")
+    return keys
+
+
+def _groups_file(config: pytest.Config) -> Path:
+    worker = getattr(config, "workerinput", None)
+    uid = worker["testrunuid"] if worker is not None else config.getoption("testrunuid")
+    return Path(tempfile.gettempdir()) / f"auv_sync_ros-xdist-groups-{uid}.json"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """In the xdist controller: a run id known before the workers start, so that the controller and
+    the workers name the same group file (:func:`pytest_xdist_make_scheduler`)."""
+    if config.pluginmanager.hasplugin("xdist") and not hasattr(config, "workerinput"):
+        if config.getoption("testrunuid", None) is None:
+            config.option.testrunuid = uuid.uuid4().hex
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if config.pluginmanager.hasplugin("xdist") and not hasattr(config, "workerinput"):
+        _groups_file(config).unlink(missing_ok=True)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Put the tests that share an expensive fixture into one ``xdist_group`` (connected components:
+    two fixtures used by one test land in the same group); explicit ``xdist_group`` markers stay.
+
+    xdist 3.8 passes a group to its scheduler as a ``@group`` suffix of ``item._nodeid``, which
+    pytest 9 no longer reads: the first worker writes ``{nodeid: group}`` to a file instead, and
+    :func:`pytest_xdist_make_scheduler` schedules by it."""
+    parent: dict[str, str] = {}
+
+    def find(k: str) -> str:
+        while parent.setdefault(k, k) != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    per_item = []
+    for item in items:
+        keys = _shared_fixtures(item)
+        per_item.append(keys)
+        for a, b in itertools.pairwise(keys):
+            parent[find(a)] = find(b)
+    groups: dict[str, str] = {}
+    for item, keys in zip(items, per_item, strict=True):
+        if keys and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(find(keys[0]).replace(":", "-")))
+        mark = item.get_closest_marker("xdist_group")
+        if mark is not None:
+            name = mark.args[0] if mark.args else mark.kwargs.get("name", "default")
+            groups[item.nodeid] = f"group:{name}"
+    worker = getattr(config, "workerinput", None)
+    if worker is not None and worker.get("workerid") == "gw0" and config.getvalue("loadgroup"):
+        path = _groups_file(config)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(groups))
+        os.replace(tmp, path)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
+    """``--dist loadgroup``: xdist's scope scheduling over the groups the workers wrote (a test of no
+    group is a unit of its own, as under ``--dist load``)."""
+    if config.getvalue("dist") != "loadgroup":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    path = _groups_file(config)
+
+    class _FixtureGroups(LoadScopeScheduling):  # type: ignore[misc]
+        _groups: dict[str, str] | None = None
+
+        def _split_scope(self, nodeid: str) -> str:
+            if self._groups is None:
+                try:
+                    self._groups = json.loads(path.read_text())
+                except (OSError, ValueError):
+                    self._groups = {}
+            return self._groups.get(nodeid, nodeid)
+
+    return _FixtureGroups(config, log)
+
+
+@pytest.fixture(autouse=True)
+def _graph_marker_guard(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail a test that leases a ROS domain (every graph the launcher or a test starts does) without
+    the ``graph`` marker: the fast tier ``-m "not graph and not slow"`` must never start a graph."""
+    if request.node.get_closest_marker("graph") is not None:
+        return
+    nodeid = request.node.nodeid
+
+    def refuse(*_: object, **__: object) -> None:
+        pytest.fail(f"{nodeid} leases a ROS domain (starts a graph) but is not marked @pytest.mark.graph",
+                    pytrace=False)
+
+    monkeypatch.setattr(dds.DomainLease, "_try_lock", staticmethod(refuse))
+
+
+@pytest.fixture(scope="session")
+def compiled_core() -> float:
+    """The compiled mission core loaded in this process; the wall seconds it took.
+
+    :func:`auv_sync_ros.core.fast.warm_up` compiles under the cache's lock, so parallel workers (and
+    other runs on this machine) compile once per source version: the others wait, then load (~2 s).
+    """
+    from auv_sync_ros.core import fast
+
+    return fast.warm_up()
 
 
 def lease_test_domain() -> dds.DomainLease:
