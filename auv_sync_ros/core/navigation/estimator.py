@@ -296,10 +296,9 @@ def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple
     likelihood). The reading is rejected, state untouched, when ``d2 >= gate^2``
     (robot_localization's rule).
     """
-    s2 = s.copy()
-    p2 = p.copy()
+    s2, p2 = s, p  # the first row writes new arrays, later rows update those in place
     d2 = 0.0
-    for i, j, z, r, angle in rows:
+    for n, (i, j, z, r, angle) in enumerate(rows):
         # ph = P H^T; a view of p2 is safe: the product below is formed before p2 is written.
         if j < 0:
             ph = p2[:, i]
@@ -315,8 +314,12 @@ def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple
             return s, p, math.inf, False
         d2 += y * y / sv
         k = ph / sv
-        s2 += k * y
-        p2 -= k[:, None] * ph
+        if n == 0:
+            s2 = s2 + k * y
+            p2 = p2 - k[:, None] * ph
+        else:
+            s2 += k * y
+            p2 -= k[:, None] * ph
     if not d2 < gate * gate:
         return s, p, d2, False
     return s2, p2, d2, True
