@@ -73,6 +73,7 @@
       position_bandwidth: [3.0, 3.0, 3.0, 1.0, 1.0]
       gain_bound: [0.3, 0.3, 0.3, 0.5, 0.5]
       compensation_limit: 0.9
+      compensation_ramp: 10.0
       pitch_limit: 0.5235987755982988
       pitch_rate_limit: 0.3
       weight_floor: 1.0

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from auv_sync_ros.config import load_scenario
-from auv_sync_ros.core import CONTROLLERS, Scenario, fast, make_controller, simulate
+from auv_sync_ros.core import CONTROLLERS, Scenario, compute_metrics, fast, make_controller, simulate
 from auv_sync_ros.core.robust import (
     ABLATIONS,
     MEMORY,
@@ -46,7 +46,7 @@ def test_every_variant_is_a_registered_controller() -> None:
 
 def test_each_ablation_switches_off_its_part_only() -> None:
     full = _ctrl()._dof
-    # Row: k g q drho rinf mu g2r inv_gr l1 l2 l3 rho_g z_w rec comp pitch qlim.
+    # Row: k g q drho rinf mu g2r inv_gr l1 l2 l3 rho_g z_w rec comp pitch qlim ramp.
     changed = {"no_dob": {10, 14}, "no_filter": {8, 9, 10}, "no_gain_cap": {11}, "no_widen": {12},
                "no_pitch": {15}}  # fmt: skip
     for ablation, cols in changed.items():
@@ -177,6 +177,31 @@ def test_on_the_paper_scenario_it_keeps_the_transient_and_improves_the_steady_st
     assert r.cost[0] == pytest.approx(p.cost[0], rel=1e-9)  # U(0): the same policy at t = 0
     late = r.t > 30.0
     assert np.all(np.mean(np.abs(r.e1[late]), axis=0) <= np.mean(np.abs(p.e1[late]), axis=0))
+
+
+def _paper_table(traj: object) -> dict[str, np.ndarray]:
+    """The metrics of the paper's table (docs/robust-at-sea.md §4 "Nominal") where lower is better."""
+    m = compute_metrics(traj)
+    return {k: np.asarray(m[k], dtype=float) for k in (
+        "settling_time_s", "steady_state_abs_error", "max_abs_wrench_s", "total_variation_tau",
+        "envelope_violations", "cost_final")}  # fmt: skip
+
+
+def test_on_the_nominal_mission_it_is_within_10_percent_of_osm_adp_on_every_metric() -> None:
+    # The paper's table on 40 s of the nominal mission (every difference is in the first 10 s; the
+    # 200 s figures are in the doc): no metric worse than osm_adp's by more than 10 %, U(0) equal.
+    sc = load_scenario(scenario="nominal", overrides=["duration=40"])
+    p = simulate(sc, "osm_adp")
+    r = simulate(sc, "osm_adp_robust")
+    ref, got = _paper_table(p), _paper_table(r)
+    for key, value in got.items():
+        assert np.all(value <= 1.1 * ref[key] + 1e-12), (key, value, ref[key])
+    assert r.cost[0] == pytest.approx(p.cost[0], rel=1e-9)
+    # The ramp is what meets it: compensating the model's drift from t = 0 cancels AUV-S's Munk
+    # moments while it closes its offset at full force (~2x the paper's peak pitch moment).
+    at_once = replace(sc, robust=replace(sc.robust, compensation_ramp=0.0))
+    now = _paper_table(simulate(at_once, "osm_adp_robust"))
+    assert now["max_abs_wrench_s"][3] > 2.0 * ref["max_abs_wrench_s"][3]
 
 
 def test_the_envelope_rule_says_infeasible_only_after_rho_converged_and_a_full_window() -> None:

@@ -21,6 +21,11 @@ each of which can be switched off (the ablations ``osm_adp_robust_no_*``):
 2. **Compensation**: the policy is ``tau = -gamma tanh(Theta + artanh(q))``, ``q = clip((d + x3) /
    gamma, +-robust.compensation_limit)``: at ``Theta = 0`` it is exactly ``-(d + x3)``, and
    ``|tau| < gamma`` always. (The paper's law has no feed-forward: it rejects d with its gain.)
+   Over the funnel's transient the compensation is ramped in, ``(d + x3) sigma(t)`` with the
+   smoothstep ``sigma = x^2 (3 - 2 x)``, ``x = min(t / robust.compensation_ramp, 1)``: while AUV-S
+   closes its initial offset at full force, d holds its Munk moments ``(m11 - m33) u w`` and
+   ``(m22 - m11) u v`` (~70 N m at 1.2 m/s); cancelling them doubles the paper's peak moments on
+   the nominal mission, whereas the wide bound lets the paper's law ride them out.
 3. **Noise-aware gain**: ``Theta = c W S M / (gamma r)`` with ``c = (rho_e / max(rho_e, rho_g))^2``
    (``rho_g = robust.gain_bound``): the small-signal gain ``W / (r max(rho_e, rho_g)^2)`` is capped at
    ``W / (r rho_g^2)`` (56 1/s at 0.3 on x y z, 20 1/s at 0.5 on theta psi, instead of the paper's
@@ -108,6 +113,10 @@ class RobustParams:
     compensation_limit: float = param(
         0.9, "largest share of gamma the disturbance compensation may take", unit="1",
         lo=0.0, hi=1.0, hi_open=True,
+    )  # fmt: skip
+    compensation_ramp: float = param(
+        10.0, "the compensation is ramped in over [0, this] by a smoothstep of t (the funnel's transient, "
+        "where the paper's law alone keeps the moments small)", unit="s", lo=0.0, hi=1e4,
     )  # fmt: skip
     pitch_limit: float = param(
         math.radians(30.0), "AUV-M's pitch is clamped to +-this before the pitch error is formed",
@@ -208,7 +217,7 @@ def robust_dof(
     ``a, b``: the raw E1, E2 (reported); ``am, bm``: the ones the law uses (pitch-clamped on theta);
     ``d``: a_S - a_M; ``x1..up``: this DOF's memory; ``row``: its row of ``OsmAdpRobust._dof``.
     """
-    k, g, q, drho, rinf, mu, g2r, inv_gr, l1, l2, l3, rg, zw, rec, comp, _, _ = row
+    k, g, q, drho, rinf, mu, g2r, inv_gr, l1, l2, l3, rg, zw, rec, comp, _, _, ramp = row
     decay = drho * exp(-mu * t)
     rh = decay + rinf
     if first:
@@ -235,6 +244,9 @@ def robust_dof(
         c = (re / rg) * (re / rg)
     th = c * mi * Si * wi * inv_gr
     ff = (d + x3) / g
+    if t < ramp:
+        xr = t / ramp
+        ff = ff * xr * xr * (3.0 - 2.0 * xr)
     if ff > comp:
         ff = comp
     elif ff < -comp:
@@ -289,7 +301,7 @@ class OsmAdpRobust:
                 l1, l2, l3 if self.dob else 0.0, r.gain_bound[i] if self.gain_cap else 0.0,
                 r.widen_threshold if self.widen else 0.0, math.exp(-dt / r.recovery_time),
                 r.compensation_limit if self.dob else 0.0, r.pitch_limit if self.pitch else 0.0,
-                r.pitch_rate_limit,
+                r.pitch_rate_limit, r.compensation_ramp,
             ))  # fmt: skip
         object.__setattr__(self, "_dof", tuple(rows))
 
