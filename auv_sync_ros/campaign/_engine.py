@@ -12,10 +12,10 @@ from dataclasses import replace
 from typing import Any
 
 from auv_sync_ros.core import DOF_NAMES, compute_metrics
-from auv_sync_ros.core.fast import simulate_fast, warm_up
+from auv_sync_ros.core.fast import check_supported, simulate_fast, warm_up
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory, simulate
-from auv_sync_ros.errors import ModelError
+from auv_sync_ros.errors import ModelError, UnsupportedError
 
 Engine = Callable[[Scenario, str], Trajectory]
 
@@ -25,8 +25,22 @@ ENGINE: Engine = simulate_fast
 
 def engine_for(scenario: Scenario) -> Engine:
     """The engine of one mission: :data:`ENGINE`, or ``simulate()`` for what the compiled core does not
-    model (a thruster layout: allocation and thruster dynamics run in Python, ~20x slower per mission)."""
-    return simulate if scenario.thrusters.on else ENGINE
+    model (a thruster layout: allocation and thruster dynamics run in Python, ~20x slower per mission;
+    the navigation chain, :func:`engine_note`)."""
+    if scenario.thrusters.on or engine_note(scenario) is not None:
+        return simulate
+    return ENGINE
+
+
+def engine_note(scenario: Scenario) -> str | None:
+    """Why ``scenario``'s missions run on the Python engine, in one line (the campaign command prints
+    it), or None when the compiled core runs them (or they run on Python for a thruster layout)."""
+    try:
+        check_supported(scenario)
+    except UnsupportedError as exc:
+        return (f"{exc.feature} of this scenario is not compiled (core/fast.py): its missions run "
+                "on the Python engine (core.sim.simulate), about 20x slower")
+    return None
 
 
 def prepare(controllers: Sequence[str]) -> float:

@@ -31,6 +31,7 @@ from auv_sync_ros.core.controllers import (
     Plants,
 )
 from auv_sync_ros.core.link import KNOWLEDGE, LinkParams, MasterEstimatorParams
+from auv_sync_ros.core.navigation import Navigation, Sensors, check_navigation
 from auv_sync_ros.core.robust import ROBUST_CONTROLLERS, RobustParams, make_robust
 from auv_sync_ros.core.schema import param, validate
 from auv_sync_ros.core.standoff import DockingParams, Standoff, StandoffParams, offset_problem
@@ -159,12 +160,17 @@ class Scenario(ControllerConfig):
     noise: SensorNoise = field(default_factory=SensorNoise)
     thruster_lag: ThrusterLag = field(default_factory=ThrusterLag)
     mismatch: Mismatch = field(default_factory=Mismatch)
+    # Navigation (core/navigation/, docs/navigation.md): sensors and each vehicle's estimator, off by default.
+    sensors: Sensors = field(default_factory=Sensors)
+    navigation: Navigation = field(default_factory=Navigation)
     docking: DockingParams = field(default_factory=DockingParams)
     # AUV-S's thrusters (core/actuation, docs/thrusters.md): none by default (the body wrench as is).
     thrusters: Thrusters = field(default_factory=Thrusters)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        check_navigation(self.navigation, self.sensors,
+                         {"master": self.noise.master.on, "slave": self.noise.slave.on}, self.dt)  # fmt: skip
         if self.thrusters.on and self.thruster_lag.on:
             raise ConfigError("thruster_lag.time_constant", "must be 0 with a thrusters.layout (each "
                               "thruster's time_constant is the lag then)")  # fmt: skip
