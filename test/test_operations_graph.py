@@ -3,10 +3,15 @@
 One launcher run of a compressed recovery (AUV-S 14 m away, standoff, closing at 15 s, docked
 within a 2-s dwell) against ``simulate()`` of the same scenario: both plants' states and every
 wrench to 1e-9, the monitor's standoff-relative s agreeing with the controller's, and the monitor's
-docking time (its stats line, ``/sync/docking``, ``/diagnostics``) equal to the metrics' one.
+docking time (its stats line, ``/sync/docking``, ``/diagnostics``) equal to the metrics' one. The
+same run is recorded: the bag's analysis (the shaped standoff the controller tracked, the docking
+criterion in its custom data) gives the offline metrics, ``docked`` included.
 """
 
 from __future__ import annotations
+
+import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,9 +32,26 @@ COMPRESSED = ["duration=40", "slave.eta0=[-12, -8, 4, 0, 0]", "standoff.dock_tim
 
 
 @pytest.fixture(scope="module")
-def recovery_run() -> GraphRun:
+def recovery_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
     sc = load_scenario(scenario="recovery", overrides=COMPRESSED)
-    return run_lockstep(sc, (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.SYNC_DOCKING, T.DIAGNOSTICS))
+    bag = tmp_path_factory.mktemp("recovery") / "bag"
+    return run_lockstep(sc, (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.SYNC_DOCKING, T.DIAGNOSTICS), bag)
+
+
+def _assert_metrics_equal(got: object, want: object, key: str = "") -> None:
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and set(got) == set(want), (key, got, want)
+        for k in want:
+            _assert_metrics_equal(got[k], want[k], f"{key}.{k}")
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), (key, got, want)
+        for i, (g, w) in enumerate(zip(got, want, strict=True)):
+            _assert_metrics_equal(g, w, f"{key}[{i}]")
+    elif isinstance(want, float) and not isinstance(want, bool):
+        assert isinstance(got, float), (key, got, want)
+        assert math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-9), (key, got, want)
+    else:
+        assert got == want, (key, got, want)
 
 
 def test_recovery_graph_equals_offline_and_docks_live(recovery_run: GraphRun) -> None:
@@ -64,3 +86,28 @@ def test_recovery_graph_equals_offline_and_docks_live(recovery_run: GraphRun) ->
     arrays = [deserialize_message(d, DiagnosticArray) for _, d in run.captured[T.DIAGNOSTICS]]
     docking = [s.message for a in arrays for s in a.status if s.name.endswith("docking")]
     assert docking and any(msg.startswith("docked at t = ") for msg in docking), docking[-3:]
+
+
+def test_the_recorded_recovery_analyses_to_the_offline_metrics(recovery_run: GraphRun,
+                                                                tmp_path: Path) -> None:
+    """analyze_bag of the graph's bag == compute_metrics of simulate(): E1/E2 relative to the shaped
+    standoff the controller tracked (auv_s/controller/standoff), docked from the recorded criterion."""
+    from auv_sync_ros.analysis.compare import analyze_bag
+    from auv_sync_ros.analysis.read import read_trajectory
+
+    run = recovery_run
+    assert run.error is None and run.bag is not None, run.error
+    sc = run.scenario
+    traj = simulate(sc, "osm_adp")
+    want = compute_metrics(traj, scenario=sc)
+    rec, info = read_trajectory(run.bag)
+    assert info.counts[T.STANDOFF_REF] == sc.steps + 1 and not info.warnings, info
+    assert rec.standoff_ref is not None and traj.standoff_ref is not None
+    for name in ("standoff_ref", "e1", "e2"):
+        diff = float(np.abs(getattr(rec, name) - getattr(traj, name)).max())
+        print(f"bag {name}: max |graph - offline| = {diff:.3g}")
+        assert diff <= 1e-9, name
+    got = analyze_bag(run.bag, tmp_path / "analysis", figures=False)
+    assert got["metrics"]["docked"] is True
+    want["wall_time_s"] = got["metrics"]["wall_time_s"]
+    _assert_metrics_equal(got["metrics"], want)

@@ -156,3 +156,21 @@ def test_the_recovery_mission_docks_and_its_metrics_say_when() -> None:
     assert compute_metrics(fast.simulate_fast(replace(held, duration=10.0), "osm_adp"), scenario=held)[
         "docked"] is None  # fmt: skip
     assert compute_metrics(traj)["docked"] is None  # no scenario given
+
+
+def test_the_recorded_docking_criterion_round_trips_and_bad_ones_are_one_line() -> None:
+    """What the launcher stores in a bag's custom data gives the analysis the same criterion."""
+    from auv_sync_ros.core.metrics import docking_criterion, docking_scenario
+
+    assert docking_criterion(Scenario()) is None  # the paper's mission: nothing recorded
+    sc = load_scenario(scenario="recovery")
+    back = docking_scenario(docking_criterion(sc) or "")
+    assert back.docking == sc.docking
+    assert back.standoff.dock_offset == sc.standoff.dock_offset
+    assert back.standoff.dock_time == sc.standoff.dock_time
+    for bad, needle in (("{", "does not parse"), ('{"dock_offset": [0, 0, 0, 0]}', "does not parse"),
+                        ('{"dock_offset": [0.1, 0, 0, 0], "dock_time": 5, "position_tolerance": 0.1, '
+                         '"heading_tolerance": 0.05, "dwell": 1}', "inside its hull")):  # fmt: skip
+        with pytest.raises(ConfigError) as err:
+            docking_scenario(bad)
+        assert needle in str(err.value) and "\n" not in str(err.value), str(err.value)

@@ -157,7 +157,16 @@ def analyze_bag(bag_dir: str | Path, out_dir: str | Path, *, figures: bool = Tru
     t0 = time.perf_counter()
     traj, contents = read_trajectory(bag, namespace)
     t1 = time.perf_counter()
-    metrics = compute_metrics(traj)
+    scenario = None
+    criterion = contents.custom_data.get("docking")
+    if criterion:  # a docking mission: the bag carries its criterion (core/metrics.docking_criterion)
+        from auv_sync_ros.core.metrics import docking_scenario
+
+        try:
+            scenario = docking_scenario(criterion)
+        except ConfigError as exc:
+            contents.warnings.append(f"{exc}; docking metrics left null")
+    metrics = compute_metrics(traj, scenario=scenario)
     t2 = time.perf_counter()
     runs = {traj.controller: traj}
     source = f"recorded bag {bag}" + (" (truncated: complete chunks only)" if contents.truncated else "")

@@ -7,7 +7,11 @@ from the quaternion, unwrapped), E1/E2 from the states (E2 from earth-frame rate
 computes them), the wrench from ``/auv_s/wrench_cmd`` and everything else from the controller
 status, sliced by its layout labels (never by position). A bag of a run with the link node
 (``/auv_s/master_link``) also gives what the controller was given of AUV-M (``eta_m_seen``,
-``master_age``, ``master_accel_est``), as ``simulate()`` does.
+``master_age``, ``master_accel_est``), as ``simulate()`` does. A bag of a standoff mission
+(``/auv_s/controller/standoff``, the shaped reference the controller tracked) gives E1/E2
+relative to that reference and ``standoff_ref``, as ``simulate()`` does; samples before the
+standoff engaged have a zero reference (E1 = eta_S - eta_M). Bags without the topic (no standoff,
+or recorded before it existed) read as before.
 
 The bag is read message by message (:class:`auv_sync_ros.bag.reader.BagReader`, i.e. rosbags
 and the ``mcap`` library) and each message is decoded at once with :mod:`auv_sync_ros.interface.cdr`
@@ -28,6 +32,7 @@ from numpy.typing import NDArray
 
 from auv_sync_ros.bag.reader import BagReader
 from auv_sync_ros.core.sim import earth_rates
+from auv_sync_ros.core.standoff import shift_table
 from auv_sync_ros.errors import BagError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
@@ -40,6 +45,8 @@ TRUTH_TOPICS = (T.ODOM_MASTER_TRUTH, T.ODOM_SLAVE_TRUTH)
 """The plants' true states, recorded when their odometry is noisy: then the states, E1/E2 and the
 metrics come from them, and the odometry becomes the trajectory's measured states."""
 STATUS_LABELS = ("t", "s", "rho", "S", "tau", "cost", "critic", "hjb", "guard", "weights")
+STANDOFF_LABELS = (("t", 1), ("o", 4), ("o_dot", 4), ("o_dd", 4))
+"""The fields of ``/auv_s/controller/standoff`` (label, size): ``standoff_ref`` is o, o_dot, o_dd."""
 
 
 @dataclass
@@ -95,9 +102,12 @@ class _Collector:
         self.status_reader = cdr.Float64ArrayReader()
         self.link = _Columns(counts.get(T.MASTER_LINK, 0))
         self.link_decoder = LinkDecoder()
+        self.ref = _Columns(counts.get(T.STANDOFF_REF, 0))
+        self.ref_reader = cdr.Float64ArrayReader()
+        self.ref_slices: list[slice] | None = None
         self.layout: list[tuple[str, int, int]] | None = None
         self.status_width = 0
-        self.seen = dict.fromkeys(REQUIRED_TOPICS + TRUTH_TOPICS + (T.MASTER_LINK,), 0)
+        self.seen = dict.fromkeys(REQUIRED_TOPICS + TRUTH_TOPICS + (T.MASTER_LINK, T.STANDOFF_REF), 0)
 
     def add(self, topic: str, data: bytes) -> None:
         try:
@@ -118,12 +128,31 @@ class _Collector:
             elif topic == T.MASTER_LINK:
                 m = self.link_decoder.decode(data)
                 self.link.add(m.ns, (*m.x[:5], m.age, *(m.accel or (0.0,) * 5)))
+            elif topic == T.STANDOFF_REF:
+                dims, values = self.ref_reader.read(data)
+                if self.ref_slices is None:
+                    self.ref_slices = _standoff_slices(self.path, dims, len(values))
+                ref = [v for sl in self.ref_slices for v in values[sl]]
+                self.ref.add(round(ref[0] * 1e9), tuple(ref[1:]))
             else:
                 return
         except (ValueError, IndexError, UnicodeDecodeError) as exc:  # struct.error is a ValueError
             raise BagError(f"{self.path}: a {topic} message does not decode as "
                            f"{T.TOPIC_TYPES.get(topic, '?')} ({exc})") from None
         self.seen[topic] += 1
+
+
+def _standoff_slices(path: Path, dims: list[tuple[str, int, int]], n: int) -> list[slice]:
+    """Where t, o, o_dot, o_dd are in a standoff message (by label; BagError naming what is wrong)."""
+    layout = {label: (stride, size) for label, size, stride in dims}
+    out = []
+    for label, size in STANDOFF_LABELS:
+        off, got = layout.get(label, (-1, 0))
+        if got != size or off < 0 or off + size > n:
+            raise BagError(f"{path}: {T.STANDOFF_REF}: layout has no field {label} of {size} value(s) "
+                           f"(labels found: {', '.join(layout) or 'none'})")
+        out.append(slice(off, off + size))
+    return out
 
 
 def _odometry_states(values: Array) -> Array:
@@ -236,6 +265,16 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         y = _take(v_link, idx[T.MASTER_LINK])
         seen.update(eta_m_seen=np.ascontiguousarray(y[:, :5]), master_age=y[:, 5].copy(),
                     master_accel_est=np.ascontiguousarray(y[:, 6:]))
+    ref: Array | None = None
+    if col.seen[T.STANDOFF_REF]:  # the reference the controller tracked, zero before it engaged
+        s_ref, v_ref = col.ref.rows(12)
+        uniq, first = np.unique(_key(s_ref), return_index=True)
+        pos = np.clip(np.searchsorted(uniq, common), 0, len(uniq) - 1)
+        hit = uniq[pos] == common
+        ref = np.zeros((len(common), 12))
+        ref[hit] = v_ref[first[pos[hit]]]
+        if not hit.any():
+            warnings.append(f"{T.STANDOFF_REF}: no stamp matches the other topics; E1 is eta_S - eta_M")
     del col, status, vm, vs
 
     def f(label: str) -> Array:
@@ -254,8 +293,16 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
     nw = layout["weights"][1]
     controller = (custom_data or {}).get("controller") or ("adp" if nw == 10 else "osm_adp")
     arrays = [xm, xs, f("s"), f("rho"), f("tau")]
+    if ref is not None:
+        arrays.append(ref)
     if not all(np.all(np.isfinite(a)) for a in arrays):
         raise BagError(f"{path}: non-finite values in the recorded states or controller status")
+    e1 = xs[:, :5] - xm[:, :5]
+    e2 = earth_rates(xs) - earth_rates(xm)
+    if ref is not None:  # relative to the standoff the controller tracked, as simulate() gives it
+        d1, d2 = shift_table(xm, ref)
+        e1 -= d1
+        e2 -= d2
     return Trajectory(
         controller=controller,
         dt=dt,
@@ -264,8 +311,8 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         nu_m=np.ascontiguousarray(xm[:, 5:]),
         eta_s=np.ascontiguousarray(xs[:, :5]),
         nu_s=np.ascontiguousarray(xs[:, 5:]),
-        e1=xs[:, :5] - xm[:, :5],
-        e2=earth_rates(xs) - earth_rates(xm),
+        e1=e1,
+        e2=e2,
         tau=f("tau"),
         wrench_s=np.ascontiguousarray(_take(wr, idx[T.WRENCH_CMD])),
         s=f("s"),
@@ -276,6 +323,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         critic=f("critic")[:, 0].copy(),
         hjb=f("hjb")[:, 0].copy(),
         guard=f("guard")[:, 0] > 0.5,
+        standoff_ref=ref,
         **meas,
         **seen,
     )
@@ -307,7 +355,8 @@ def read_trajectory(bag: str | Path, namespace: str | None = None) -> tuple[Any,
     if absent:
         raise BagError(f"{path}: missing topic(s) {', '.join(absent)} (needs {', '.join(REQUIRED_TOPICS)})")
     info = ReadInfo(path, counts, reader.custom_data, list(reader.warnings), reader.truncated, ns)
-    wanted = REQUIRED_TOPICS + tuple(t for t in (*TRUTH_TOPICS, T.MASTER_LINK) if counts.get(t))
+    optional = (*TRUTH_TOPICS, T.MASTER_LINK, T.STANDOFF_REF)
+    wanted = REQUIRED_TOPICS + tuple(t for t in optional if counts.get(t))
     on_wire = [T.in_namespace(t, ns) for t in wanted]
     messages = ((wire[topic], data) for topic, _, data in reader.messages(on_wire))
     traj = trajectory_from_messages(messages, path, info.custom_data, info.warnings, counts)

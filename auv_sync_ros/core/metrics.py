@@ -4,19 +4,24 @@ Per-DOF values are lists in DOF order (x, y, z, theta, psi). Thresholds: settlin
 "fine" settling 0.005 on |E1_i| (m or rad); steady state = mean |E1_i| over the last 20 s.
 Docking (a scenario with a docking pose, ``standoff.dock_time`` > 0): ``docked``, ``docking_time``
 (s, the end of the first dwell within the tolerances, ``core/standoff.DockingCheck``) and the final
-distance and heading error to the docking pose; null without a docking pose.
+distance and heading error to the docking pose; null without a docking pose. A recorded run
+carries that criterion (:func:`docking_criterion`, the bag's ``custom_data``) so its analysis
+computes the same docking metrics (:func:`docking_scenario`).
 """
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from auv_sync_ros.core.scenario import Scenario
 from auv_sync_ros.core.sim import Trajectory
-from auv_sync_ros.core.standoff import DockingCheck
+from auv_sync_ros.core.standoff import DockingCheck, DockingParams, StandoffParams
+from auv_sync_ros.errors import ConfigError
 
 SETTLING_THRESHOLD = 0.05
 SETTLING_THRESHOLD_FINE = 0.005
@@ -39,6 +44,38 @@ def settling_times(t: np.ndarray, err: np.ndarray, threshold: float) -> list[flo
 
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+def docking_criterion(sc: Scenario) -> str | None:
+    """The docking criterion of ``sc`` as one line of JSON (what a bag records), None without a
+    docking pose: ``dock_offset``, ``dock_time`` and the ``docking.*`` tolerances and dwell."""
+    sd = sc.standoff
+    if sd.dock_time <= 0.0 or not any(sd.dock_offset):
+        return None
+    d = sc.docking
+    return json.dumps({"dock_offset": list(sd.dock_offset), "dock_time": sd.dock_time,
+                       "position_tolerance": d.position_tolerance, "heading_tolerance": d.heading_tolerance,
+                       "dwell": d.dwell})  # fmt: skip
+
+
+def docking_scenario(criterion: str) -> Scenario:
+    """A Scenario carrying the docking criterion ``criterion`` (:func:`docking_criterion`'s JSON),
+    for :func:`compute_metrics` of a recorded run. ConfigError (one line) if it does not parse."""
+    try:
+        c = json.loads(criterion)
+        if not isinstance(c, Mapping):
+            raise TypeError("not a JSON object")
+        sd = StandoffParams(dock_offset=tuple(float(v) for v in c["dock_offset"]),  # type: ignore[arg-type]
+                            dock_time=float(c["dock_time"]))  # fmt: skip
+        dk = DockingParams(position_tolerance=float(c["position_tolerance"]),
+                           heading_tolerance=float(c["heading_tolerance"]),
+                           dwell=float(c["dwell"]))  # fmt: skip
+    except ConfigError as exc:
+        raise ConfigError("docking", f"the recorded criterion is invalid: {exc}") from None
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ConfigError("docking", f"the recorded criterion {criterion[:80]!r} does not parse "
+                                     f"({exc!r})") from None
+    return Scenario(standoff=sd, docking=dk)
 
 
 def docking_metrics(traj: Trajectory, scenario: Scenario | None) -> dict[str, Any]:

@@ -44,6 +44,9 @@ SYNC_OFFSET = "/auv_s/sync/offset"
 """The standoff goal (docs/operations.md): from a mission manager, ``auv-sync ctl``, or the
 controller announcing a goal set as its ``offset`` parameter."""
 SYNC_DOCKING = "/sync/docking"
+STANDOFF_REF = "/auv_s/controller/standoff"
+"""The shaped standoff the controller tracked at each sample (while engaged): what a bag's
+analysis subtracts from eta_S - eta_M to get the controller's E1, E2 (analysis/read.py)."""
 LINK = "link"
 """The link node (core/link.py): in the graph when the controller is not given AUV-M's odometry and
 model directly; it then reads ``/auv_m/odom`` in the controller's place."""
@@ -225,6 +228,9 @@ TOPICS: dict[str, Topic] = {
         Topic(SYNC_DOCKING, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("monitor",), (),
               doc="monitor's docking check: docked (0/1), docking time, distance and heading error "
                   "to the docking pose, once per diagnostics period"),
+        Topic(STANDOFF_REF, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("controller",), (),
+              doc=f"shaped standoff the controller tracked at t_k (in {FRAME_MASTER}'s heading frame), "
+                  "labelled t, o, o_dot, o_dd; only while a standoff is engaged (analysis: E1, E2)"),
     )
 }  # fmt: skip
 """Every topic the graph publishes; the recorder records all of them by default."""

@@ -40,6 +40,7 @@ import yaml
 from auv_sync_ros.config import layout_file
 from auv_sync_ros.core import CONTROLLERS, Scenario
 from auv_sync_ros.core.link import needs_channel
+from auv_sync_ros.core.metrics import docking_criterion
 from auv_sync_ros.errors import ConfigError, GraphError
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import probe as readiness
@@ -299,9 +300,11 @@ class Graph:
             self.nodes[name] = NodeProcess(name, module, params, log, rt_priority=prio, ros_args=ns, **kw)
 
         if self.record_dir is not None:
+            # The docking criterion too (with a docking pose): the analysis computes `docked` from it.
+            docking = docking_criterion(sc)
+            custom = [f"controller={self.controller}", *((f"docking={docking}",) if docking else ())]
             add(T.RECORDER, "recorder", {"bag_path": str(self.record_dir), "topics": list(T.TOPICS),
-                                         "custom_data": [f"controller={self.controller}"]},
-                stop_last=True)  # fmt: skip
+                                         "custom_data": custom}, stop_last=True)  # fmt: skip
         clock = P.scenario_values(sc, "clock")
         # A hung (not dead) node would stall lockstep forever: the clock gives up after 30 s without
         # a step and names what it waits for, and the launcher reports it like a dead node.

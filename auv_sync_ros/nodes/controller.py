@@ -5,7 +5,9 @@ stamped t_k), it calls ``core.make_controller(...).step(t_k, x_M, x_S, state)`` 
 offline ``simulate()``) and publishes
 
 * the saturated body wrench on ``/auv_s/wrench_cmd``, stamped t_k (the time of the states used);
-* its internal state on ``/auv_s/controller/status`` (labelled fields, see ``ros.conversions``).
+* its internal state on ``/auv_s/controller/status`` (labelled fields, see ``ros.conversions``);
+* while a standoff is engaged, the shaped reference it tracked on ``/auv_s/controller/standoff``
+  (``t, o, o_dot, o_dd``; a bag's analysis needs it for E1, E2).
 
 Fail-safe behaviour:
 
@@ -87,6 +89,8 @@ PENDING_MAX = P.LOCKSTEP_WINDOW_MAX + 64
 master runs up to ``lockstep_window`` samples ahead of the slave, and all of those must be kept."""
 ZERO5 = (0.0, 0.0, 0.0, 0.0, 0.0)
 GOAL_LEAD_S = 0.5
+STANDOFF_DIMS = (("t", 1, 0), ("o", 4, 1), ("o_dot", 4, 5), ("o_dd", 4, 9))
+"""Layout of ``/auv_s/controller/standoff`` (label, size, offset as the status's layout)."""
 """A goal set as the ``offset`` parameter applies this much ROS time after the last step (s)."""
 
 
@@ -189,6 +193,8 @@ class ControllerNode:
         self.status_enc = cdr.Float64ArrayEncoder(status_dims(len(self.state.weights)))
         self.wrench_pub = qos.create_publisher(self.node, WrenchStamped, T.WRENCH_CMD)
         self.status_pub = qos.create_publisher(self.node, Float64MultiArray, T.CONTROLLER_STATUS)
+        self.ref_enc = cdr.Float64ArrayEncoder(STANDOFF_DIMS)
+        self.ref_pub = qos.create_publisher(self.node, Float64MultiArray, T.STANDOFF_REF)
         self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
         # AUV-M over the link node (core/link.py) unless the controller has its odometry and model;
         # the link node then checks AUV-M's frames and convention in the controller's place.
@@ -443,6 +449,9 @@ class ControllerNode:
             )
         )
         self.stats.published[T.CONTROLLER_STATUS] += 1
+        if ref is not None:
+            self.ref_pub.publish(self.ref_enc.encode([t, *ref]))
+            self.stats.published[T.STANDOFF_REF] += 1
         if res.weights_rejected and self.weights_refused == 1:
             self._diagnose(ns, force=True)  # the first refusal is reported at once
         elif ns >= self._next_diag_ns:
