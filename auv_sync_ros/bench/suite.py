@@ -75,6 +75,10 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
     figs += graph.graph_figures(sc, budget, domain_id, log)
     log("lockstep graph with the link node, beside the nominal one")
     figs += link.link_figures(sc, budget, domain_id, log)
+    log("live view and auv-sync ctl (full bench only)")
+    from auv_sync_ros.bench import liveview
+
+    figs += liveview.liveview_figures(sc, budget, domain_id, log)
     log("recorder and analyze")
     figs += bagfigs.bag_figures(sc, budget, domain_id, log)
     return {
