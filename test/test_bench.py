@@ -260,6 +260,11 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain):
                    "realtime.latency_p99", "realtime.jitter_p99_timer_ratio", "recorder.", "analyze.", "rss.",
                    "fast.", "campaign.", "fast.harsh_over_nominal.", "thrusters.alloc_p99_ratio"):
         assert any(i.startswith(prefix) for i in ids), prefix
+    # The live view and ctl figures: named, measured by the full bench only (their graphs take > 30 s).
+    from auv_sync_ros.bench.liveview import IDS
+
+    view = {f["id"]: f for f in report["figures"] if f["id"] in IDS}
+    assert set(view) == set(IDS) and all("full bench only" in f["reason"] for f in view.values()), view
     # The core figures need no ROS graph: they are always measured.
     core = [f for f in report["figures"] if f["id"].startswith(("step.", "offline."))]
     assert core and all(isinstance(f["value"], float) for f in core)
@@ -288,3 +293,24 @@ def test_timer_ratio_figure_is_the_median_ratio_or_says_why_not():
     assert f["value"] == pytest.approx(1.2) and f["conditions"]["repetitions"] == 3
     na = timer_ratio_figure([{**rows[0], "ratio": math.nan}], 20.0)
     assert na["value"] == NOT_AVAILABLE and "too few" in na["reason"]
+
+
+def test_live_view_latency_is_the_client_receive_time_minus_the_publication_stamp():
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import serialize_message
+
+    from auv_sync_ros.bench.liveview import STAMPED, Client, ctl_rtt_ms, stamped_latencies_ms
+
+    def frame(stamp_ns: int) -> bytes:
+        m = WrenchStamped()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+        return serialize_message(m)
+
+    c = Client(0, None, 0.0)
+    t0 = 1_700_000_000_123_456_789
+    c.frames = [(t0 + 400_000, STAMPED, 0, frame(t0)), (t0 + 10**9, topics.ODOM_SLAVE, 0, b""),
+                (t0 + 2_500_000, STAMPED, 0, frame(t0 + 1_000_000))]  # fmt: skip
+    assert stamped_latencies_ms(c) == pytest.approx([0.4, 1.5])
+    assert ctl_rtt_ms("controller: active (6.2 ms)") == 6.2
+    with pytest.raises(ValueError, match="no round trip"):
+        ctl_rtt_ms("controller: active")

@@ -4,13 +4,12 @@ One realtime graph (the paper's scenario, stopped once the checks are done); ``a
 as a user runs it (a process of its own in the graph's domain) for every verb: state, offset (and
 a refused one), deactivate (and a transition not allowed), activate, enable false/true, reset, a
 namespace where nothing answers. A test tap on the wrench command sees exactly one zero wrench
-and no command while the controller is inactive. The calls' round-trip times are printed (p50).
+and no command while the controller is inactive. Every answer ends with the call's round trip;
+``auv-sync bench`` measures it (``bench/liveview.py``).
 """
 
 from __future__ import annotations
 
-import re
-import statistics
 import subprocess
 import sys
 import time
@@ -20,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from auv_sync_ros import cli
+from auv_sync_ros.bench.liveview import ctl_rtt_ms
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
@@ -37,9 +37,9 @@ def _ctl(domain: int, *words: str, timeout: float = 20.0) -> tuple[int, str, str
 
 
 def _rtt_ms(line: str) -> float:
-    m = re.search(r"\(([0-9.]+) ms\)$", line)
-    assert m, line
-    return float(m.group(1))
+    rtt = ctl_rtt_ms(line)  # ValueError if the line does not end with the round trip
+    assert rtt > 0.0, line
+    return rtt
 
 
 @pytest.mark.parametrize(
@@ -100,8 +100,7 @@ def test_ctl_operates_a_running_realtime_graph() -> None:
         graph.stop()
         tap.close()
         lease.release()
-    print(f"ctl round trip (the service call): p50 {statistics.median(rtts):.1f} ms over {len(rtts)} "
-          f"calls, max {max(rtts):.1f} ms")  # fmt: skip
+    assert len(rtts) == 6
     assert all(rc == 0 for rc in graph.exit_codes.values()), graph.exit_codes
     st = graph.stats["controller"]
     assert st["lifecycle"] == "active" and st["resumes"] == 2, st
