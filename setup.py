@@ -18,6 +18,7 @@ NODES = {
     "link": "auv_sync_ros.nodes.link:main",
     "allocator": "auv_sync_ros.nodes.allocator:main",
     "foxglove": "auv_sync_ros.nodes.foxglove:main",
+    "estimator": "auv_sync_ros.nodes.estimator:main",
 }
 
 # The node executables are console scripts only for colcon's ament_python build, which runs

@@ -258,7 +258,8 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain):
     # Every row of the table is present, measured or explained.
     for prefix in ("step.osm_adp", "step.adp", "offline.osm_adp", "lockstep.", "realtime.jitter_p99",
                    "realtime.latency_p99", "realtime.jitter_p99_timer_ratio", "recorder.", "analyze.", "rss.",
-                   "fast.", "campaign.", "fast.harsh_over_nominal.", "thrusters.alloc_p99_ratio"):
+                   "fast.", "campaign.", "fast.harsh_over_nominal.", "thrusters.alloc_p99_ratio",
+                   "navigation.step_ratio", "navigation.rtf_ratio"):
         assert any(i.startswith(prefix) for i in ids), prefix
     # The live view and ctl figures: named, measured by the full bench only (their graphs take > 30 s).
     from auv_sync_ros.bench.liveview import IDS

@@ -67,6 +67,28 @@ STALL_TIMEOUT_S = 30.0
 RUN_DIR_SUFFIX = ".launch"
 
 
+def navigation_topics(sc: Scenario) -> set[str]:
+    """The navigation topics a graph of ``sc`` has: each enabled sensor's, the estimators' outputs."""
+    out: set[str] = set()
+    for role in ("master", "slave"):
+        vs = getattr(sc.sensors, role)
+        if vs.on:
+            out.add(T.SENSOR_SAMPLE[role])
+        for on, topics in ((vs.imu.enabled, (T.IMU,)), (vs.dvl.enabled, (T.DVL,)),
+                           (vs.depth.enabled, (T.DEPTH, T.PRESSURE)),
+                           (vs.usbl.enabled, (T.USBL,))):  # fmt: skip
+            out.update(t[role] for t in topics if on)
+        if sc.navigation.on:
+            out.add(T.FILTERED[role])
+    return out
+
+
+def estimator_remaps(roles: tuple[str, ...]) -> tuple[str, ...]:
+    """``--ros-args`` remaps of a node's odometry inputs of ``roles`` to the estimators' outputs."""
+    odom = {"master": T.ODOM_MASTER, "slave": T.ODOM_SLAVE}
+    return tuple(a for r in roles for a in ("-r", f"{T.rel(odom[r])}:={T.rel(T.FILTERED[r])}"))
+
+
 @dataclass
 class Progress:
     """What the launcher knows about the running mission (from the monitor's diagnostics)."""
@@ -289,21 +311,25 @@ class Graph:
                          *((T.LINK,) if needs_channel(sc) else ()), *(("markers",) if self.markers else ()),
                          *((T.ALLOCATOR,) if sc.thrusters.on else ()),
                          *((T.RECORDER,) if self.record_dir is not None else ()),
-                         *(("foxglove",) if self.foxglove is not None else ())}  # fmt: skip
+                         *(("foxglove",) if self.foxglove is not None else ()),
+                         *(T.ESTIMATORS.values() if sc.navigation.on else ())}  # fmt: skip
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
+            remap = kw.pop("remap", ())
             prio = node_priority(name, self.mode, self.rt_priority)
             params = self._write_params(name, values, sim_time=sim_time)
             log = self.log_dir / f"{name}.log"
             ns = ("-r", f"__ns:={self.namespace}", *T.clock_remap(self.namespace)) if self.namespace else ()
-            self.nodes[name] = NodeProcess(name, module, params, log, rt_priority=prio, ros_args=ns, **kw)
+            self.nodes[name] = NodeProcess(name, module, params, log, rt_priority=prio,
+                                           ros_args=(*ns, *remap), **kw)  # fmt: skip
 
         if self.record_dir is not None:
+            topics = [t for t in T.TOPICS if t not in T.NAV_TOPICS or t in navigation_topics(sc)]
             # The docking criterion too (with a docking pose): the analysis computes `docked` from it.
             docking = docking_criterion(sc)
             custom = [f"controller={self.controller}", *((f"docking={docking}",) if docking else ())]
-            add(T.RECORDER, "recorder", {"bag_path": str(self.record_dir), "topics": list(T.TOPICS),
+            add(T.RECORDER, "recorder", {"bag_path": str(self.record_dir), "topics": topics,
                                          "custom_data": custom}, stop_last=True)  # fmt: skip
         clock = P.scenario_values(sc, "clock")
         # A hung (not dead) node would stall lockstep forever: the clock gives up after 30 s without
@@ -320,9 +346,17 @@ class Graph:
             add(name, "plant", {**v, **layout} if role == "slave" else v)
         ctrl = P.scenario_values(sc, "controller")
         ctrl["controller"] = self.controller
-        add("controller", "controller", ctrl)
+        # With the estimators (docs/navigation.md) the controller, and the link, read their odometry.
+        nav = sc.navigation.on
+        add("controller", "controller", ctrl, remap=estimator_remaps(("master", "slave")) if nav else ())
         if needs_channel(sc):  # AUV-M reaches the controller over the link node (core/link.py)
-            add(T.LINK, "link", P.scenario_values(sc, "link"))
+            add(T.LINK, "link", P.scenario_values(sc, "link"),
+                remap=estimator_remaps(("master",)) if nav else ())
+        if nav:
+            for role, name in T.ESTIMATORS.items():
+                est = P.scenario_values(sc, "estimator", role=role)
+                est["time_mode"] = self.mode
+                add(name, "estimator", est)
         if sc.thrusters.on:  # controller -> allocator -> slave plant (core/actuation)
             add(T.ALLOCATOR, "allocator", {**P.scenario_values(sc, "allocator"), **layout})
         add("monitor", "monitor", P.scenario_values(sc, "monitor"))
