@@ -223,4 +223,9 @@ def summary_table(metrics: dict[str, Any]) -> str:
                if isinstance(metrics.get(k), (int, float))]
     if "envelope_violations" in metrics:
         scalars.append(f"envelope_violations = {metrics['envelope_violations']}")
-    return "\n".join([*lines, ", ".join(scalars)])
+    out = [*lines, ", ".join(scalars)]
+    if metrics.get("docked") is not None:  # a docking mission
+        out.append(f"docked = {metrics['docked']}, docking_time = {fmt(metrics.get('docking_time'))} s, "
+                   f"dock_distance = {fmt(metrics.get('dock_distance'))} m, "
+                   f"dock_heading_error = {fmt(metrics.get('dock_heading_error'))} rad")
+    return "\n".join(out)
