@@ -38,6 +38,15 @@ METHODS = """\
   run: read + metrics + report (+ the figure set, the command's default).
 - **peak memory**: `VmHWM` of `/proc/<pid>/status` of every node process, sampled about once a
   second while each graph runs.
+- **live view and `auv-sync ctl`** (`bench/liveview.py`, full bench only: its graphs take ~40 s
+  and more; the quick report lists the figures as not available). *Latency*: a realtime graph with
+  `--foxglove` and a `foxglove.sdk.v1` WebSocket client subscribed to every channel; a publisher in
+  a process of its own (default QoS) writes `auv_s/wrench_allocated` at 100 Hz for 8 s stamped with
+  the wall-clock publication time; the client subtracts the stamp from its wall-clock receive
+  time (p50, p99). *ctl*: `auv-sync ctl state` run 3 times as processes of their own in that graph;
+  the service round trip each prints (p50). *Real-time factor ratio*: lockstep missions without /
+  with the live view (and a client on every channel), alternately, timed by the clock node; the
+  median of the on/off ratio of neighbouring runs.
 """
 
 
