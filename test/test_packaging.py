@@ -110,6 +110,7 @@ def test_layout(install: Path) -> None:
         assert (share / "config" / f).is_file(), f
 
 
+@pytest.mark.graph  # runs the installed nodes' processes on a leased domain
 def test_installed_nodes_import_nothing_pip_only(
     install: Path, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
@@ -138,6 +139,7 @@ def test_installed_nodes_import_nothing_pip_only(
     assert profile.startswith(str(install)), profile
 
 
+@pytest.mark.graph
 def test_installed_nodes_run(install: Path, ros_env: dict[str, str], tmp_path: Path) -> None:
     lib = install / "auv_sync_ros" / "lib" / "auv_sync_ros"
     share = install / "auv_sync_ros" / "share" / "auv_sync_ros" / "config"
@@ -261,6 +263,7 @@ def test_setup_venv_removes_the_old_node_scripts(tmp_path: Path) -> None:
     assert not (venv_bin / "link").exists() and (venv_bin / "other").exists(), proc.stderr
 
 
+@pytest.mark.graph  # the nodes' processes on a leased domain
 def test_installed_nodes_answer_help(install: Path, ros_env: dict[str, str], tmp_path: Path) -> None:
     """On the colcon install, ``ros2 run``'s executable and ``auv-sync node`` answer --help, exit 0."""
     lib = install / "auv_sync_ros" / "lib" / "auv_sync_ros"
