@@ -14,14 +14,33 @@ recorder:
       - /auv_s/odom/ground_truth
       - /auv_s/master_link
       - /auv_s/wrench_cmd
+      - /auv_s/thrusters/cmd
+      - /auv_s/wrench_allocated
       - /auv_s/controller/status
-      - /diagnostics
       - /sync/e1
       - /sync/e2
       - /sync/s
       - /sync/rho
       - /sync/progress
+      - /diagnostics
       - /sync/markers
+      - /auv_s/sync/offset
+      - /sync/docking
+      - /auv_s/controller/standoff
+      - /auv_m/imu/data
+      - /auv_m/dvl/twist
+      - /auv_m/depth/pose
+      - /auv_m/depth/pressure
+      - /auv_m/usbl/pose
+      - /auv_m/sensors/sample
+      - /auv_m/odometry/filtered
+      - /auv_s/imu/data
+      - /auv_s/dvl/twist
+      - /auv_s/depth/pose
+      - /auv_s/depth/pressure
+      - /auv_s/usbl/pose
+      - /auv_s/sensors/sample
+      - /auv_s/odometry/filtered
     # MCAP chunk size (bytes): a chunk is written and flushed when it reaches this size...
     chunk_size: 1048576
     # ... or after this many wall-clock seconds, whichever comes first: a SIGKILL loses at most

@@ -90,13 +90,37 @@ def pytest_unconfigure(config: pytest.Config) -> None:
         _groups_file(config).unlink(missing_ok=True)
 
 
+SERIAL = (
+    "test_graph_realtime.py", "test_faults_stale.py", "test_faults_process.py", "test_faults_inputs.py",
+    "test_signals_background.py", "test_recorder_graph.py", "test_ctl_graph.py", "test_thrusters_nodes.py",
+    "test_navigation_faults.py",
+    "test_campaign.py::test_ctrl_c_stops_cleanly_and_the_same_command_completes",
+    "test_campaign.py::test_a_killed_worker_has_its_chunk_rerun",
+    "test_bench.py::test_quick_suite_writes_a_valid_report",
+    "test_cli_engine.py::test_warm_up_marks_the_cache_warm",
+)
+"""Tests bound to wall time (realtime graphs, stop and watchdog deadlines, a bench run in a timeout,
+a campaign's Ctrl-C): marked ``serial``, so ``tools/test.sh`` runs them alone after the parallel
+phase. Each of them failed in a 4-worker run of the whole suite on 2 cores and passed alone
+(docs/testing.md); prefixes of node ids below ``test/``."""
+
+
+def _mark_serial(items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.nodeid.split("/", 1)[-1].startswith(SERIAL):
+            item.add_marker(pytest.mark.serial)
+
+
+@pytest.hookimpl(tryfirst=True)  # before ``-m`` selects: it must see the ``serial`` marks
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Put the tests that share an expensive fixture into one ``xdist_group`` (connected components:
-    two fixtures used by one test land in the same group); explicit ``xdist_group`` markers stay.
+    """Mark the :data:`SERIAL` tests ``serial``; put the tests that share an expensive fixture into
+    one ``xdist_group`` (connected components: two fixtures used by one test land in the same
+    group); explicit ``xdist_group`` markers stay.
 
     xdist 3.8 passes a group to its scheduler as a ``@group`` suffix of ``item._nodeid``, which
     pytest 9 no longer reads: the first worker writes ``{nodeid: group}`` to a file instead, and
     :func:`pytest_xdist_make_scheduler` schedules by it."""
+    _mark_serial(items)
     parent: dict[str, str] = {}
 
     def find(k: str) -> str:

@@ -48,8 +48,11 @@ def test_graph_ran(lockstep_run) -> None:
 
 
 def test_ready_every_topic_with_its_type(lockstep_run) -> None:
+    from auv_sync_ros.launch.graph import graph_topics
+
     seen = lockstep_run.graph.topic_types
-    for topic, type_name in T.TOPIC_TYPES.items():
+    for topic in graph_topics(lockstep_run.scenario):
+        type_name = T.TOPIC_TYPES[topic]
         assert type_name in seen.get(topic, []), f"{topic}: expected {type_name}, saw {seen.get(topic)}"
 
 

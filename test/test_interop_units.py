@@ -41,6 +41,7 @@ def test_graph_overrides_make_every_table_subscription_reliable() -> None:
     ctrl = graph_overrides("controller", "/team_a", lockstep=True)
     assert ctrl == {"qos_overrides./team_a/auv_m/odom.subscription.reliability": "reliable",
                     "qos_overrides./team_a/auv_s/odom.subscription.reliability": "reliable",
+                    "qos_overrides./team_a/auv_s/sync/offset.subscription.reliability": "reliable",
                     "qos_overrides./clock.subscription.reliability": "reliable"}  # fmt: skip
     # The clock reads the monitor's progress in lockstep only.
     assert "qos_overrides./sync/progress.subscription.reliability" in graph_overrides("clock", "/", True)

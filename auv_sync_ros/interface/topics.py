@@ -296,6 +296,8 @@ def graph_readers(t: Topic, graph: Iterable[str], lockstep: bool) -> set[str]:
     nav = ESTIMATORS["master"] in members
     if nav and t.name in (ODOM_MASTER, ODOM_SLAVE):
         readers -= {"controller", LINK}
+    if not nav and t.name in FILTERED.values():
+        readers -= {"controller", LINK}
     # The controller reads AUV-M from the link node when there is one, else from its odometry.
     master = FILTERED["master"] if nav else ODOM_MASTER
     if t.name == (master if LINK in members else MASTER_LINK):

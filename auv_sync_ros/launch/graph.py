@@ -83,6 +83,13 @@ def navigation_topics(sc: Scenario) -> set[str]:
     return out
 
 
+def graph_topics(sc: Scenario) -> list[str]:
+    """The table's topics a graph of ``sc`` has (what its recorder records): every topic but the
+    navigation topics of sensors and estimators that are off."""
+    nav = navigation_topics(sc)
+    return [t for t in T.TOPICS if t not in T.NAV_TOPICS or t in nav]
+
+
 def estimator_remaps(roles: tuple[str, ...]) -> tuple[str, ...]:
     """``--ros-args`` remaps of a node's odometry inputs of ``roles`` to the estimators' outputs."""
     odom = {"master": T.ODOM_MASTER, "slave": T.ODOM_SLAVE}
@@ -325,7 +332,7 @@ class Graph:
                                            ros_args=(*ns, *remap), **kw)  # fmt: skip
 
         if self.record_dir is not None:
-            topics = [t for t in T.TOPICS if t not in T.NAV_TOPICS or t in navigation_topics(sc)]
+            topics = graph_topics(sc)
             # The docking criterion too (with a docking pose): the analysis computes `docked` from it.
             docking = docking_criterion(sc)
             custom = [f"controller={self.controller}", *((f"docking={docking}",) if docking else ())]

@@ -165,11 +165,12 @@ def unused_overrides(node: Node) -> list[str]:
 def graph_overrides(node: str, namespace: str, lockstep: bool, *, graph: Iterable[str] | None = None,
                     durability: str | None = None) -> dict[str, str]:  # fmt: skip
     """The ``qos_overrides`` the launcher gives ``node`` in a graph of ``graph`` nodes (default: the
-    table's readers, no link or allocator node): in lockstep every subscription the table names for it
-    RELIABLE (zero loss); in realtime none, so the subscriptions keep their best-effort default and match
-    an outside sensor-data publisher (the recorder reads reliable by itself); ``durability`` also sets
-    every endpoint's (the bench's old profile)."""
-    members = set(topics.NODES) - {topics.LINK, topics.ALLOCATOR} if graph is None else set(graph) | {node}
+    nominal graph, the table's readers without link, allocator or estimator node): in lockstep every
+    subscription the table names for it RELIABLE (zero loss); in realtime none, so the subscriptions
+    keep their best-effort default and match an outside sensor-data publisher (the recorder reads
+    reliable by itself); ``durability`` also sets every endpoint's (the bench's old profile)."""
+    optional = {topics.LINK, topics.ALLOCATOR, *topics.ESTIMATORS.values()}
+    members = set(topics.NODES) - optional if graph is None else set(graph) | {node}
     out: dict[str, str] = {}
     for t in topics.TOPICS.values():
         name = topics.in_namespace(t.name, namespace)
