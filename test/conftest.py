@@ -93,7 +93,8 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 SERIAL = (
     "test_graph_realtime.py", "test_faults_stale.py", "test_faults_process.py", "test_faults_inputs.py",
     "test_signals_background.py", "test_recorder_graph.py", "test_ctl_graph.py", "test_thrusters_nodes.py",
-    "test_navigation_faults.py",
+    "test_navigation_faults.py", "test_replay_graph.py", "test_interop_standalone.py",
+    "test_interop_namespaces.py",
     "test_campaign.py::test_ctrl_c_stops_cleanly_and_the_same_command_completes",
     "test_campaign.py::test_a_killed_worker_has_its_chunk_rerun",
     "test_bench.py::test_quick_suite_writes_a_valid_report",
@@ -101,7 +102,7 @@ SERIAL = (
 )
 """Tests bound to wall time (realtime graphs, stop and watchdog deadlines, a bench run in a timeout,
 a campaign's Ctrl-C): marked ``serial``, so ``tools/test.sh`` runs them alone after the parallel
-phase. Each of them failed in a 4-worker run of the whole suite on 2 cores and passed alone
+phase. Each of them failed in a 4-worker run of the whole suite on 2 cores and passes alone
 (docs/testing.md); prefixes of node ids below ``test/``."""
 
 

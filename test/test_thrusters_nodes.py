@@ -72,6 +72,7 @@ def test_refused_commands_are_counted_and_the_last_valid_one_allocated(domain: i
     try:
         enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
         good = (30.0, 5.0, 4.0, 0.0, 3.0, 2.0)  # force x y z, torque x (0) y (M) z (N)
+        assert tap.wait_matched(T.THRUSTERS_CMD, 30.0), "the allocator's thrust writer never matched"
         tap.publish(T.WRENCH_CMD, enc.encode(0, good))
         tap.publish(T.WRENCH_CMD, enc.encode(10_000_000, (math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)))
         tap.publish(T.WRENCH_CMD, enc.encode(20_000_000, (1e6, 0.0, 0.0, 0.0, 0.0, 0.0)))

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: lint (ruff), types (mypy), then pytest. Exit code 5 (no tests ran) is a failure.
 # pytest runs in two phases: every test but the `serial` ones on AUV_SYNC_TEST_WORKERS xdist workers
-# (default 4; tests that share a graph or a fixture grouped onto one worker, --dist loadgroup;
+# (default 2; tests that share a graph or a fixture grouped onto one worker, --dist loadgroup;
 # test/conftest.py), then the `serial` ones (bound to wall time: realtime graphs, stop deadlines)
 # alone in one process. Extra arguments go to both phases (a `-m EXPR` is combined with the phase's);
 # one that picks the workers itself (-n N, --numprocesses, -p no:xdist) or AUV_SYNC_TEST_WORKERS=0
@@ -13,7 +13,7 @@ cd "$root"
 export MPLBACKEND=Agg
 .venv/bin/ruff check auv_sync_ros test || exit 1
 .venv/bin/mypy auv_sync_ros || exit 1
-workers="${AUV_SYNC_TEST_WORKERS:-4}"
+workers="${AUV_SYNC_TEST_WORKERS:-2}"
 marks=""
 args=()
 while [ $# -gt 0 ]; do

@@ -50,6 +50,7 @@ class Tap:
         self.observers = dict.fromkeys(capture, 1)
         """``{topic: 1}`` per captured topic, for the graph's ``observers``."""
         self._lock = threading.Lock()
+        self._subs: dict[str, Any] = {}
         for topic in capture:
             store = self.captured.setdefault(topic, [])
 
@@ -57,9 +58,9 @@ class Tap:
                 with self._lock:
                     store.append((time.monotonic_ns(), data))
 
-            self.node.create_subscription(T.message_class(T.TOPIC_TYPES[topic]),
-                                          T.in_namespace(topic, namespace), on_raw, reader_qos_for(topic),
-                                          raw=True)  # fmt: skip
+            self._subs[topic] = self.node.create_subscription(
+                T.message_class(T.TOPIC_TYPES[topic]), T.in_namespace(topic, namespace), on_raw,
+                reader_qos_for(topic), raw=True)  # fmt: skip
         self._pubs = {t: self.node.create_publisher(T.message_class(T.TOPIC_TYPES[t]),
                                                     T.in_namespace(t, namespace), qos_for(t))
                       for t in publish}  # fmt: skip
@@ -74,6 +75,15 @@ class Tap:
                 self.executor.spin_once(timeout_sec=0.05)
             except Exception:  # the context went down under us
                 return
+
+    def wait_matched(self, topic: str, timeout: float = 10.0) -> bool:
+        """Wait until the capture of ``topic`` has matched a writer (a node started beside the tap,
+        not by a graph with the tap among its observers, publishes before that match is made)."""
+        sub = self._subs[topic]
+        deadline = time.monotonic() + timeout
+        while sub.get_publisher_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return bool(sub.get_publisher_count())
 
     def publish(self, topic: str, data: bytes, match_timeout: float = 10.0) -> None:
         """Publish serialized ``data`` on ``topic`` (waits for a first matched reader)."""
