@@ -191,7 +191,9 @@ def test_bad_odometry_never_crashes_the_markers_node(domain: int, ros_env: dict[
                                 env=ros_env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
         try:
-            for topic, data in feed:
+            # The first good pair (bin 0) until it is drawn: then the node hears both streams.
+            assert tap.handshake(feed[:2], T.MARKERS, timeout=60.0), "the markers node never drew"
+            for topic, data in feed[2:]:
                 tap.publish(topic, data, match_timeout=60.0)
             wait_until_quiet(lambda: len(tap.captured[T.MARKERS]), 1.0, 30.0)
         finally:

@@ -73,17 +73,21 @@ def test_refused_commands_are_counted_and_the_last_valid_one_allocated(domain: i
         enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
         good = (30.0, 5.0, 4.0, 0.0, 3.0, 2.0)  # force x y z, torque x (0) y (M) z (N)
         assert tap.wait_matched(T.THRUSTERS_CMD, 30.0), "the allocator's thrust writer never matched"
-        tap.publish(T.WRENCH_CMD, enc.encode(0, good))
-        tap.publish(T.WRENCH_CMD, enc.encode(10_000_000, (math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)))
-        tap.publish(T.WRENCH_CMD, enc.encode(20_000_000, (1e6, 0.0, 0.0, 0.0, 0.0, 0.0)))
-        assert wait_for(lambda: len(tap.captured[T.THRUSTERS_CMD]) >= 3, 20.0)
+        # A first valid command until it is allocated: then the allocator hears the tap.
+        assert tap.handshake([(T.WRENCH_CMD, enc.encode(0, good))], T.THRUSTERS_CMD, timeout=30.0)
+        tap.drain(quiet_s=0.5)
+        handshake = len(tap.captured[T.THRUSTERS_CMD])
+        tap.publish(T.WRENCH_CMD, enc.encode(10_000_000, good))
+        tap.publish(T.WRENCH_CMD, enc.encode(20_000_000, (math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)))
+        tap.publish(T.WRENCH_CMD, enc.encode(30_000_000, (1e6, 0.0, 0.0, 0.0, 0.0, 0.0)))
+        assert wait_for(lambda: len(tap.captured[T.THRUSTERS_CMD]) >= handshake + 3, 20.0)
         # At runtime: thruster 4 out of service from the next command on.
         assert tap.set_parameters("allocator", {"out_of_service": "4"}) == [(True, "")]
         assert tap.set_parameters("allocator", {"out_of_service": "7"})[0][0] is False
-        tap.publish(T.WRENCH_CMD, enc.encode(30_000_000, good))
-        assert wait_for(lambda: len(tap.captured[T.THRUSTERS_CMD]) >= 4, 20.0)
-        rows = [cdr.decode_float64_array(d)[1] for _, d in tap.captured[T.THRUSTERS_CMD]]
-        assert [r[0] for r in rows] == [0.0, 0.01, 0.02, 0.03]
+        tap.publish(T.WRENCH_CMD, enc.encode(40_000_000, good))
+        assert wait_for(lambda: len(tap.captured[T.THRUSTERS_CMD]) >= handshake + 4, 20.0)
+        rows = [cdr.decode_float64_array(d)[1] for _, d in tap.captured[T.THRUSTERS_CMD][handshake:]]
+        assert [r[0] for r in rows] == [0.01, 0.02, 0.03, 0.04]
         f = np.array([r[1:] for r in rows])
         assert np.all(np.isfinite(f))
         np.testing.assert_array_equal(f[1], f[0])  # the NaN command: the last valid one allocated

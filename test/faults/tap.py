@@ -93,6 +93,27 @@ class Tap:
             time.sleep(0.01)
         pub.publish(data)
 
+    def handshake(self, messages: Iterable[tuple[str, bytes]], reply: str, timeout: float = 60.0,
+                  every: float = 0.25) -> bool:  # fmt: skip
+        """Publish ``messages`` again every ``every`` s until something arrives on ``reply``.
+
+        A matched writer (:meth:`publish`) only says the node's reader is known here: the node
+        may not yet know this writer and then drops what it is sent. A reply is the one proof
+        that the node hears us; what follows the handshake is then delivered (reliable QoS).
+        """
+        messages = list(messages)
+        store = self.captured[reply]
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for topic, data in messages:
+                self.publish(topic, data, match_timeout=max(0.0, deadline - time.monotonic()))
+            until = time.monotonic() + every
+            while time.monotonic() < until:
+                if store:
+                    return True
+                time.sleep(0.01)
+        return bool(store)
+
     def set_parameters(
         self, node: str, values: dict[str, Any], timeout: float = 10.0
     ) -> list[tuple[bool, str]]:
