@@ -12,6 +12,7 @@
       weight: [1.0, 1.0, 1.0, 10.0, 10.0]
       failures: ''
     out_of_service: ''
+    stuck: ''
     per_thruster_topics: true
     diagnostics_period: 1.0
     use_sim_time: false

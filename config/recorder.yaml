@@ -16,6 +16,7 @@ recorder:
       - /auv_s/wrench_cmd
       - /auv_s/thrusters/cmd
       - /auv_s/wrench_allocated
+      - /auv_s/thrusters/envelope
       - /auv_s/controller/status
       - /sync/e1
       - /sync/e2

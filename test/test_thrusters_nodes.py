@@ -1,5 +1,7 @@
 """The allocator node as a process: bad input at startup (exit 2, one line) and at runtime (a NaN
-or oversized command refused and counted, the last valid one allocated; out_of_service)."""
+or oversized command refused and counted, the last valid one allocated; out_of_service); a thruster
+stuck at runtime (``stuck``) re-planned around from the next command, and the monitor's
+``actuation`` diagnostics reporting the envelope left and WARNing when wrench_limit exceeds it."""
 
 from __future__ import annotations
 
@@ -12,8 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.serialization import deserialize_message
 
-from auv_sync_ros.config import THRUSTERS_DIR
+from auv_sync_ros.config import THRUSTERS_DIR, load_layout
+from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from test.faults.domains import fault_domains
@@ -46,7 +51,8 @@ def _allocator(args: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
         (None, ["-p", "thrusters.failures:=9@1:zero"], "thrusters.failures[0].index: must be < 6"),
         (None, ["-p", "thrusters.layout:=none"], "thrusters.layout: must be a layout file"),
         (None, ["-p", "thrusters.layout:=/nonexistent.yaml"], "no such layout file"),
-        (None, ["-p", "out_of_service:=1,x"], "out_of_service: must be thruster indices 0..5"),
+        (None, ["-p", "out_of_service:=1,x"], "out_of_service: 'x' is not a thruster of layout paper_six"),
+        (None, ["-p", "stuck:=4:99"], "stuck: '4:99': thrust must be in [-45, 45] N (thruster"),
     ],
 )
 def test_bad_layout_or_failure_exits_2_with_one_line(
@@ -100,3 +106,92 @@ def test_refused_commands_are_counted_and_the_last_valid_one_allocated(domain: i
     stats = next(ln for ln in out.splitlines() + err.splitlines() if ln.startswith("auv_sync_ros.stats"))
     assert '"rejected": {"/auv_s/wrench_cmd": 2}' in stats, stats
     assert p.returncode == 0, err
+
+
+# Inside paper_six's envelope (X 80, Y 90, Z 80, M 48, N 83): OK until a thruster is lost.
+LIMIT = [70.0, 80.0, 70.0, 40.0, 70.0]
+
+
+def _actuation(tap: Tap) -> list[DiagnosticStatus]:
+    """The monitor's ``actuation`` statuses captured so far, in order."""
+    arrays = [deserialize_message(d, DiagnosticArray) for _, d in list(tap.captured[T.DIAGNOSTICS])]
+    return [s for a in arrays for s in a.status if s.name == "monitor: actuation"]
+
+
+def test_a_thruster_stuck_at_runtime_is_planned_around_and_the_monitor_warns(domain: int) -> None:
+    env = dds_env(domain)
+    limit = "[" + ", ".join(str(x) for x in LIMIT) + "]"
+    alloc = _allocator(["-p", f"thrusters.layout:={SIX}", "-p", f"wrench_limit:={limit}"], env)
+    mon = subprocess.Popen([sys.executable, "-m", "auv_sync_ros.nodes.monitor", "--ros-args", "-p",
+                            f"wrench_limit:={limit}", "-p", "diagnostics_period:=0.2"], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    tap = Tap(domain, capture=(T.THRUSTERS_CMD, T.THRUSTERS_ENVELOPE, T.DIAGNOSTICS), publish=(T.WRENCH_CMD,))
+    enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
+    tau = (30.0, 5.0, 4.0, 0.0, 3.0, 2.0)  # force x y z, torque x (0) y (M) z (N): attainable
+    try:
+        assert tap.wait_matched(T.THRUSTERS_CMD, 30.0), "the allocator's thrust writer never matched"
+        assert tap.handshake([(T.WRENCH_CMD, enc.encode(0, tau))], T.THRUSTERS_CMD, timeout=30.0)
+        # The allocator sends its envelope each diagnostics period of command time (1 s): commands
+        # a second apart until the monitor reports it.
+        sec = 1
+        while not _actuation(tap) and sec < 60:
+            tap.publish(T.WRENCH_CMD, enc.encode(sec * 1_000_000_000, tau))
+            sec += 1
+            wait_for(lambda: bool(_actuation(tap)), 0.5)
+        first = _actuation(tap)
+        assert first, "the monitor never reported the thrusters' envelope"
+        assert first[-1].level == DiagnosticStatus.OK, first[-1].message
+        assert "failed thrusters: none" in first[-1].message
+
+        # Bad input: one line naming the problem; nothing changes.
+        bad = tap.set_parameters("allocator", {"stuck": "lat_bow:99"})
+        assert bad == [(False, "stuck: 'lat_bow:99': thrust must be in [-45, 45] N (thruster lat_bow)")]
+        for text in ("9:1", "lat_bow", "lat_bow:nan", "x:1"):
+            ok, why = tap.set_parameters("allocator", {"stuck": text})[0]
+            assert not ok and why.startswith("stuck: ") and "\n" not in why, why
+
+        # Thruster 4 (lat_bow) stuck at 10 N: from the next command on.
+        tap.drain(quiet_s=0.3)
+        n0 = len(tap.captured[T.THRUSTERS_CMD])
+        assert tap.set_parameters("allocator", {"stuck": "lat_bow:10"}) == [(True, "")]
+        ok, why = tap.set_parameters("allocator", {"out_of_service": "4"})[0]
+        assert not ok and "failed twice" in why, why
+        t_fail = sec * 1_000_000_000
+        for j in range(3):
+            tap.publish(T.WRENCH_CMD, enc.encode(t_fail + j * 10_000_000, tau))
+        assert wait_for(lambda: len(tap.captured[T.THRUSTERS_CMD]) >= n0 + 3, 20.0)
+        assert wait_for(lambda: _actuation(tap)[-1].level == DiagnosticStatus.WARN, 20.0), \
+            _actuation(tap)[-1].message  # fmt: skip
+        rows = [cdr.decode_float64_array(d)[1] for _, d in tap.captured[T.THRUSTERS_CMD][n0:]]
+        layout = load_layout("paper_six")
+        ref = Allocator(layout, "constrained", (1.0, 1.0, 1.0, 10.0, 10.0))
+        ref.plan({4: 10.0})
+        w = (30.0, 5.0, 4.0, 3.0, 2.0)
+        for r in rows[:3]:
+            f = np.array(r[1:])
+            assert f[4] == 10.0  # held at its stuck thrust, not commanded
+            np.testing.assert_allclose(layout.B @ f, w, atol=1e-9)  # the others make up the demand
+            np.testing.assert_allclose(f, ref.allocate(w), atol=1e-12)  # = the core's plan
+        warn = _actuation(tap)[-1]
+        values = {kv.key: kv.value for kv in warn.values}
+        lost = axis_capacity(layout, {4: 10.0})
+        for d, e in zip("XYZMN", lost, strict=True):
+            assert float(values[f"envelope_{d}"]) == pytest.approx(e, rel=1e-5)
+        assert values["failed"] == "lat_bow at 10 N"
+        # Stuck at 10 N, the bow tunnel's Y and N are a fixed offset the others must cancel before
+        # giving +-c: X, Y and N fall below the limit, Z and M (the verticals) keep it.
+        assert warn.message == ("wrench_limit exceeds the attainable envelope (X 70 > 24; Y 80 > 8.571; "
+                                "N 70 > 6); failed thrusters: lat_bow at 10 N"), warn.message  # fmt: skip
+
+        # Cleared at runtime: planned with every thruster again, the monitor back to OK.
+        assert tap.set_parameters("allocator", {"stuck": ""}) == [(True, "")]
+        tap.publish(T.WRENCH_CMD, enc.encode(t_fail + 50_000_000, tau))
+        assert wait_for(lambda: _actuation(tap)[-1].level == DiagnosticStatus.OK, 20.0)
+    finally:
+        for p in (alloc, mon):  # first: the monitor's diagnostics would keep the tap's drain busy
+            p.send_signal(signal.SIGINT)
+        outs = [p.communicate(timeout=30) for p in (alloc, mon)]
+        tap.close()
+    assert alloc.returncode == 0 and mon.returncode == 0, outs
+    assert "re-planned at t = " in outs[0][1] and "lat_bow at 10 N" in outs[0][1], outs[0][1]
+    assert "wrench_limit exceeds the attainable envelope" in outs[1][1], outs[1][1]

@@ -70,6 +70,9 @@ NAV_TOPICS = frozenset(t for d in (IMU, DVL, DEPTH, PRESSURE, USBL, SENSOR_SAMPL
 
 THRUSTERS_CMD = "/auv_s/thrusters/cmd"
 WRENCH_ALLOCATED = "/auv_s/wrench_allocated"
+THRUSTERS_ENVELOPE = "/auv_s/thrusters/envelope"
+"""The attainable envelope with the thrusters left (the allocator's, on every re-plan and each
+diagnostics period); the monitor reports it and WARNs when ``wrench_limit`` exceeds it."""
 ALLOCATOR = "allocator"
 """The allocator node (core/actuation): in the graph with a thruster layout; it then reads
 ``/auv_s/wrench_cmd`` in the slave plant's place, which reads ``/auv_s/thrusters/cmd`` instead."""
@@ -245,6 +248,10 @@ TOPICS: dict[str, Topic] = {
                   "t,<thruster names>; stamped t_k like the wrench it realises"),
         Topic(WRENCH_ALLOCATED, "geometry_msgs/msg/WrenchStamped", "STATUS_QOS", (ALLOCATOR,), (),
               doc="body wrench B f of the thrust commands (what the allocation achieves of wrench_cmd)"),
+        Topic(THRUSTERS_ENVELOPE, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", (ALLOCATOR,), ("monitor",),
+              doc="attainable envelope per axis X Y Z M N with the thrusters left, and which failed at "
+                  "what thrust: labelled t, envelope, failed,<names>, thrust,<names>; on each re-plan "
+                  "and diagnostics period"),
         Topic(CONTROLLER_STATUS, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("controller",),
               ("monitor",), doc="labelled fields: t, s, rho, S, tau, wrench, cost, J, H, flags, weights"),
         Topic(SYNC_E1, "std_msgs/msg/Float64MultiArray", "STATUS_QOS", ("monitor",), (),

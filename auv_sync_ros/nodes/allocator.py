@@ -34,33 +34,20 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
 from auv_sync_ros.core import Scenario
-from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity
-from auv_sync_ros.core.actuation.dynamics import failure_sample
-from auv_sync_ros.core.actuation.thrusters import DOF_ROWS, Failure
-from auv_sync_ros.errors import AuvSyncError, ConfigError, ParameterError
+from auv_sync_ros.core.actuation.allocation import envelope_shortfall
+from auv_sync_ros.core.actuation.dynamics import FaultTolerantAllocation
+from auv_sync_ros.core.actuation.thrusters import DOF_ROWS, parse_runtime_failures
+from auv_sync_ros.errors import AuvSyncError, ParameterError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
-from auv_sync_ros.ros.conversions import force_torque_to_wrench, seconds_to_ns, wrench_problem
+from auv_sync_ros.ros.conversions import envelope_dims, force_torque_to_wrench, seconds_to_ns, wrench_problem
 from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = T.ALLOCATOR
 _FLOAT64 = struct.Struct("<4sd")  # std_msgs/Float64: CDR little-endian header, the double at offset 0
-
-
-def parse_out_of_service(text: str, n: int) -> frozenset[int]:
-    """The thruster indices of ``out_of_service`` (``"1, 4"``); ConfigError naming the problem."""
-    out = set()
-    for part in (p.strip() for p in text.split(",")):
-        if not part:
-            continue
-        if not part.isdigit() or int(part) >= n:
-            raise ConfigError("out_of_service", f"must be thruster indices 0..{n - 1} separated by commas, "
-                                                f"got {part!r}")  # fmt: skip
-        out.add(int(part))
-    return frozenset(out)
 
 
 class AllocatorNode:
@@ -76,15 +63,13 @@ class AllocatorNode:
         if not th.on:
             raise ParameterError("thrusters.layout", "must be a layout file (none: nothing to allocate)")
         self.layout = th.resolved()
-        self.allocator = Allocator(self.layout, th.allocation, th.weight)
         dt = v["dt"]
+        self.allocation = FaultTolerantAllocation(self.layout, th.allocation, th.weight, th.failure_list, dt)
         self.dt_ns = seconds_to_ns(dt)
-        self.schedule = [(failure_sample(f, dt), f.index, f.value) for f in th.failure_list]
-        self.out = parse_out_of_service(v["out_of_service"], self.layout.n)
+        self.runtime = {"out_of_service": v["out_of_service"], "stuck": v["stuck"]}
+        self.allocation.runtime = parse_runtime_failures(self.layout, **self.runtime)  # ConfigError: exit 2
         self.limit = tuple(v["wrench_limit"])
         self.period_ns = seconds_to_ns(v["diagnostics_period"])
-        self.known: dict[int, float] = {}
-        self.envelope = axis_capacity(self.layout)
         self.u: tuple[float, ...] = (0.0,) * 5
         self._next_diag_ns = 0
         self.node.add_on_set_parameters_callback(self._on_set)
@@ -94,6 +79,8 @@ class AllocatorNode:
         self.wrench_enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
         self.pub = qos.create_publisher(self.node, Float64MultiArray, T.THRUSTERS_CMD)
         self.wrench_pub = qos.create_publisher(self.node, WrenchStamped, T.WRENCH_ALLOCATED)
+        self.envelope_enc = cdr.Float64ArrayEncoder(envelope_dims(names.split(",")))
+        self.envelope_pub = qos.create_publisher(self.node, Float64MultiArray, T.THRUSTERS_ENVELOPE)
         # One topic per thruster (not in the fixed topic table): the command profile, relative names.
         prof = qos.PROFILES["COMMAND_QOS"]
         each = [t.name for t in self.layout.thrusters] if v["per_thruster_topics"] else []
@@ -110,10 +97,18 @@ class AllocatorNode:
             if spec is None or spec.read_only:
                 why = "read-only" if spec is not None else f"not a parameter of {NODE_NAME}"
                 return SetParametersResult(successful=False, reason=f"{p.name}: {why}")
-            try:
-                self.out = parse_out_of_service(spec.check(p.value), self.layout.n)  # from the next sample
-            except AuvSyncError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
+        # out_of_service and stuck are validated together (a thruster is failed once) and applied
+        # together, from the next command on.
+        runtime = dict(self.runtime)
+        try:
+            for p in params:
+                if p.name in runtime:
+                    runtime[p.name] = self.specs[p.name].check(p.value)
+            fixed = parse_runtime_failures(self.layout, **runtime)
+        except AuvSyncError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.runtime = runtime
+        self.allocation.runtime = fixed
         return SetParametersResult(successful=True)
 
     def _on_wrench(self, data: bytes) -> None:
@@ -126,17 +121,13 @@ class AllocatorNode:
             self._diagnose(ns, force=True)
         else:
             self.u = w
-        k = round(ns / self.dt_ns)
-        # Scheduled failures are known from the sample after they hit the plant (as offline).
-        known = {i: val for kf, i, val in self.schedule if k >= kf + 1}
-        known.update({i: 0.0 for i in self.out if i not in known})
-        if known != self.known:
-            self.allocator.plan(known)
-            self.known = known
-            lost = [Failure(i, 0.0, "stuck", val) for i, val in known.items()]
-            self.envelope = axis_capacity(self.layout, lost)
+        # Scheduled failures are known from the sample after they hit the plant (as offline), the
+        # runtime ones from the next command.
+        f_arr, replanned = self.allocation.allocate(round(ns / self.dt_ns), self.u)
+        f = f_arr.tolist()
+        if replanned:
+            self.node.get_logger().info(f"re-planned at t = {ns * 1e-9:.3f} s: {self._failed()}")
             self._diagnose(ns, force=True)
-        f = self.allocator.allocate(self.u).tolist()
         self.pub.publish(self.array_enc.encode([ns / 1e9, *f]))
         self.stats.published[T.THRUSTERS_CMD] += 1
         b = self.layout.B
@@ -149,23 +140,38 @@ class AllocatorNode:
         if ns >= self._next_diag_ns:
             self._diagnose(ns)
 
+    def _failed(self) -> str:
+        th = self.layout.thrusters
+        known = sorted(self.allocation.known.items())
+        return ", ".join(f"{i} {th[i].name} at {v:g} N" for i, v in known) or "none"
+
     def _diagnose(self, ns: int, force: bool = False) -> None:
         if not force:
             self._next_diag_ns = (ns // self.period_ns + 1) * self.period_ns
-        rows = zip(DOF_ROWS, self.limit, self.envelope, strict=True)
-        over = [f"{d} {lim:g} > {e:.4g}" for d, lim, e in rows if lim > e]
+        envelope = self.allocation.envelope.tolist()
+        known = self.allocation.known
+        n = self.layout.n
+        self.envelope_pub.publish(self.envelope_enc.encode(
+            [ns * 1e-9, *envelope, *(1.0 if i in known else 0.0 for i in range(n)),
+             *(known.get(i, 0.0) for i in range(n))]))  # fmt: skip
+        self.stats.published[T.THRUSTERS_ENVELOPE] += 1
+        over = envelope_shortfall(self.limit, envelope)
         refused = sum(self.stats.rejected.values())
-        failed = ",".join(str(i) for i in sorted(self.known)) or "none"
+        failed = self._failed()
         if over:
             level = D.WARN
-            message = f"wrench_limit exceeds what the thrusters give ({'; '.join(over)}); failed: {failed}"
+            message = f"wrench_limit exceeds what the thrusters give ({over}); failed: {failed}"
         elif refused:
             level, message = D.WARN, f"{refused} command(s) refused"
         else:
             level, message = D.OK, f"allocating ({self.allocator.method}); failed: {failed}"
         values: dict[str, Any] = {"t": f"{ns * 1e-9:.6f}", "refused": str(refused), "failed": failed}
-        values.update({f"envelope_{d}": f"{e:.6g}" for d, e in zip(DOF_ROWS, self.envelope, strict=True)})
+        values.update({f"envelope_{d}": f"{e:.6g}" for d, e in zip(DOF_ROWS, envelope, strict=True)})
         self.diagnostics.publish(ns, [D.status(self.node, "allocation", "allocator", level, message, values)])
+
+    @property
+    def allocator(self) -> Any:
+        return self.allocation.allocator
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -21,7 +21,12 @@ It compares its ``s`` with the one in the controller's status (same stamp) and p
 * ``saturation``: WARN if a command hit ``wrench_limit`` in the last period;
 * ``inputs``: ERROR if an input (either odometry, the status) is older than ``state_timeout`` or
   never arrived; WARN if the controller's s disagrees with ours (> 1e-6);
-* ``sync``: OK, with t, |E1| and the agreement as values (the launcher's progress line reads them).
+* ``sync``: OK, with t, |E1| and the agreement as values (the launcher's progress line reads them);
+* ``actuation`` (with a thruster layout, once the allocator's ``/auv_s/thrusters/envelope`` came):
+  the attainable envelope per axis with the thrusters left and the failed ones; WARN naming the
+  axes where the controller's ``wrench_limit`` exceeds it (the controller may then ask for wrenches
+  the remaining thrusters cannot give). The envelope is computed once, by the allocator
+  (``core.actuation.allocation.axis_capacity``), the node that knows the runtime failures.
 
 The command is read from the controller's status, which carries every command the control law
 produced (field ``wrench``) and is published right after it: the monitor thus stays off
@@ -45,6 +50,7 @@ not grow with the mission.
 from __future__ import annotations
 
 import math
+import struct
 import sys
 import time
 from collections.abc import Sequence
@@ -60,6 +66,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario, body_to_earth
+from auv_sync_ros.core.actuation.allocation import envelope_shortfall
+from auv_sync_ros.core.actuation.thrusters import DOF_ROWS
 from auv_sync_ros.core.performance import EnvelopeCheck, rho
 from auv_sync_ros.core.standoff import DockingCheck, Standoff, offset_problem, standoff_errors
 from auv_sync_ros.interface import cdr
@@ -72,6 +80,7 @@ from auv_sync_ros.ros.conversions import (
     NS_PER_S,
     OdometryInput,
     YawUnwrapper,
+    envelope_of,
     offset_of_pose,
     pose_twist_to_state,
 )
@@ -160,6 +169,9 @@ class MonitorNode:
         qos.create_subscription(self.node, Float64MultiArray, T.CONTROLLER_STATUS, self._on_status)
         qos.create_subscription(self.node, PoseStamped, T.SYNC_OFFSET, self._on_offset, raw=False)
         self.docking_pub = qos.create_publisher(self.node, Float64MultiArray, T.SYNC_DOCKING)
+        self.envelope: tuple[float, tuple[float, ...], dict[str, float]] | None = None
+        self.envelope_reader = cdr.Float64ArrayReader()
+        qos.create_subscription(self.node, Float64MultiArray, T.THRUSTERS_ENVELOPE, self._on_envelope)
         self.node.create_timer(v["diagnostics_period"], self._diagnose, clock=self.node.get_clock())
 
     # -- states --------------------------------------------------------------------------------
@@ -244,6 +256,23 @@ class MonitorNode:
         self.docking_pub.publish(self.sync_enc.encode(values))
         self.stats.published[T.SYNC_DOCKING] += 1
 
+    def _on_envelope(self, raw: bytes) -> None:
+        self.stats.received[T.THRUSTERS_ENVELOPE] += 1
+        try:
+            env = envelope_of(*self.envelope_reader.read(raw))
+        except (ValueError, IndexError, struct.error):
+            env = None
+        if env is None:
+            self.stats.rejected[T.THRUSTERS_ENVELOPE] += 1
+            why = "not an envelope message (labelled t, envelope, failed,<names>, thrust,<names>; finite)"
+            log = self.node.get_logger()
+            log.warning(f"refused {T.THRUSTERS_ENVELOPE}: {why}", throttle_duration_sec=1.0)
+            return
+        changed = self.envelope is None or env[1:] != self.envelope[1:]
+        self.envelope = env
+        if changed and envelope_shortfall(self.limit, env[1]):
+            self.node.get_logger().warning(f"t = {env[0]:.3f} s: {self._actuation().message}")
+
     # -- controller outputs --------------------------------------------------------------------
 
     def _on_status(self, raw: bytes) -> None:
@@ -302,6 +331,8 @@ class MonitorNode:
         if self.ref_ns is None:
             self.ref_ns = now
         statuses = [self._envelope(), self._saturation(), self._inputs(now), self._sync(now)]
+        if self.envelope is not None:
+            statuses.append(self._actuation())
         if self.docking is not None:
             statuses.append(self._docking())
             if self.last_pair_ns >= 0:
@@ -370,6 +401,19 @@ class MonitorNode:
             "synchronization errors",
             {"t": now * 1e-9, "e1_norm": self.e1_norm, "s_over_rho": self.ratio_now},
         )
+
+    def _actuation(self) -> DiagnosticStatus:
+        assert self.envelope is not None
+        t, env, failed = self.envelope
+        lost = ", ".join(f"{name} at {v:g} N" for name, v in failed.items()) or "none"
+        values: dict[str, Any] = {f"envelope_{d}": e for d, e in zip(DOF_ROWS, env, strict=True)}
+        values.update({"failed": lost, "t": t})
+        over = envelope_shortfall(self.limit, env)
+        if over:
+            msg = f"wrench_limit exceeds the attainable envelope ({over}); failed thrusters: {lost}"
+            return self._status("actuation", DiagnosticStatus.WARN, msg, values)
+        return self._status("actuation", DiagnosticStatus.OK, f"wrench_limit within the attainable "
+                            f"envelope; failed thrusters: {lost}", values)  # fmt: skip
 
     def _docking(self) -> DiagnosticStatus:
         d = self.docking

@@ -219,6 +219,32 @@ def status_layout(n_weights: int) -> list[MultiArrayDimension]:
     return [MultiArrayDimension(label=a, size=b, stride=c) for a, b, c in status_dims(n_weights)]
 
 
+def envelope_dims(names: Sequence[str]) -> list[tuple[str, int, int]]:
+    """Layout ``(label, size, offset)`` of ``auv_s/thrusters/envelope`` for the thrusters ``names``:
+    ``t`` (s); ``envelope`` X Y Z M N (N, N m; ``axis_capacity`` with the known failures);
+    ``failed,<names>`` 1 per failed thruster, else 0; ``thrust,<names>`` the thrust it is held at (N)."""
+    n = len(names)
+    joined = ",".join(names)
+    return [("t", 1, 0), ("envelope", 5, 1), (f"failed,{joined}", n, 6), (f"thrust,{joined}", n, 6 + n)]
+
+
+def envelope_of(
+    dims: Sequence[tuple[str, int, int]], data: Sequence[float]
+) -> tuple[float, tuple[float, ...], dict[str, float]] | None:
+    """``(t, envelope (5,), {failed thruster: thrust held})`` of an envelope message
+    (:func:`envelope_dims`), None if it does not have that layout or a value is not finite."""
+    if len(dims) != 4 or [d[0].split(",", 1)[0] for d in dims] != ["t", "envelope", "failed", "thrust"]:
+        return None
+    names = dims[2][0].split(",")[1:]
+    n = len(names)
+    if [tuple(d[1:]) for d in dims] != [(1, 0), (5, 1), (n, 6), (n, 6 + n)] or len(data) != 6 + 2 * n:
+        return None
+    if not all(math.isfinite(x) for x in data):
+        return None
+    failed = {names[i]: float(data[6 + n + i]) for i in range(n) if data[6 + i] != 0.0}
+    return float(data[0]), tuple(float(x) for x in data[1:6]), failed
+
+
 DOF_LABEL = "dof_x_y_z_theta_psi"
 """Layout label of the 5-DOF vectors on ``/sync/*``."""
 

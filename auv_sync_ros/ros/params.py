@@ -207,8 +207,13 @@ class AllocatorSettings:
     """Parameters of the allocator node that are not the scenario's."""
 
     out_of_service: str = param(
-        "", "thrusters taken out of service at runtime, comma-separated indices (e.g. '1,4'): the "
+        "", "thrusters taken out of service at runtime, comma-separated indices or names (e.g. '1,4'): the "
         "allocation re-plans without them from the next sample and commands them 0 N",
+    )  # fmt: skip
+    stuck: str = param(
+        "", "thrusters stuck at a thrust at runtime, INDEX_OR_NAME:THRUST_N comma-separated (e.g. "
+        "'4:10, stern_port:-5'): the allocation holds them at that thrust (its wrench a known "
+        "contribution) and re-plans the others from the next sample",
     )  # fmt: skip
     per_thruster_topics: bool = param(
         True, "also publish each thruster's command on auv_s/thrusters/<name>/cmd_thrust (std_msgs/Float64, "

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 import daqp
 import numpy as np
 
+from auv_sync_ros.core.actuation.thrusters import DOF_ROWS
 from auv_sync_ros.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -145,12 +146,18 @@ class Allocator:
         return self.free.size > 0 and self.least_thrust(y) is not None
 
 
-def axis_capacity(layout: ThrusterLayout, failures: Sequence[Failure] = (), rel: float = 1e-6) -> np.ndarray:
+def axis_capacity(
+    layout: ThrusterLayout, failures: Sequence[Failure] | Mapping[int, float] = (), rel: float = 1e-6
+) -> np.ndarray:
     """Per wrench component i, the largest ``c >= 0`` with both ``+c e_i`` and ``-c e_i`` producible
     by the thrusters that have not failed (the attainable envelope along each axis; bisection on
-    :meth:`Allocator.attainable`). 0 where the remaining thrusters cannot produce that axis at all."""
+    :meth:`Allocator.attainable`). 0 where the remaining thrusters cannot produce that axis at all.
+
+    ``failures``: :class:`Failure` objects, or ``{index: thrust it is stuck at}`` as
+    :meth:`Allocator.plan` takes (a stuck thrust's wrench counts: the envelope is around it)."""
     alloc = Allocator(layout)
-    alloc.plan({fl.index: fl.value for fl in failures})
+    fixed = dict(failures) if isinstance(failures, Mapping) else {fl.index: fl.value for fl in failures}
+    alloc.plan(fixed)
     top = float(np.abs(layout.B).sum(axis=1).max() * max(np.abs(layout.f_min).max(), layout.f_max.max()))
     out = np.zeros(5)
     for i in range(5):
@@ -168,3 +175,10 @@ def axis_capacity(layout: ThrusterLayout, failures: Sequence[Failure] = (), rel:
             lo_c, hi_c = (mid, hi_c) if ok(mid) else (lo_c, mid)
         out[i] = lo_c
     return out
+
+
+def envelope_shortfall(limit: Sequence[float], envelope: Sequence[float]) -> str:
+    """The axes where the controller's saturation limit (``wrench_limit``, X Y Z M N) exceeds the
+    attainable envelope (:func:`axis_capacity`), e.g. ``"Y 150 > 28.6; N 30 > 20"``; '' if none."""
+    rows = zip(DOF_ROWS, limit, envelope, strict=True)
+    return "; ".join(f"{d} {lim:g} > {e:.4g}" for d, lim, e in rows if lim > e)

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from auv_sync_ros.core.actuation.allocation import Allocator
+from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity
 from auv_sync_ros.core.actuation.thrusters import Failure, ThrusterLayout, Thrusters
 from auv_sync_ros.core.vehicle import Vec5
 
@@ -79,25 +79,65 @@ class ThrusterDynamics:
         return (float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4]))
 
 
+class FaultTolerantAllocation:
+    """The :class:`Allocator` re-planned as failures become known -- the one mechanism of
+    :class:`Actuation` (offline) and of the allocator node (in the graph).
+
+    Known at sample k: every scheduled failure from the sample after it hits the plant
+    (``k >= k_f + 1``), and the runtime ones (:attr:`runtime`, ``{index: thrust held}``: thrusters
+    an operator or a fault monitor declares out of service or stuck; a scheduled failure of the
+    same thruster takes precedence, it is what the plant does). A failed thruster is fixed at its
+    thrust: the allocation subtracts its wrench and re-plans with the others' freedom only.
+    """
+
+    def __init__(self, layout: ThrusterLayout, method: str, weight: Sequence[float],
+                 failures: Sequence[Failure], dt: float) -> None:  # fmt: skip
+        self.layout = layout
+        self.allocator = Allocator(layout, method, weight)
+        self.schedule = [(failure_sample(fl, dt), fl.index, fl.value) for fl in failures]
+        self.runtime: dict[int, float] = {}
+        self.known: dict[int, float] = {}
+        self._envelopes: dict[tuple[tuple[int, float], ...], np.ndarray] = {}
+
+    def known_at(self, k: int) -> dict[int, float]:
+        """The failed thrusters the allocation knows at sample k: index -> their thrust (N)."""
+        known = {i: v for kf, i, v in self.schedule if k >= kf + 1}
+        known.update({i: v for i, v in self.runtime.items() if i not in known})
+        return known
+
+    def allocate(self, k: int, tau: Sequence[float]) -> tuple[np.ndarray, bool]:
+        """``(commands (n,), re-planned)`` for the wrench ``tau`` of sample k."""
+        known = self.known_at(k)
+        changed = known != self.known
+        if changed:
+            self.allocator.plan(known)
+            self.known = known
+        return self.allocator.allocate(tau), changed
+
+    @property
+    def envelope(self) -> np.ndarray:
+        """The attainable envelope per axis X, Y, Z, M, N (:func:`axis_capacity`) with the known
+        failures (computed once per set of failures)."""
+        key = tuple(sorted(self.known.items()))
+        if key not in self._envelopes:
+            self._envelopes[key] = axis_capacity(self.layout, self.known)
+        return self._envelopes[key]
+
+
 class Actuation:
     """AUV-S's actuation chain in :func:`~auv_sync_ros.core.sim.simulate`: the controller's wrench
-    -> :class:`Allocator` (re-planned from the sample after a failure) -> :class:`ThrusterDynamics`
-    -> the wrench the plant applies. The allocator node and the plant node split the same two
-    objects between them."""
+    -> :class:`FaultTolerantAllocation` (re-planned from the sample after a failure)
+    -> :class:`ThrusterDynamics` -> the wrench the plant applies. The allocator node and the plant
+    node split the same two objects between them."""
 
     def __init__(self, cfg: Thrusters, dt: float) -> None:
         layout = cfg.resolved()
         failures = cfg.failure_list
-        self.allocator = Allocator(layout, cfg.allocation, cfg.weight)
+        self.allocation = FaultTolerantAllocation(layout, cfg.allocation, cfg.weight, failures, dt)
         self.dynamics = ThrusterDynamics(layout, failures, dt)
-        self.known: dict[int, float] = {}
 
     def step(self, k: int, wrench: Sequence[float]) -> tuple[np.ndarray, list[float], Vec5]:
         """``(commands, mean thrusts, produced wrench)`` of sample k for the controller's ``wrench``."""
-        known = self.dynamics.failed_at(k - 1) if k > 0 else {}
-        if known != self.known:
-            self.allocator.plan(known)
-            self.known = known
-        cmd = self.allocator.allocate(wrench)
+        cmd, _ = self.allocation.allocate(k, wrench)
         thrust = self.dynamics.step(k, cmd.tolist())
         return cmd, thrust, self.dynamics.wrench(thrust)

@@ -213,6 +213,57 @@ def parse_failures(value: Any, key: str = "thrusters.failures") -> tuple[Failure
     return tuple(sorted(items, key=lambda f: (f.time, f.index)))
 
 
+def parse_runtime_failures(
+    layout: ThrusterLayout, out_of_service: str = "", stuck: str = ""
+) -> dict[int, float]:
+    """The thrusters failed at runtime, ``{index: thrust it is held at}``, as
+    :meth:`~auv_sync_ros.core.actuation.allocation.Allocator.plan` takes them.
+
+    ``out_of_service``: ``"1, tunnel_bow"`` -- thrusters (index or name) switched off (0 N);
+    ``stuck``: ``"4:10, stern_port:-5.5"`` -- thrusters (index or name) stuck at a thrust (N) inside
+    their limits. A thruster may appear once in all.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``out_of_service`` or ``stuck`` and the offending entry.
+    """
+    names = {t.name: i for i, t in enumerate(layout.thrusters)}
+    out: dict[int, float] = {}
+
+    def thruster(key: str, token: str) -> int:
+        i = names.get(token, int(token) if token.isdigit() else -1)
+        if not 0 <= i < layout.n:
+            raise ConfigError(key, f"{token!r} is not a thruster of layout {layout.name} (indices "
+                                   f"0..{layout.n - 1} or names {', '.join(names)})")  # fmt: skip
+        if i in out:
+            raise ConfigError(key, f"thruster {token!r} is failed twice (out_of_service and stuck "
+                                   "name each thruster at most once)")  # fmt: skip
+        return i
+
+    for part in (p.strip() for p in out_of_service.split(",")):
+        if part:
+            out[thruster("out_of_service", part)] = 0.0
+    for part in (p.strip() for p in stuck.split(",")):
+        if not part:
+            continue
+        token, sep, val = (x.strip() for x in part.partition(":"))
+        try:
+            value = float(val) if sep else math.nan
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise ConfigError("stuck", f"must be THRUSTER:THRUST_N, ... (THRUSTER an index or a name, THRUST "
+                                       f"a finite number), got {part!r}")  # fmt: skip
+        i = thruster("stuck", token)
+        t = layout.thrusters[i]
+        if not t.min_thrust <= value <= t.max_thrust:
+            raise ConfigError("stuck", f"{part!r}: thrust must be in [{t.min_thrust:g}, {t.max_thrust:g}] N "
+                                       f"(thruster {t.name})")  # fmt: skip
+        out[i] = value
+    return out
+
+
 def _failure(entry: Mapping[str, Any], key: str) -> Failure:
     unknown = set(entry) - {"index", "time", "mode", "value"}
     if unknown:
