@@ -15,8 +15,15 @@ from scipy.optimize import lsq_linear
 from auv_sync_ros.config import THRUSTERS_DIR, layout_names, load_layout, load_scenario
 from auv_sync_ros.core import Scenario, compute_metrics, simulate
 from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity
-from auv_sync_ros.core.actuation.dynamics import Actuation, ThrusterDynamics
-from auv_sync_ros.core.actuation.thrusters import Failure, Thruster, ThrusterLayout, Thrusters, parse_failures
+from auv_sync_ros.core.actuation.dynamics import Actuation, FaultTolerantAllocation, ThrusterDynamics
+from auv_sync_ros.core.actuation.thrusters import (
+    Failure,
+    Thruster,
+    ThrusterLayout,
+    Thrusters,
+    parse_failures,
+    parse_runtime_failures,
+)
 from auv_sync_ros.errors import ConfigError
 
 SIX = load_layout("paper_six")
@@ -266,3 +273,52 @@ def test_bench_section_reports_allocation_beside_the_controller_step() -> None:
               "load_average": {"start": [0.0] * 3, "end": [0.0] * 3}, "noise_note": "n", "figures": figs,
               "wall_time_s": 1.0}  # fmt: skip
     assert validate_report(report) == []
+
+
+def test_runtime_failures_parse_by_index_or_name_and_refuse_in_one_line() -> None:
+    got = parse_runtime_failures(SIX, "1, lat_stern", "lat_bow:10, 0:-5.5")
+    assert got == {1: 0.0, 5: 0.0, 4: 10.0, 0: -5.5}
+    assert parse_runtime_failures(SIX) == {}
+    for oos, stuck, expect in [
+        ("6", "", "out_of_service: '6' is not a thruster of layout paper_six (indices 0..5 or names"),
+        ("", "lat_bow:46", "stuck: 'lat_bow:46': thrust must be in [-45, 45] N (thruster lat_bow)"),
+        ("", "lat_bow", "stuck: must be THRUSTER:THRUST_N"),
+        ("", "lat_bow:inf", "stuck: must be THRUSTER:THRUST_N"),
+        ("", "4:1, lat_bow:2", "stuck: thruster 'lat_bow' is failed twice"),
+        ("4", "4:1", "stuck: thruster '4' is failed twice"),
+    ]:
+        with pytest.raises(ConfigError) as err:
+            parse_runtime_failures(SIX, oos, stuck)
+        assert str(err.value).startswith(expect) and "\n" not in str(err.value), str(err.value)
+
+
+def test_runtime_stuck_thruster_is_a_fixed_contribution_and_the_schedule_wins() -> None:
+    fta = FaultTolerantAllocation(SIX, "constrained", (1.0, 1.0, 1.0, 10.0, 10.0), (Failure(4, 0.05),), 0.01)
+    tau = (30.0, 5.0, 4.0, 3.0, 2.0)
+    f, replanned = fta.allocate(0, tau)
+    assert not replanned and np.abs(SIX.B @ f - tau).max() < 1e-9
+    np.testing.assert_allclose(fta.envelope, axis_capacity(SIX), rtol=1e-12)
+    fta.runtime = {4: 10.0}  # stuck at 10 N until its scheduled failure (0 N) is known, from k = 6
+    f, replanned = fta.allocate(1, tau)
+    assert replanned and f[4] == 10.0 and np.abs(SIX.B @ f - tau).max() < 1e-9
+    ref = Allocator(SIX, "constrained", (1.0, 1.0, 1.0, 10.0, 10.0))
+    ref.plan({4: 10.0})
+    np.testing.assert_array_equal(f, ref.allocate(tau))
+    np.testing.assert_array_equal(fta.envelope, axis_capacity(SIX, {4: 10.0}))
+    assert not fta.allocate(5, tau)[1]
+    f, replanned = fta.allocate(6, tau)
+    assert replanned and f[4] == 0.0 and fta.known == {4: 0.0}
+
+
+def test_the_envelope_message_round_trips_and_a_foreign_layout_is_refused() -> None:
+    from auv_sync_ros.interface import cdr
+    from auv_sync_ros.ros.conversions import envelope_dims, envelope_of
+
+    names = [t.name for t in SIX.thrusters]
+    enc = cdr.Float64ArrayEncoder(envelope_dims(names))
+    data = [2.5, 80.0, 8.5, 80.0, 48.0, 6.0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 10.0, 0]
+    dims, values = cdr.decode_float64_array(enc.encode(data))
+    assert envelope_of(dims, values) == (2.5, (80.0, 8.5, 80.0, 48.0, 6.0), {"lat_bow": 10.0})
+    assert envelope_of(dims, values[:-1]) is None  # too short
+    assert envelope_of(dims, [math.nan, *values[1:]]) is None
+    assert envelope_of([("t", 1, 0)], values[:1]) is None
