@@ -3,7 +3,8 @@
 One launcher run (8 s of the paper's scenario on the paper_six layout, thruster 4 stuck at 10 N
 from t = 5 s) is compared with the offline ``simulate()`` of the same scenario: the slave's
 states, every thrust command and the allocated wrench, sample by sample; plus the hop's zero
-loss and the allocator's envelope diagnostics.
+loss, the allocator's and the monitor's envelope diagnostics, and the recorded bag read back with
+each thruster's command history.
 """
 
 from __future__ import annotations
@@ -79,6 +80,33 @@ def test_allocator_reports_the_envelope(thr_run: GraphRun) -> None:
     level, message = diag["allocator: allocation"]
     # The paper's wrench_limit (5000 N) is far beyond six T200-class thrusters: WARN, naming it.
     assert level == 1 and "wrench_limit exceeds what the thrusters give" in message and "failed: 4" in message
+
+
+def test_the_monitor_reports_the_envelope_left(thr_run: GraphRun) -> None:
+    level, message = thr_run.graph.progress.diagnostics["monitor: actuation"]
+    # After the stuck thruster the default wrench_limit (5 kN, 1 kN m) exceeds every axis.
+    assert level == 1, message
+    assert message.startswith("wrench_limit exceeds the attainable envelope (X 5000 > "), message
+    assert message.endswith("failed thrusters: lat_bow at 10 N"), message
+
+
+def test_the_bag_gives_every_thrusters_command_history(thr_run: GraphRun) -> None:
+    from auv_sync_ros.analysis.read import read_trajectory
+    from auv_sync_ros.core import compute_metrics
+
+    assert thr_run.bag is not None
+    traj, info = read_trajectory(thr_run.bag)
+    assert info.counts[T.THRUSTERS_ENVELOPE] >= 2  # recorded: the start and the re-plan at least
+    offline = simulate(thr_run.scenario, "osm_adp")
+    assert traj.thrust_cmd is not None and offline.thrust_cmd is not None
+    assert traj.thrust_cmd.shape == offline.thrust_cmd.shape == (thr_run.scenario.steps + 1, 6)
+    assert float(np.abs(traj.thrust_cmd - offline.thrust_cmd).max()) <= 1e-9
+    m, ref = compute_metrics(traj), compute_metrics(offline)
+    used = float(np.sum(np.abs(offline.thrust_cmd[:-1])) * offline.dt)
+    assert m["thrust_cmd_used_Ns"] == pytest.approx(used, rel=1e-12)
+    assert m["peak_thrust_cmd_N"] <= 51.0 and "thrust_used_Ns" not in m  # the output is the plant's
+    print(f"thrust used: commanded (bag) {m['thrust_cmd_used_Ns']:.2f} N s, produced (offline) "
+          f"{ref['thrust_used_Ns']:.2f} N s")  # fmt: skip
 
 
 def test_realtime_graph_with_the_allocator(domain: int, tmp_path: Path) -> None:

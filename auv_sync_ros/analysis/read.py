@@ -11,7 +11,9 @@ status, sliced by its layout labels (never by position). A bag of a run with the
 (``/auv_s/controller/standoff``, the shaped reference the controller tracked) gives E1/E2
 relative to that reference and ``standoff_ref``, as ``simulate()`` does; samples before the
 standoff engaged have a zero reference (E1 = eta_S - eta_M). Bags without the topic (no standoff,
-or recorded before it existed) read as before.
+or recorded before it existed) read as before. A bag of a run with a thruster layout
+(``/auv_s/thrusters/cmd``, data ``[t_k, f_0 .. f_n-1]``) gives each thruster's command history,
+``thrust_cmd`` (the thrusters' output after their lag is the plant's and is not recorded).
 
 The bag is read message by message (:class:`auv_sync_ros.bag.reader.BagReader`, i.e. rosbags
 and the ``mcap`` library) and each message is decoded at once with :mod:`auv_sync_ros.interface.cdr`
@@ -105,9 +107,12 @@ class _Collector:
         self.ref = _Columns(counts.get(T.STANDOFF_REF, 0))
         self.ref_reader = cdr.Float64ArrayReader()
         self.ref_slices: list[slice] | None = None
+        self.thrust = _Columns(counts.get(T.THRUSTERS_CMD, 0))
+        self.thrust_reader = cdr.Float64ArrayReader()
+        self.thrust_width = 0
         self.layout: list[tuple[str, int, int]] | None = None
         self.status_width = 0
-        self.seen = dict.fromkeys(REQUIRED_TOPICS + TRUTH_TOPICS + (T.MASTER_LINK, T.STANDOFF_REF), 0)
+        self.seen = dict.fromkeys(REQUIRED_TOPICS + TRUTH_TOPICS + OPTIONAL_TOPICS, 0)
 
     def add(self, topic: str, data: bytes) -> None:
         try:
@@ -134,12 +139,24 @@ class _Collector:
                     self.ref_slices = _standoff_slices(self.path, dims, len(values))
                 ref = [v for sl in self.ref_slices for v in values[sl]]
                 self.ref.add(round(ref[0] * 1e9), tuple(ref[1:]))
+            elif topic == T.THRUSTERS_CMD:
+                _, values = self.thrust_reader.read(data)
+                if self.thrust_width == 0:
+                    self.thrust_width = len(values)
+                if len(values) != self.thrust_width or len(values) < 2:
+                    raise BagError(f"{self.path}: {T.THRUSTERS_CMD}: {len(values)} values where the bag "
+                                   f"began with {self.thrust_width} ([t_k, one thrust per thruster])")
+                self.thrust.add(round(values[0] * 1e9), tuple(values[1:]))
             else:
                 return
         except (ValueError, IndexError, UnicodeDecodeError) as exc:  # struct.error is a ValueError
             raise BagError(f"{self.path}: a {topic} message does not decode as "
                            f"{T.TOPIC_TYPES.get(topic, '?')} ({exc})") from None
         self.seen[topic] += 1
+
+
+OPTIONAL_TOPICS = (T.MASTER_LINK, T.STANDOFF_REF, T.THRUSTERS_CMD)
+"""Topics read when the bag has them (the link's output, the standoff reference, the thrust commands)."""
 
 
 def _standoff_slices(path: Path, dims: list[tuple[str, int, int]], n: int) -> list[slice]:
@@ -275,6 +292,17 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         ref[hit] = v_ref[first[pos[hit]]]
         if not hit.any():
             warnings.append(f"{T.STANDOFF_REF}: no stamp matches the other topics; E1 is eta_S - eta_M")
+    thrust_cmd: Array | None = None
+    if col.seen[T.THRUSTERS_CMD]:  # every aligned sample's commands, or none (never a partial history)
+        s_th, v_th = col.thrust.rows(col.thrust_width - 1)
+        uniq, first = np.unique(_key(s_th), return_index=True)
+        pos = np.clip(np.searchsorted(uniq, common), 0, len(uniq) - 1)
+        hit = uniq[pos] == common
+        if hit.all() and np.all(np.isfinite(v_th)):
+            thrust_cmd = np.ascontiguousarray(v_th[first[pos]])
+        else:
+            warnings.append(f"{T.THRUSTERS_CMD}: {int((~hit).sum())} of the aligned samples have no thrust "
+                            "command (or a command is not finite); thrust_cmd left out")  # fmt: skip
     del col, status, vm, vs
 
     def f(label: str) -> Array:
@@ -324,6 +352,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, bytes]], path: Path,
         hjb=f("hjb")[:, 0].copy(),
         guard=f("guard")[:, 0] > 0.5,
         standoff_ref=ref,
+        thrust_cmd=thrust_cmd,
         **meas,
         **seen,
     )
@@ -355,7 +384,7 @@ def read_trajectory(bag: str | Path, namespace: str | None = None) -> tuple[Any,
     if absent:
         raise BagError(f"{path}: missing topic(s) {', '.join(absent)} (needs {', '.join(REQUIRED_TOPICS)})")
     info = ReadInfo(path, counts, reader.custom_data, list(reader.warnings), reader.truncated, ns)
-    optional = (*TRUTH_TOPICS, T.MASTER_LINK, T.STANDOFF_REF)
+    optional = (*TRUTH_TOPICS, *OPTIONAL_TOPICS)
     wanted = REQUIRED_TOPICS + tuple(t for t in optional if counts.get(t))
     on_wire = [T.in_namespace(t, ns) for t in wanted]
     messages = ((wire[topic], data) for topic, _, data in reader.messages(on_wire))

@@ -127,7 +127,15 @@ def compute_metrics(
 def thrust_metrics(traj: Trajectory) -> dict[str, Any]:
     """With a thruster layout: the thrust used (``sum |f| dt`` over thrusters and samples, N s), the
     peak |thrust| (N), the share of thruster-samples at a limit and, per DOF, the RMS of the produced
-    minus the commanded wrench (N, N m). Empty without a layout (the keys are then absent)."""
+    minus the commanded wrench (N, N m). Empty without a layout (the keys are then absent).
+
+    A trajectory read from a bag has the thrust *commands* only (``auv_s/thrusters/cmd``; the
+    thrusters' output after their lag stays in the plant): then ``thrust_cmd_used_Ns`` and
+    ``peak_thrust_cmd_N``, the same sums over the commands, under their own names."""
+    if traj.thrust is None and traj.thrust_cmd is not None:
+        c = traj.thrust_cmd[:-1]
+        return {"thrust_cmd_used_Ns": float(np.sum(np.abs(c)) * traj.dt),
+                "peak_thrust_cmd_N": float(np.max(np.abs(c), initial=0.0))}  # fmt: skip
     if traj.thrust is None or traj.wrench_produced is None:
         return {}
     f = traj.thrust[:-1]  # the last row is the command at t_N, never applied
