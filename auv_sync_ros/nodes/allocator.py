@@ -11,13 +11,18 @@ publishes, stamped t_k:
 * with ``per_thruster_topics``, ``/auv_s/thrusters/<name>/cmd_thrust`` (std_msgs/Float64, N), the
   Gazebo Thruster plugin's input, so a gz-sim vehicle can be driven through ``ros_gz_bridge``.
 
-Runtime failures: ``out_of_service`` (a runtime parameter, e.g. ``ros2 param set /allocator
-out_of_service "1"``) takes thrusters out of the allocation from the next sample; they are then
-commanded 0 N. Commands with NaN/Inf or beyond ``wrench_limit`` are refused and counted; the last
-valid one is allocated in their place (in lockstep the refused sample still advances the loop).
-``/diagnostics`` (about 1 Hz of ROS time): the attainable envelope per DOF with the thrusters left,
-WARN when the controller's ``wrench_limit`` exceeds it (the controller would ask for wrenches the
-thrusters cannot give) or commands were refused.
+Runtime failures, two parameters by thruster index or name, applied from the next command:
+``out_of_service`` (``ros2 param set /allocator out_of_service "1, lat_stern"``: commanded 0 N) and
+``stuck`` (``ros2 param set /allocator stuck "lat_bow:10"``: held at 10 N, its wrench a known
+contribution); both re-plan through ``FaultTolerantAllocation``, the object ``simulate()`` uses for
+the scheduled failures. Bad values are refused with one line naming the problem (exit 2 at startup).
+Commands with NaN/Inf or beyond ``wrench_limit`` are refused and counted; the last valid one is
+allocated in their place (in lockstep the refused sample still advances the loop).
+
+``/auv_s/thrusters/envelope`` (on every re-plan and each diagnostics period): the attainable
+envelope per axis with the thrusters left and the failed ones, which the monitor reports and WARNs
+on. ``/diagnostics`` (about 1 Hz of ROS time): the same envelope, WARN when the controller's
+``wrench_limit`` exceeds it or commands were refused.
 """
 
 from __future__ import annotations
