@@ -13,6 +13,8 @@
       failures: ''
     out_of_service: ''
     stuck: ''
+    wrench_convention: ned_frd
+    wrench_frame_id: auv_s/base_link_frd
     per_thruster_topics: true
     diagnostics_period: 1.0
     use_sim_time: false

@@ -195,3 +195,30 @@ def test_a_thruster_stuck_at_runtime_is_planned_around_and_the_monitor_warns(dom
     assert alloc.returncode == 0 and mon.returncode == 0, outs
     assert "re-planned at t = " in outs[0][1] and "lat_bow at 10 N" in outs[0][1], outs[0][1]
     assert "wrench_limit exceeds the attainable envelope" in outs[1][1], outs[1][1]
+
+
+def test_an_enu_flu_allocator_reads_and_writes_flu_and_allocates_the_same_thrusts(domain: int) -> None:
+    from auv_sync_ros.ros.conversions import force_torque_to_wrench, swap_force_torque
+
+    args = ["-p", f"thrusters.layout:={SIX}", "-p", "wrench_convention:=enu_flu",
+            "-p", "wrench_frame_id:=auv_s/base_link"]  # fmt: skip
+    p = _allocator(args, dds_env(domain))
+    tap = Tap(domain, capture=(T.THRUSTERS_CMD, T.WRENCH_ALLOCATED), publish=(T.WRENCH_CMD,))
+    try:
+        frd = (30.0, 5.0, 4.0, 0.0, 3.0, 2.0)  # force x y z, torque x y z in FRD
+        flu = cdr.WrenchEncoder("auv_s/base_link").encode(0, swap_force_torque(frd))
+        assert tap.wait_matched(T.THRUSTERS_CMD, 30.0) and tap.wait_matched(T.WRENCH_ALLOCATED, 30.0)
+        assert tap.handshake([(T.WRENCH_CMD, flu)], T.WRENCH_ALLOCATED, timeout=30.0)
+        assert wait_for(lambda: bool(tap.captured[T.THRUSTERS_CMD]), 20.0)
+    finally:
+        tap.close()
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+    assert p.returncode == 0, err
+    layout = load_layout("paper_six")
+    ref = Allocator(layout, "constrained", (1.0, 1.0, 1.0, 10.0, 10.0)).allocate(force_torque_to_wrench(frd))
+    f = np.array(cdr.decode_float64_array(tap.captured[T.THRUSTERS_CMD][0][1])[1][1:])
+    np.testing.assert_array_equal(f, ref)  # the thrusts do not depend on the wire's convention
+    _, ft = cdr.decode_wrench(tap.captured[T.WRENCH_ALLOCATED][0][1])
+    np.testing.assert_allclose(force_torque_to_wrench(swap_force_torque(ft)), layout.B @ f, atol=1e-12)
+    assert ft[1] == pytest.approx(-5.0) and ft[5] == pytest.approx(-2.0)  # FLU on the wire: -Y, -N

@@ -7,7 +7,8 @@ publishes, stamped t_k:
 * ``/auv_s/thrusters/cmd`` (std_msgs/Float64MultiArray, ``[t_k, f_0 .. f_n-1]`` in N), which the
   slave plant applies through the thrusters' dynamics -- one message per command, so lockstep
   gains one hop (controller -> allocator -> plant) and nothing else;
-* ``/auv_s/wrench_allocated`` (WrenchStamped, body FRD): ``B f`` of those commands;
+* ``/auv_s/wrench_allocated`` (WrenchStamped, ``wrench_frame_id``): ``B f`` of those commands, in
+  ``wrench_convention`` (FRD by default; ``enu_flu``: FLU, read and written as the controller's);
 * with ``per_thruster_topics``, ``/auv_s/thrusters/<name>/cmd_thrust`` (std_msgs/Float64, N), the
   Gazebo Thruster plugin's input, so a gz-sim vehicle can be driven through ``ros_gz_bridge``.
 
@@ -48,7 +49,13 @@ from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
-from auv_sync_ros.ros.conversions import envelope_dims, force_torque_to_wrench, seconds_to_ns, wrench_problem
+from auv_sync_ros.ros.conversions import (
+    envelope_dims,
+    force_torque_to_wrench,
+    seconds_to_ns,
+    swap_force_torque,
+    wrench_problem,
+)
 from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = T.ALLOCATOR
@@ -81,7 +88,8 @@ class AllocatorNode:
 
         names = ",".join(t.name for t in self.layout.thrusters)
         self.array_enc = cdr.Float64ArrayEncoder([(f"t,{names}", self.layout.n + 1, self.layout.n + 1)])
-        self.wrench_enc = cdr.WrenchEncoder(T.FRAME_SLAVE)
+        self.wrench_flu = v["wrench_convention"] == "enu_flu"  # the controller's wrench_convention
+        self.wrench_enc = cdr.WrenchEncoder(v["wrench_frame_id"])
         self.pub = qos.create_publisher(self.node, Float64MultiArray, T.THRUSTERS_CMD)
         self.wrench_pub = qos.create_publisher(self.node, WrenchStamped, T.WRENCH_ALLOCATED)
         self.envelope_enc = cdr.Float64ArrayEncoder(envelope_dims(names.split(",")))
@@ -119,7 +127,7 @@ class AllocatorNode:
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
         ns, ft = cdr.decode_wrench(data)
-        w = force_torque_to_wrench(ft)
+        w = force_torque_to_wrench(swap_force_torque(ft) if self.wrench_flu else ft)
         problem = wrench_problem(w, self.limit)
         if problem is not None:
             self.stats.refuse(self.node, T.WRENCH_CMD, ns, problem + "; allocating the last valid one")
@@ -137,7 +145,9 @@ class AllocatorNode:
         self.stats.published[T.THRUSTERS_CMD] += 1
         b = self.layout.B
         wr = [sum(b[r][j] * f[j] for j in range(len(f))) for r in range(5)]
-        self.wrench_pub.publish(self.wrench_enc.encode(ns, (wr[0], wr[1], wr[2], 0.0, wr[3], wr[4])))
+        out: tuple[float, ...] = (wr[0], wr[1], wr[2], 0.0, wr[3], wr[4])
+        out = swap_force_torque(out) if self.wrench_flu else out
+        self.wrench_pub.publish(self.wrench_enc.encode(ns, out))
         self.stats.published[T.WRENCH_ALLOCATED] += 1
         for (pub, topic), fi in zip(self.each, f, strict=False):
             pub.publish(_FLOAT64.pack(cdr.ENCAPSULATION, fi))

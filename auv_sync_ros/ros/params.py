@@ -215,6 +215,11 @@ class AllocatorSettings:
         "'4:10, stern_port:-5'): the allocation holds them at that thrust (its wrench a known "
         "contribution) and re-plans the others from the next sample",
     )  # fmt: skip
+    wrench_convention: str = param("ned_frd", f"axes of the received wrench command and of wrench_allocated "
+                                   f"({_CONV}); the thrusts are per thruster, along its direction",
+                                   choices=CONVENTIONS, read_only=True)  # fmt: skip
+    wrench_frame_id: str = param(T.FRAME_SLAVE, "header.frame_id of wrench_allocated (AUV-S's body frame)",
+                                 read_only=True)  # fmt: skip
     per_thruster_topics: bool = param(
         True, "also publish each thruster's command on auv_s/thrusters/<name>/cmd_thrust (std_msgs/Float64, "
         "N: the Gazebo Thruster plugin's input)", read_only=True,
