@@ -97,11 +97,10 @@ SERIAL = (
     "test_interop_namespaces.py",
     "test_campaign.py::test_ctrl_c_stops_cleanly_and_the_same_command_completes",
     "test_campaign.py::test_a_killed_worker_has_its_chunk_rerun",
-    "test_bench.py::test_quick_suite_writes_a_valid_report",
     "test_cli_engine.py::test_warm_up_marks_the_cache_warm",
 )
 """Tests bound to wall time (realtime graphs, stop and watchdog deadlines, a bench run in a timeout,
-a campaign's Ctrl-C): marked ``serial``, so ``tools/test.sh`` runs them alone after the parallel
+a campaign's Ctrl-C): marked ``serial``, so ``tools/test.sh`` runs them alone after the graph
 phase. Each of them failed in a 4-worker run of the whole suite on 2 cores and passes alone
 (docs/testing.md); prefixes of node ids below ``test/``."""
 
@@ -122,6 +121,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     pytest 9 no longer reads: the first worker writes ``{nodeid: group}`` to a file instead, and
     :func:`pytest_xdist_make_scheduler` schedules by it."""
     _mark_serial(items)
+    # The serial tests that load the compiled core last: on a cold cache the tests without a graph,
+    # run beside them (tools/test.sh), compile it meanwhile under the cache's lock.
+    items.sort(key=lambda it: it.get_closest_marker("serial") is not None
+               and "compiled_core" in getattr(it, "fixturenames", ()))  # fmt: skip
     parent: dict[str, str] = {}
 
     def find(k: str) -> str:

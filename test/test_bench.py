@@ -248,7 +248,8 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain, compiled_core
     p = subprocess.run(
         [sys.executable, "-m", "auv_sync_ros", "bench", "--quick", "--out", str(out), "--markdown", str(md),
          "--domain-id", str(bench_domain)],
-        capture_output=True, text=True, timeout=300, check=False,
+        # Validity, not speed, is asserted here: a loaded worker may take several minutes.
+        capture_output=True, text=True, timeout=900, check=False,
     )
     assert p.returncode == 0, p.stderr[-2000:]
     report = json.loads(out.read_text())

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite: lint (ruff), types (mypy), then pytest. Exit code 5 (no tests ran) is a failure.
-# pytest runs in two phases: every test but the `serial` ones on AUV_SYNC_TEST_WORKERS xdist workers
-# (default 2; tests that share a graph or a fixture grouped onto one worker, --dist loadgroup;
+# pytest runs in two phases: the graph tests but the `serial` ones on AUV_SYNC_TEST_WORKERS xdist
+# workers (default 2; tests that share a graph or a fixture grouped onto one worker, --dist loadgroup;
 # test/conftest.py), then the `serial` ones (bound to wall time: realtime graphs, stop deadlines)
-# alone in one process. Extra arguments go to both phases (a `-m EXPR` is combined with the phase's);
+# alone in one process, with the tests that start no graph beside them at nice 10. Extra arguments go to both phases (a `-m EXPR` is combined with the phase's);
 # one that picks the workers itself (-n N, --numprocesses, -p no:xdist) or AUV_SYNC_TEST_WORKERS=0
 # gives one plain pytest run instead. The tiers and how to run them: docs/testing.md.
 set -uo pipefail
@@ -34,16 +34,30 @@ if [ -z "$workers" ] || [ "$workers" = 0 ]; then
   exit "$rc"
 fi
 both() { if [ -n "$marks" ]; then echo "($marks) and $1"; else echo "$1"; fi; }
-.venv/bin/python -m pytest -n "$workers" --dist loadgroup -m "$(both 'not serial')" "${args[@]}"
+# 1. The graph tests that are not bound to wall time, on the workers: they keep both cores busy.
+.venv/bin/python -m pytest -n "$workers" --dist loadgroup -m "$(both 'graph and not serial')" "${args[@]}"
 rc1=$?
-echo "test.sh: parallel phase done (rc $rc1); the serial phase runs the wall-time-bound tests alone" >&2
+echo "test.sh: graph phase done (rc $rc1); the serial tests run alone, the tests without a graph beside them at nice 10" >&2
+# 2. The wall-time-bound tests alone in one process, and beside them the tests without a graph at
+# nice 10: those only take the CPU the serial tests leave idle (they mostly wait on realtime clocks,
+# discovery and deadlines; their graph nodes run at SCHED_RR or at nice 0), so the serial tests see
+# an idle machine and the suite does not wait for them with a core to spare.
+log="$(mktemp "${TMPDIR:-/tmp}/auv_sync_ros-test-nograph.XXXXXX")"
+nice -n 10 .venv/bin/python -m pytest -n "$workers" --dist loadgroup -m "$(both 'not graph and not serial')" \
+  "${args[@]}" >"$log" 2>&1 &
+nograph=$!
+trap 'kill "$nograph" 2>/dev/null; rm -f "$log"' EXIT
 .venv/bin/python -m pytest -m "$(both serial)" "${args[@]}"
 rc2=$?
-if [ "$rc1" -eq 5 ] && [ "$rc2" -eq 5 ]; then
+wait "$nograph"
+rc3=$?
+echo "test.sh: serial phase done (rc $rc2); the tests without a graph (rc $rc3), run beside it:" >&2
+cat "$log"
+if [ "$rc1" -eq 5 ] && [ "$rc2" -eq 5 ] && [ "$rc3" -eq 5 ]; then
   echo "test.sh: pytest collected no tests; that is a failure" >&2
   exit 1
 fi
-for rc in "$rc1" "$rc2"; do
+for rc in "$rc1" "$rc2" "$rc3"; do
   if [ "$rc" -ne 0 ] && [ "$rc" -ne 5 ]; then
     exit "$rc"
   fi

@@ -696,7 +696,7 @@ def cache_lock() -> Iterator[None]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-_STAMP = "warm.json"
+_STAMP = "warm"
 
 
 def _sources_stamp() -> list[list[Any]]:
@@ -705,15 +705,23 @@ def _sources_stamp() -> list[list[Any]]:
     return [[p, os.stat(p).st_mtime_ns, os.stat(p).st_size] for p in files]
 
 
+def _stamp_path() -> Path:
+    # One stamp per checkout: clones of the same sources share the cache directory (keyed by the
+    # sources' content) but not numba's index entries (keyed by path and mtime), so one stamp for
+    # all of them would be overwritten by each in turn.
+    key = hashlib.sha1(json.dumps([p for p, *_ in _sources_stamp()]).encode()).hexdigest()[:12]
+    return _cache_dir() / f"{_STAMP}-{key}.json"
+
+
 def _write_stamp(controllers: Iterable[str]) -> None:
-    path = _cache_dir() / _STAMP
+    path = _stamp_path()
     warm = set(controllers) | (_read_stamp() or set())
     path.write_text(json.dumps({"sources": _sources_stamp(), "controllers": sorted(warm)}))
 
 
 def _read_stamp() -> set[str] | None:
     try:
-        data = json.loads((_cache_dir() / _STAMP).read_text())
+        data = json.loads(_stamp_path().read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(data, dict) or data.get("sources") != _sources_stamp():
