@@ -46,7 +46,8 @@ def _rtt_ms(line: str) -> float:
     ("words", "needle"),
     [(["bogus"], "unknown verb 'bogus'"), (["offset", "1", "2"], "offset takes 4 argument(s), got 2"),
      (["offset", "nan", "0", "0", "0"], "must be finite"), (["enable", "maybe"], "must be true or false"),
-     (["--domain-id", "300", "state"], "--domain-id: must be in [0, 232]")],
+     (["--domain-id", "300", "state"], "--domain-id: must be in [0, 232]"),
+     (["stuck"], "stuck takes 1 argument(s), got 0 (usage: ctl stuck 'THRUSTER:N, ...')")],
 )  # fmt: skip
 def test_bad_ctl_input_is_one_line_and_exit_2(
     words: list[str], needle: str, capsys: pytest.CaptureFixture[str]

@@ -153,7 +153,19 @@ def test_a_thruster_stuck_at_runtime_is_planned_around_and_the_monitor_warns(dom
         # Thruster 4 (lat_bow) stuck at 10 N: from the next command on.
         tap.drain(quiet_s=0.3)
         n0 = len(tap.captured[T.THRUSTERS_CMD])
-        assert tap.set_parameters("allocator", {"stuck": "lat_bow:10"}) == [(True, "")]
+        # Through the CLI (ros2cli is not on PyPI): refused with one line and exit 2, then accepted.
+        ctl = [sys.executable, "-m", "auv_sync_ros", "ctl", "--domain-id", str(domain), "--timeout", "20"]
+
+        def run_ctl(*args: str) -> subprocess.CompletedProcess[str]:
+            cmd = [*ctl, *args]
+            return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60, check=False)
+
+        bad_ctl = run_ctl("stuck", "lat_bow:-99")
+        assert bad_ctl.returncode == 2 and bad_ctl.stderr.strip().count("\n") == 0, bad_ctl.stderr
+        assert "allocator refused: stuck: 'lat_bow:-99': thrust must be in [-45, 45] N" in bad_ctl.stderr
+        good = run_ctl("stuck", "lat_bow:10")
+        assert good.returncode == 0, good.stderr
+        assert good.stdout.startswith("allocator: stuck = 'lat_bow:10' accepted"), good.stdout
         ok, why = tap.set_parameters("allocator", {"out_of_service": "4"})[0]
         assert not ok and "failed twice" in why, why
         t_fail = sec * 1_000_000_000

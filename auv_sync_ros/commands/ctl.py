@@ -1,7 +1,8 @@
 """`auv-sync ctl`: operate a running graph's controller (ros2cli is not on PyPI).
 
 Joins the graph's loopback DDS domain (``--domain-id``, printed by ``auv-sync launch``; default
-``$ROS_DOMAIN_ID``), calls one service of the controller in ``--namespace`` and prints one line:
+``$ROS_DOMAIN_ID``), calls one service of the controller in ``--namespace`` (or, for ``stuck`` and
+``out_of_service``, sets that runtime-failure parameter of the allocator) and prints one line:
 the answer and the round-trip time of the call. Exit 2 with one line on bad input, a transition
 that is not allowed, a refused value, or when no controller answers within ``--timeout``.
 """
@@ -17,11 +18,14 @@ from typing import Any
 from auv_sync_ros.errors import AuvSyncError, ConfigError
 
 NAME = "ctl"
-HELP = "operate a running graph's controller: offset, lifecycle transitions, enable, reset, state"
+HELP = ("operate a running graph's controller: offset, lifecycle transitions, enable, reset, state; "
+        "fail thrusters at the allocator: stuck, out_of_service")
 
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
-VERBS = ("offset", *TRANSITIONS, "enable", "reset", "state")
-_VERB_ARGS = {"offset": "X Y Z PSI", "enable": "true|false"}
+THRUSTER_VERBS = ("stuck", "out_of_service")
+VERBS = ("offset", *TRANSITIONS, "enable", "reset", "state", *THRUSTER_VERBS)
+_VERB_ARGS = {"offset": "X Y Z PSI", "enable": "true|false", "stuck": "'THRUSTER:N, ...'",
+              "out_of_service": "'THRUSTER, ...'"}  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,7 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="give up if no controller answers within S seconds (default 5)")
     parser.add_argument("--network", action="store_true", help="DDS beyond loopback (as launch --network)")
     parser.add_argument("verb", metavar="VERB", help=f"one of {', '.join(VERBS)} "
-                        "(offset X Y Z PSI: standoff in AUV-M's heading frame, m and rad; enable true|false)")
+                        "(offset X Y Z PSI: standoff in AUV-M's heading frame, m and rad; enable true|false; "
+                        "stuck 'lat_bow:10, ...' / out_of_service '1, ...': the allocator's failed "
+                        "thrusters, '' for none)")
     parser.add_argument("values", nargs="*", metavar="ARG", help="the verb's arguments")
 
 
@@ -42,7 +48,7 @@ def _parse(args: argparse.Namespace) -> tuple[str, Any]:
     verb, values = args.verb, list(args.values)
     if verb not in VERBS:
         raise ConfigError("ctl", f"unknown verb {verb!r} (one of {', '.join(VERBS)})")
-    want = {"offset": 4, "enable": 1}.get(verb, 0)
+    want = {"offset": 4, "enable": 1, "stuck": 1, "out_of_service": 1}.get(verb, 0)
     if len(values) != want:
         usage = f"ctl {verb} {_VERB_ARGS[verb]}" if verb in _VERB_ARGS else f"ctl {verb}"
         raise ConfigError("ctl", f"{verb} takes {want} argument(s), got {len(values)} (usage: {usage})")
@@ -61,6 +67,8 @@ def _parse(args: argparse.Namespace) -> tuple[str, Any]:
         if flag not in ("true", "false"):
             raise ConfigError("enable", f"must be true or false, got {values[0]!r}")
         return verb, flag == "true"
+    if verb in THRUSTER_VERBS:
+        return verb, values[0]  # checked by the allocator against its layout
     return verb, None
 
 
@@ -103,6 +111,8 @@ def _call(ns: str, domain: int, verb: str, value: Any, timeout: float) -> str:
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"auv_sync_ctl_{os.getpid()}")
     try:
+        if verb in THRUSTER_VERBS:
+            return _Ctl(node, f"{ns}/allocator", domain, timeout).thrusters(verb, value)
         return _Ctl(node, f"{ns}/controller", domain, timeout).call(verb, value)
     finally:
         node.destroy_node()
@@ -121,7 +131,8 @@ class _Ctl:
 
         client = self.node.create_client(srv_type, f"{self.base}/{name}")
         if not client.wait_for_service(timeout_sec=max(0.0, self.deadline - time.monotonic())):
-            raise AuvSyncError(f"no controller answers on {self.base}/{name} within {self.timeout:g} s "
+            who = self.base.rsplit("/", 1)[-1]
+            raise AuvSyncError(f"no {who} answers on {self.base}/{name} within {self.timeout:g} s "
                                f"(domain {self.domain}; is the graph running, in this namespace?)")
         t0 = time.perf_counter()
         future = client.call_async(req)
@@ -181,3 +192,17 @@ class _Ctl:
             raise AuvSyncError(f"controller refused: {result.reason if result else 'no result'}")
         return (f"controller: offset {off} accepted, applied 0.5 s of ROS time after its last step "
                 f"({rtt * 1e3:.1f} ms)")
+
+    def thrusters(self, name: str, text: str) -> str:
+        """Set the allocator's ``stuck`` or ``out_of_service`` (validated by the node against its
+        layout; applied from its next command)."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=text)
+        req = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
+        resp, rtt = self._request(SetParameters, "set_parameters", req)
+        result = resp.results[0] if resp.results else None
+        if result is None or not result.successful:
+            raise AuvSyncError(f"allocator refused: {result.reason if result else 'no result'}")
+        return f"allocator: {name} = {text!r} accepted, re-planned from its next command ({rtt * 1e3:.1f} ms)"
