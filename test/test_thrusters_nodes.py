@@ -22,7 +22,7 @@ from auv_sync_ros.core.actuation.allocation import Allocator, axis_capacity
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from test.faults.domains import fault_domains
-from test.faults.injector import dds_env
+from test.faults.injector import dds_env, wait_until_quiet
 from test.faults.tap import Tap
 from test.harness import wait_for
 
@@ -150,8 +150,9 @@ def test_a_thruster_stuck_at_runtime_is_planned_around_and_the_monitor_warns(dom
             ok, why = tap.set_parameters("allocator", {"stuck": text})[0]
             assert not ok and why.startswith("stuck: ") and "\n" not in why, why
 
-        # Thruster 4 (lat_bow) stuck at 10 N: from the next command on.
-        tap.drain(quiet_s=0.3)
+        # Thruster 4 (lat_bow) stuck at 10 N: from the next command on. (The monitor's diagnostics
+        # never fall quiet, so only the thrust commands are waited for.)
+        wait_until_quiet(lambda: len(tap.captured[T.THRUSTERS_CMD]), 0.3, 20.0)
         n0 = len(tap.captured[T.THRUSTERS_CMD])
         # Through the CLI (ros2cli is not on PyPI): refused with one line and exit 2, then accepted.
         ctl = [sys.executable, "-m", "auv_sync_ros", "ctl", "--domain-id", str(domain), "--timeout", "20"]
