@@ -1,7 +1,8 @@
 # Which thruster of the paper_six layout fails, and when, under each allocation method
 # (docs/thrusters.md): every thruster (0-5) dead from t = 25, 50 or 100 s, constrained against
 # pinv + clamp, each over the same 2 random initial offsets of AUV-S (common random numbers).
-# Thruster layouts run in the Python engine (simulate(); not compiled): ~30 s a mission here.
+# Thruster layouts run in the Python engine (simulate(); not compiled): 72 missions in 294 s on one
+# worker of the 2-core machine (2026-12-18). Its table and figure: tools/thruster_failures_table.py.
 # nice -n 5 auv-sync campaign config/campaigns/thruster_failures.yaml --out campaign_thruster_failures
 scenario: nominal
 duration: 150
