@@ -145,6 +145,13 @@ def test_post_shutdown_no_traceback(lockstep_run) -> None:
         assert "[FATAL]" not in text, f"{name}:\n{text[-3000:]}"
 
 
+def test_every_qos_override_the_launcher_writes_is_applied(lockstep_run) -> None:
+    # An override for an endpoint a node does not have (rclpy's /clock time source, the plant's
+    # thrust reader without a layout) is ignored with a WARN: the launcher must write none.
+    for name, text in lockstep_run.graph.outputs().items():
+        assert "no such overridable endpoint" not in text, f"{name}:\n{text[-3000:]}"
+
+
 def test_stats_zero_loss(lockstep_run) -> None:
     stats = lockstep_run.graph.stats
     assert all(s is not None for s in stats.values()), stats

@@ -41,8 +41,9 @@ def test_graph_overrides_make_every_table_subscription_reliable() -> None:
     ctrl = graph_overrides("controller", "/team_a", lockstep=True)
     assert ctrl == {"qos_overrides./team_a/auv_m/odom.subscription.reliability": "reliable",
                     "qos_overrides./team_a/auv_s/odom.subscription.reliability": "reliable",
-                    "qos_overrides./team_a/auv_s/sync/offset.subscription.reliability": "reliable",
-                    "qos_overrides./clock.subscription.reliability": "reliable"}  # fmt: skip
+                    "qos_overrides./team_a/auv_s/sync/offset.subscription.reliability": "reliable"}  # fmt: skip
+    # Its /clock reader is rclpy's time source, which takes no override; the plants' is their own.
+    assert "qos_overrides./clock.subscription.reliability" in graph_overrides("auv_s_plant", "/", True)
     # The clock reads the monitor's progress in lockstep only.
     assert "qos_overrides./sync/progress.subscription.reliability" in graph_overrides("clock", "/", True)
     # Realtime: every subscription keeps its best-effort default (an outside sensor-data writer matches).

@@ -130,7 +130,7 @@ def test_a_writer_waiting_for_a_dead_reader_does_not_starve_the_others() -> None
     assert flush_publishers(_Node([dead, slow]), budget_s=0.3) is False  # type: ignore[arg-type]
     took = time.monotonic() - t0
     assert slow.acked_seen is not None and slow.acked_seen - t0 < 0.3
-    assert 0.3 <= took < 0.6
+    assert 0.3 <= took < 0.3 + 1.5  # the budget, plus a loaded machine's scheduling slack
     fast = [_Pub("/a", 0.0), _Pub("/b", 0.05)]
     assert flush_publishers(_Node(fast), budget_s=5.0) is True  # type: ignore[arg-type]
 

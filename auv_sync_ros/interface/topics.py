@@ -312,6 +312,8 @@ def graph_readers(t: Topic, graph: Iterable[str], lockstep: bool) -> set[str]:
     # With a thruster layout the allocator reads the wrench and the slave plant the thrusts.
     if t.name == WRENCH_CMD:
         readers.discard("auv_s_plant" if ALLOCATOR in members else ALLOCATOR)
+    if t.name == THRUSTERS_CMD and ALLOCATOR not in members:
+        readers.discard("auv_s_plant")
     return readers & members
 
 

@@ -162,6 +162,12 @@ def unused_overrides(node: Node) -> list[str]:
     return sorted(k for k in given if k.startswith(OVERRIDES_PREFIX) and not node.has_parameter(k))
 
 
+CLOCK_VIA_TIME_SOURCE = ("controller", "monitor")
+"""Nodes that read ``/clock`` only through rclpy's time source (``use_sim_time``): it creates its
+subscription without QoS overriding options, so an override for it would be ignored (with a WARN);
+the plants pace on a ``/clock`` subscription of their own."""
+
+
 def graph_overrides(node: str, namespace: str, lockstep: bool, *, graph: Iterable[str] | None = None,
                     durability: str | None = None) -> dict[str, str]:  # fmt: skip
     """The ``qos_overrides`` the launcher gives ``node`` in a graph of ``graph`` nodes (default: the
@@ -174,6 +180,8 @@ def graph_overrides(node: str, namespace: str, lockstep: bool, *, graph: Iterabl
     out: dict[str, str] = {}
     for t in topics.TOPICS.values():
         name = topics.in_namespace(t.name, namespace)
+        if t.name == topics.CLOCK and node in CLOCK_VIA_TIME_SOURCE:
+            continue
         if lockstep and node in topics.graph_readers(t, members, lockstep):
             out[override_name(name, "subscription", "reliability")] = "reliable"
             if durability:
