@@ -39,9 +39,10 @@ def test_graph_overrides_make_every_table_subscription_reliable() -> None:
     from auv_sync_ros.ros.qos import graph_overrides
 
     ctrl = graph_overrides("controller", "/team_a", lockstep=True)
-    assert ctrl == {"qos_overrides./team_a/auv_m/odom.subscription.reliability": "reliable",
-                    "qos_overrides./team_a/auv_s/odom.subscription.reliability": "reliable",
-                    "qos_overrides./team_a/auv_s/sync/offset.subscription.reliability": "reliable"}  # fmt: skip
+    ns = "qos_overrides./team_a"
+    assert ctrl == {f"{ns}/auv_m/odom.subscription.reliability": "reliable",
+                    f"{ns}/auv_s/odom.subscription.reliability": "reliable",
+                    f"{ns}/auv_s/sync/offset.subscription.reliability": "reliable"}  # fmt: skip
     # Its /clock reader is rclpy's time source, which takes no override; the plants' is their own.
     assert "qos_overrides./clock.subscription.reliability" in graph_overrides("auv_s_plant", "/", True)
     # The clock reads the monitor's progress in lockstep only.
