@@ -95,6 +95,7 @@ SERIAL = (
     "test_signals_background.py", "test_recorder_graph.py", "test_ctl_graph.py", "test_thrusters_nodes.py",
     "test_navigation_faults.py", "test_replay_graph.py", "test_interop_standalone.py",
     "test_interop_namespaces.py",
+    "test_thrusters_graph.py::test_realtime_graph_with_the_allocator",
     "test_campaign.py::test_ctrl_c_stops_cleanly_and_the_same_command_completes",
     "test_campaign.py::test_a_killed_worker_has_its_chunk_rerun",
     "test_cli_engine.py::test_warm_up_marks_the_cache_warm",

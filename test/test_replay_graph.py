@@ -82,7 +82,9 @@ def test_replay_republishes_the_same_bytes_with_the_original_timing(
     assert wall > span
     # Log times of the re-recording follow the replayed /clock: within a few samples of the original.
     lag = np.asarray(b.log_times[T.ODOM_MASTER]) - np.asarray(a.log_times[T.ODOM_MASTER])
-    assert np.max(np.abs(lag)) <= 250_000_000  # a few samples; more when the machine is loaded
+    # A recorder stamping with its wall clock would be off by the epoch, and one that ignored the
+    # rate by up to half the bag (1.5 s); a loaded machine delays the replayed clock by 0.27 s.
+    assert np.max(np.abs(lag)) <= 750_000_000
 
 
 def test_topics_filter_start_offset_and_derived_clock(
