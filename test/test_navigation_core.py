@@ -163,6 +163,39 @@ def test_ekf_update_equals_the_textbook_joint_kalman_update() -> None:
         assert not ok and s3 is s and p3 is p
 
 
+def test_the_filter_runs_its_own_kernels_compiled() -> None:
+    """One implementation: the compiled predict/update are the module's functions (their code
+    objects), give their floats exactly, and are what the Estimator calls."""
+    from auv_sync_ros.core.jit import VehicleConsts
+    from auv_sync_ros.core.navigation import estimator as est
+
+    k = est.kernels()
+    assert k.predict.py_func.__code__ is est.predict_kernel.__code__
+    assert k.update.py_func.__code__ is est.update_kernel.__code__
+    e = Estimator(EstimatorParams(), SC.slave, SC.dt, SC.x0_slave)
+    assert e._kpredict is k.predict and e._kupdate is k.update
+    rng = np.random.default_rng(3)
+    consts = VehicleConsts.of(SC.slave)
+    spec = np.array([[0, 3, -1, 0], [1, 4, -1, 1], [2, 8, 10, 0], [3, 9, 11, 0]], dtype=np.int64)
+    for _ in range(20):
+        m = rng.standard_normal((12, 12))
+        p = m @ m.T + 0.1 * np.eye(12)
+        s = rng.standard_normal(12) * 0.1
+        u = tuple(rng.standard_normal(5).tolist())
+        for aided in (True, False):
+            got = k.predict(s, p, u, consts, 0.01, p, aided)
+            want = est.predict_kernel(s, p, u, SC.slave, 0.01, p, aided)
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+            assert got[2] == want[2]
+        values, var = tuple(rng.standard_normal(4).tolist()), (1e-4, 0.0, 1e-6, 1e-6)
+        got_u = k.update(s, p, values, var, spec, 1e6)
+        want_u = est.update_kernel(s, p, values, var, spec, 1e6)
+        np.testing.assert_array_equal(got_u[0], want_u[0])
+        np.testing.assert_array_equal(got_u[1], want_u[1])
+        assert got_u[2:] == want_u[2:]
+
+
 def test_filter_equals_a_textbook_ekf_in_numpy() -> None:
     """The kinematic EKF against an independent one: numpy matrices, the Jacobian by central
     differences of the kinematics, the joint update ``K = P H^T (H P H^T + R)^-1``."""

@@ -55,7 +55,10 @@ from auv_sync_ros.core.controllers import (
     sampled_law,
     weight_step,
 )
+from auv_sync_ros.core.jit import VehicleConsts
+from auv_sync_ros.core.jit import compile_kernels as _compile_kernels
 from auv_sync_ros.core.link import MasterChannel, channel_step, loss_draws, needs_channel
+from auv_sync_ros.core.navigation.estimator import kernels as estimator_kernels
 from auv_sync_ros.core.robust import OsmAdpRobust, project_weights, robust_law
 from auv_sync_ros.core.scenario import Scenario, make_controller
 from auv_sync_ros.core.sim import Trajectory, mission_setup, trajectory_of
@@ -98,47 +101,9 @@ def _cache_dir() -> Path:
 
 
 def compile_kernels(kernels: dict[types.ModuleType, tuple[str, ...]], cache: bool = True) -> dict[str, Any]:
-    """numba dispatchers of the named module functions, each built from the function's own code object.
-
-    Every module's globals are copied and the originals of all the kernels in the copy are
-    replaced by their dispatchers, so that a compiled kernel calls compiled kernels (numba
-    resolves globals at the first call). The Python modules themselves are left untouched.
-    """
-    import numba
-
-    originals = {id(getattr(m, n)): n for m, names in kernels.items() for n in names}
-    out: dict[str, Any] = {}
-    scopes = []
-    for mod, names in kernels.items():
-        g = dict(mod.__dict__)
-        scopes.append(g)
-        for n in names:
-            f = getattr(mod, n)
-            clone = types.FunctionType(f.__code__, g, n, f.__defaults__, f.__closure__)
-            clone.__qualname__ = f.__qualname__
-            clone.__module__ = f.__module__
-            out[n] = numba.njit(cache=cache, inline="always" if n in _INLINE else "never")(clone)
-    for g in scopes:
-        for key, value in list(g.items()):
-            if callable(value) and id(value) in originals:
-                g[key] = out[originals[id(value)]]
-    return out
-
-
-class VehicleConsts(NamedTuple):
-    """What the kernels read of a :class:`~auv_sync_ros.core.vehicle.VehicleParams` (same names)."""
-
-    inertia: tuple[float, ...]
-    inv_inertia: tuple[float, ...]
-    linear_damping: tuple[float, ...]
-    quadratic_damping: tuple[float, ...]
-    bg: float
-    weight: float
-
-    @classmethod
-    def of(cls, p: VehicleParams) -> VehicleConsts:
-        return cls(_floats(p.inertia), _floats(p.inv_inertia), _floats(p.linear_damping),
-                   _floats(p.quadratic_damping), float(p.bg), float(p.weight))  # fmt: skip
+    """numba dispatchers of the named module functions (:func:`auv_sync_ros.core.jit.compile_kernels`,
+    with this module's inlined kernels)."""
+    return _compile_kernels(kernels, cache, _INLINE)
 
 
 class Consts(NamedTuple):
@@ -680,6 +645,7 @@ def warm_up(controllers: Iterable[str] = CONTROLLERS) -> float:
         for c in names:
             simulate_fast(sc, c)
         _write_stamp(names)
+    estimator_kernels()  # the navigation filter's, under their own lock (docs/navigation.md)
     return time.perf_counter() - t0
 
 

@@ -29,9 +29,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,6 +47,7 @@ from auv_sync_ros.core.vehicle import THETA_LIMIT, VehicleParams, body_rhs, rk4_
 from auv_sync_ros.errors import ConfigError, ModelError
 
 Array = NDArray[np.float64]
+Spec = NDArray[np.int64]
 N = 12
 """State dimension."""
 
@@ -87,7 +88,6 @@ MAX_ANGLE, MAX_RATE, MAX_SPEED, MAX_POSITION, DEPTH_RANGE = 10.0, 10.0, 20.0, 1e
 <= 10 rad/s, |u|, |v|, |w| <= 20 m/s, |x|, |y|, |z| <= 1e6 m, depth in [-1e3, 1.2e4] m."""
 
 _VAR_FLOOR = 1e-12
-_EYE = np.eye(N)
 
 
 def _mask(*names: str) -> tuple[float, ...]:
@@ -252,6 +252,28 @@ def process_jacobian(x: Sequence[float], params: VehicleParams, aided: bool) -> 
     return a
 
 
+def predict_kernel(
+    s: Array, p: Array, u: tuple[float, ...], params: VehicleParams, dt: float, q: Array, aided: bool
+) -> tuple[Array, Array, bool]:
+    """The kernel of :func:`ekf_predict` (compiled, :func:`kernels`): ``(s, P, in_domain)``."""
+    x10 = (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9])
+    if aided:
+        xn = rk4_step(body_rhs, 0.0, x10, u, dt, params)
+    else:
+        xn = rk4_step(_kinematic_rhs, 0.0, x10, u, dt, params)
+    total = 0.0
+    for v in xn:
+        total += v
+    ok = abs(xn[3]) < THETA_LIMIT and math.isfinite(total)
+    sn = s.copy()
+    for i in range(10):
+        sn[i] = xn[i]
+    fm = process_jacobian(x10, params, aided)
+    fm *= dt
+    fm += np.eye(N)
+    return sn, fm @ p @ fm.T + q * dt, ok
+
+
 def ekf_predict(
     s: Array, p: Array, u: Sequence[float], params: VehicleParams, dt: float, q: Array, aided: bool
 ) -> tuple[Array, Array]:
@@ -265,25 +287,58 @@ def ekf_predict(
     ModelError
         If the predicted state is non-finite or pitched to the model's limit (the filter diverged).
     """
-    x10 = tuple(s[:10].tolist())
-    f = body_rhs if aided else _kinematic_rhs
-    try:
-        xn = rk4_step(f, 0.0, x10, u, dt, params)
-    except (ValueError, OverflowError):
-        xn = (math.nan,) * 10
-    if not (abs(xn[3]) < THETA_LIMIT and math.isfinite(sum(xn))):
+    k = kernels()
+    sn, pn, ok = k.predict(s, p, _floats(u), k.consts(params), float(dt), q, bool(aided))
+    if not ok:
         raise ModelError(f"{params.name} estimator: the predicted state left the model's domain (diverged)")
-    fm = process_jacobian(x10, params, aided)
-    fm *= dt
-    fm += _EYE
-    sn = s.copy()
-    sn[:10] = xn
-    return sn, fm @ p @ fm.T + q * dt
+    return sn, pn
 
 
 Scalar = tuple[int, int, float, float, bool]
 """One scalar measurement ``z = s[i] (+ s[j] if j >= 0) + v``, ``v ~ N(0, r)``: ``(i, j, z, r, angle)``;
 an ``angle``'s innovation is wrapped to (-pi, pi]."""
+
+
+def update_kernel(
+    s: Array, p: Array, values: tuple[float, ...], var: tuple[float, ...], spec: Spec, gate: float
+) -> tuple[Array, Array, float, bool]:
+    """The kernel of :func:`ekf_update` (compiled, :func:`kernels`).
+
+    ``spec`` (rows x 4 ints): per scalar row, the index ``f`` of its value in ``values`` / ``var``,
+    the state ``i``, the second state ``j`` (-1: none) and 1 if an angle. Variances are floored at
+    1e-12 (a zero covariance would make the filter certain).
+    """
+    s2 = s.copy()
+    p2 = p.copy()
+    ph = np.empty(N)
+    d2 = 0.0
+    for n in range(spec.shape[0]):
+        f, i, j = spec[n, 0], spec[n, 1], spec[n, 2]
+        r = max(var[f], _VAR_FLOOR)
+        # ph = P H^T, copied: p2 is written below
+        if j < 0:
+            for a in range(N):
+                ph[a] = p2[a, i]
+            y = values[f] - s2[i]
+            sv = ph[i] + r
+        else:
+            for a in range(N):
+                ph[a] = p2[a, i] + p2[a, j]
+            y = values[f] - s2[i] - s2[j]
+            sv = ph[i] + ph[j] + r
+        if spec[n, 3]:
+            y = wrap(y)
+        if not sv > 0.0:
+            return s, p, math.inf, False
+        d2 += y * y / sv
+        for a in range(N):
+            ka = ph[a] / sv
+            s2[a] += ka * y
+            for b in range(N):
+                p2[a, b] -= ka * ph[b]
+    if not d2 < gate * gate:
+        return s, p, d2, False
+    return s2, p2, d2, True
 
 
 def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple[Array, Array, float, bool]:
@@ -294,35 +349,63 @@ def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple
     fraction of its cost; and the sum of the scalar ``y_i^2 / S_i`` is the joint squared
     Mahalanobis distance ``d2 = y^T S^-1 y``, ``S = H P H^T + R`` (the chain rule of the Gaussian
     likelihood). The reading is rejected, state untouched, when ``d2 >= gate^2``
-    (robot_localization's rule).
+    (robot_localization's rule). Variances are floored at 1e-12.
     """
-    s2, p2 = s, p  # the first row writes new arrays, later rows update those in place
-    d2 = 0.0
-    for n, (i, j, z, r, angle) in enumerate(rows):
-        # ph = P H^T; a view of p2 is safe: the product below is formed before p2 is written.
-        if j < 0:
-            ph = p2[:, i]
-            y = z - s2[i]
-            sv = ph[i] + r
-        else:
-            ph = p2[:, i] + p2[:, j]
-            y = z - s2[i] - s2[j]
-            sv = ph[i] + ph[j] + r
-        if angle:
-            y = wrap(y)
-        if not sv > 0.0:
-            return s, p, math.inf, False
-        d2 += y * y / sv
-        k = ph / sv
-        if n == 0:
-            s2 = s2 + k * y
-            p2 = p2 - k[:, None] * ph
-        else:
-            s2 += k * y
-            p2 -= k[:, None] * ph
-    if not d2 < gate * gate:
-        return s, p, d2, False
-    return s2, p2, d2, True
+    spec = np.array([(n, i, j, 1 if angle else 0) for n, (i, j, _, _, angle) in enumerate(rows)],
+                    dtype=np.int64).reshape(-1, 4)  # fmt: skip
+    values = _floats(r[2] for r in rows)
+    var = _floats(r[3] for r in rows)
+    return kernels().update(s, p, values, var, spec, float(gate))
+
+
+def _floats(v: Iterable[float]) -> tuple[float, ...]:
+    return tuple([float(x) for x in v])
+
+
+class Kernels(NamedTuple):
+    """The filter's compiled kernels (the module's functions, compiled by numba; without numba the
+    functions themselves) and how a vehicle model is passed to them."""
+
+    predict: Callable[..., tuple[Array, Array, bool]]
+    update: Callable[..., tuple[Array, Array, float, bool]]
+    consts: Callable[[VehicleParams], Any]
+    dispatchers: tuple[Any, ...]
+
+
+_KERNELS = ("_kinematic_rhs", "process_jacobian", "predict_kernel", "update_kernel")
+_kernels: Kernels | None = None
+
+
+def _warm(d: dict[str, Any]) -> None:
+    """Every signature the filter calls the kernels with: the 5-DOF models, both process models, the
+    readings of 1, 2 and 3 values (depth; the AHRS's blocks take its 4)."""
+    from auv_sync_ros.core.jit import VehicleConsts
+
+    s, p, q = np.zeros(N), np.eye(N), np.eye(N)
+    model = VehicleConsts((1.0,) * 5, (1.0,) * 5, (1.0,) * 5, (1.0,) * 5, 1.0, 1.0)
+    for aided in (True, False):
+        d["predict_kernel"](s, p, (0.0,) * 5, model, 0.01, q, aided)
+    spec = np.zeros((1, 4), dtype=np.int64)
+    for n in (1, 3, 4):
+        d["update_kernel"](s, p, (0.0,) * n, (1.0,) * n, spec, 1.0)
+
+
+def kernels() -> Kernels:
+    """The filter's kernels, compiled (or loaded from the disk cache) at the first call in a process,
+    under the cache's lock (``docs/navigation.md``, "Speed")."""
+    global _kernels
+    if _kernels is None:
+        import sys
+
+        from auv_sync_ros.core import jit, vehicle
+        from auv_sync_ros.core.navigation import sensors
+
+        mods = {vehicle: ("body_rhs", "rk4_step"), sensors: ("wrap",), sys.modules[__name__]: _KERNELS}
+        d = jit.compiled_kernels("navigation", mods, ("rk4_step",), _warm)
+        compiled = hasattr(d["predict_kernel"], "py_func")
+        consts = jit.VehicleConsts.of if compiled else (lambda m: m)
+        _kernels = Kernels(d["predict_kernel"], d["update_kernel"], consts, tuple(d.values()))
+    return _kernels
 
 
 # -- the filter ---------------------------------------------------------------------------------
@@ -397,9 +480,15 @@ class Estimator:
         }  # fmt: skip
         self.fused = {s: params.fused(s) if s in inputs else () for s in SENSORS}
         self._blocks = {
-            sensor: [(self.gates[g], spec) for g, spec in _blocks(sensor, self.fused[sensor], params) if spec]
+            sensor: [(float(self.gates[g]), np.array([(f, i, j, int(a)) for f, i, j, a in rows],
+                                                     dtype=np.int64))
+                     for g, rows in _blocks(sensor, self.fused[sensor], params) if rows]
             for sensor in SENSORS
-        }
+        }  # fmt: skip
+        k = kernels()
+        self._kpredict, self._kupdate = k.predict, k.update
+        self._consts = k.consts(model)
+        self._dt = float(dt)
 
     # -- per sample ---------------------------------------------------------------------------
 
@@ -411,13 +500,13 @@ class Estimator:
         """
         if k != self.k + 1:
             raise ValueError(f"estimator stepped at k = {k}, expected {self.k + 1}")
-        u = tuple(u)
+        u = _floats(u)
         delayed: list[UsblReading] = []
         usbl = readings.usbl
         if usbl is not None and usbl.k != k:
             readings = readings._replace(usbl=None)
         if k > 0:
-            self.s, self.p = ekf_predict(self.s, self.p, u, self.model, self.dt, self.q, self.aided)
+            self.s, self.p = self._predict(self.s, self.p, u)
         self.k = k
         self._fuse(readings, k, count=True)
         self.history.append(_Record(k, u, readings, delayed, self.s, self.p))
@@ -431,6 +520,13 @@ class Estimator:
         return [s for s in SENSORS if self.fused[s] and k - max(self.counts[s].last_k, 0) > limit]
 
     # -- internals ----------------------------------------------------------------------------
+
+    def _predict(self, s: Array, p: Array, u: tuple[float, ...]) -> tuple[Array, Array]:
+        sn, pn, ok = self._kpredict(s, p, u, self._consts, self._dt, self.q, self.aided)
+        if not ok:
+            raise ModelError(f"{self.model.name} estimator: the predicted state left the model's domain "
+                             "(diverged)")  # fmt: skip
+        return sn, pn
 
     def _delayed(self, fix: UsblReading, k: int) -> None:
         c = self.counts["pose1"]
@@ -448,7 +544,7 @@ class Estimator:
         rec.s, rec.p = s, p
         for j in range(i + 1, len(self.history)):
             r = self.history[j]
-            s, p = ekf_predict(s, p, r.u, self.model, self.dt, self.q, self.aided)
+            s, p = self._predict(s, p, r.u)
             s, p = self._apply(r.readings, s, p, count=False)
             for d in r.delayed:
                 s, p = self._fuse_usbl(d, s, p, count=False, at=k)
@@ -494,9 +590,9 @@ class Estimator:
                 c.refused += 1
         if not valid:
             return s, p
+        values, var = _floats(values), _floats(var)
         for gate, spec in self._blocks[sensor]:
-            rows = [(i, j, values[f], max(var[f], _VAR_FLOOR), angle) for f, i, j, angle in spec]
-            s2, p2, _, ok = ekf_update(s, p, rows, gate)
+            s2, p2, _, ok = self._kupdate(s, p, values, var, spec, gate)
             if count:
                 if ok:
                     c.fused += 1

@@ -231,8 +231,10 @@ def delay_samples(latency: float, dt: float) -> int:
 
 
 def wrap(a: float) -> float:
-    """``a`` wrapped to (-pi, pi]."""
-    w = math.fmod(a + math.pi, _TWO_PI)
+    """``a`` wrapped to (-pi, pi] (a kernel: the estimator's update compiles it)."""
+    # Python's float % is fmod shifted into [0, 2 pi): the same floats as fmod and the shift below,
+    # and numba has %, not math.fmod.
+    w = (a + math.pi) % _TWO_PI
     if w <= 0.0:
         w += _TWO_PI
     return w - math.pi
