@@ -334,6 +334,21 @@ def test_a_diverged_estimate_is_a_model_error() -> None:
         ekf_predict(s, np.eye(12), (0.0,) * 5, SC.master, 0.01, np.eye(12), True)
 
 
+def test_nees_of_a_singular_covariance_is_a_number_not_an_exception() -> None:
+    """A filter with zero process noise comes to know some states exactly (P numerically singular):
+    its NEES is the least-squares e^T P^+ e, and the mission goes on."""
+    from auv_sync_ros.core.navigation import Estimate, nees
+
+    cov = np.eye(12)
+    cov[3, 3] = cov[8, 8] = cov[3, 8] = cov[8, 3] = 1.0  # theta and q known only as their sum
+    x = (0.0,) * 10
+    e = Estimate((0.1, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.2, 0.0), cov)
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(cov[:10, :10], np.ones(10))
+    assert nees(x, e) == pytest.approx(0.1**2 + (0.2 + 0.2) ** 2 / 4)  # P+ of [[1, 1], [1, 1]] is it / 4
+    assert nees(x, Estimate(e.x, np.eye(12))) == pytest.approx(0.01 + 0.04 + 0.04)
+
+
 def test_chi2_band_is_within_one_percent_of_scipy() -> None:
     for dof in (10, 12):
         lo, hi = chi2_band(dof)

@@ -47,10 +47,18 @@ def check_navigation(nav: Navigation, sensors: Sensors, noisy: dict[str, bool], 
 
 def nees(x_true: Sequence[float], est: Estimate) -> float:
     """Normalised estimation error squared of the 10-state: ``e^T P^-1 e``, ``e = x_hat - x`` (psi
-    difference wrapped), ``P`` the estimate's 10 x 10 block (chi-square with 10 dof if consistent)."""
+    difference wrapped), ``P`` the estimate's 10 x 10 block (chi-square with 10 dof if consistent).
+
+    A numerically singular ``P`` (a filter with zero process noise on states it has come to know
+    exactly) gives the least-squares ``e^T P^+ e`` instead of an exception: the mission is not
+    lost for a statistic."""
     e = np.subtract(est.x, x_true)
     e[4] = math.remainder(e[4], 2.0 * math.pi)
-    return float(e @ np.linalg.solve(est.cov[:10, :10], e))
+    p = est.cov[:10, :10]
+    try:
+        return float(e @ np.linalg.solve(p, e))
+    except np.linalg.LinAlgError:
+        return float(e @ np.linalg.lstsq(p, e, rcond=None)[0])
 
 
 __all__ = ["Estimate", "EstimatorParams", "Navigation", "Sensors", "VehicleSensors", "check_navigation",
