@@ -11,7 +11,7 @@ Derivation, and why an EKF rather than a UKF: ``docs/navigation.md``.
   Covariance ``P <- F P F^T + Q dt``, ``F = I + A dt``, ``A = df/ds`` (:func:`process_jacobian`).
 * **Measurements** are linear in the state (AHRS pitch/yaw, gyro ``q + b_q``, ``r + b_r``, DVL
   ``u v w``, depth ``z``, USBL ``x y z``): ``z = H s + v``; yaw innovations are wrapped to
-  (-pi, pi]. Each sensor's rows are fused jointly (:func:`ekf_update`, Joseph form), gated by its
+  (-pi, pi]. Each sensor's rows are fused jointly (:func:`ekf_update`, row by row), gated by its
   squared Mahalanobis distance ``y^T S^-1 y >= threshold^2`` (robot_localization's rule).
 * **Delayed USBL fixes** (stamped ``t_j``, arriving at ``t_k``): the filter keeps its history
   (posterior, input and readings of each sample, ``history_length`` seconds), goes back to the
@@ -21,8 +21,12 @@ Derivation, and why an EKF rather than a UKF: ``docs/navigation.md``.
   neighbours) is refused
   and counted, never fused.
 
-The numerical steps are module-level functions on ndarrays/tuples of floats (the style of the
-kernels of :mod:`auv_sync_ros.core.vehicle`); :class:`Estimator` holds the state and history.
+The numerical steps are module-level kernels on ndarrays/tuples of floats (the style of
+:mod:`auv_sync_ros.core.vehicle`'s): :func:`predict_kernel` (RK4 of Eq. (1), :func:`process_jacobian`,
+``F P F^T + Q dt``) and :func:`update_kernel` (the gated row-by-row update). :class:`Estimator`
+holds the state and history and calls them compiled by numba (:func:`kernels`: the same code
+objects, cached on disk, compiled once per source version under a lock); :func:`ekf_predict` and
+:func:`ekf_update` are their plain-argument front ends.
 """
 
 from __future__ import annotations
