@@ -95,6 +95,7 @@ SERIAL = (
     "test_signals_background.py", "test_recorder_graph.py", "test_ctl_graph.py", "test_thrusters_nodes.py",
     "test_navigation_faults.py", "test_replay_graph.py", "test_interop_standalone.py",
     "test_interop_namespaces.py",
+    "test_navigation_realtime.py",
     "test_campaign.py::test_ctrl_c_stops_cleanly_and_the_same_command_completes",
     "test_campaign.py::test_a_killed_worker_has_its_chunk_rerun",
     "test_bench.py::test_quick_suite_writes_a_valid_report",

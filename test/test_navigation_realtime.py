@@ -1,0 +1,54 @@
+"""Sensors and estimators in the realtime graph (issue 20): each vehicle's EKF publishes one estimate
+per controller sample at the controller's rate on the wall clock, tracks its vehicle's ground
+truth, and every node exits 0. Wall-time bound: in ``conftest.SERIAL``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auv_sync_ros.config import load_scenario
+from auv_sync_ros.interface import cdr
+from auv_sync_ros.interface import topics as T
+from auv_sync_ros.launch import Graph
+from auv_sync_ros.ros.conversions import YawUnwrapper, pose_twist_to_state
+from test.faults.tap import Tap
+
+pytestmark = pytest.mark.graph
+
+TRUTH = {"master": T.ODOM_MASTER_TRUTH, "slave": T.ODOM_SLAVE_TRUTH}
+
+
+def _by_stamp(rows: list[tuple[int, bytes]]) -> dict[int, tuple[float, np.ndarray]]:
+    """``{stamp ns: (arrival s, state)}`` of captured Odometry messages."""
+    unwrap = YawUnwrapper()
+    out = {}
+    for t, d in rows:
+        out[cdr.stamp_ns(d)] = (t * 1e-9, np.array(pose_twist_to_state(*cdr.decode_odometry(d)[1:], unwrap)))
+    return out
+
+
+def test_the_estimator_graph_runs_in_realtime(domain: int, tmp_path) -> None:
+    sc = load_scenario(scenario="navigation", overrides=["duration=4.0"])
+    capture = (*T.FILTERED.values(), *TRUTH.values(), T.WRENCH_CMD)
+    with Tap(domain, capture=capture) as tap:
+        g = Graph(sc, mode="realtime", domain_id=domain, work_dir=tmp_path, observers=tap.observers)
+        wall = g.run(ready_timeout=120.0)
+    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    assert sc.duration * 0.95 <= wall <= sc.duration + 6.0
+    n = sc.steps + 1
+    grid = [k * 10_000_000 for k in range(n)]
+    for role in ("master", "slave"):
+        est, truth = _by_stamp(tap.captured[T.FILTERED[role]]), _by_stamp(tap.captured[TRUTH[role]])
+        assert sorted(est) == grid, f"{role}: one estimate per 10 ms of ROS time"
+        t = np.array([est[s][0] for s in grid])
+        rate = (n - 1) / (t[-1] - t[0])
+        assert rate == pytest.approx(100.0, rel=0.05), f"{role}: estimates at {rate:.1f} Hz on the wall clock"
+        both = [s for s in grid if s in truth]
+        assert len(both) >= n - 2
+        err = np.array([est[s][1][:3] - truth[s][1][:3] for s in both])
+        rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+        assert 1e-4 < rms < 0.3, f"{role}: RMS position error {rms:.3g} m"  # P0: 0.1 m per axis
+        stats = g.stats[T.ESTIMATORS[role]]
+        assert stats["published"][T.FILTERED[role]] == n
+    assert g.stats["controller"]["published"][T.WRENCH_CMD] == n
