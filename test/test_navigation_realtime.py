@@ -51,4 +51,8 @@ def test_the_estimator_graph_runs_in_realtime(domain: int, tmp_path) -> None:
         assert 1e-4 < rms < 0.3, f"{role}: RMS position error {rms:.3g} m"  # P0: 0.1 m per axis
         stats = g.stats[T.ESTIMATORS[role]]
         assert stats["published"][T.FILTERED[role]] == n
-    assert g.stats["controller"]["published"][T.WRENCH_CMD] == n
+    # One command per 10 ms of ROS time (as test_graph_realtime counts them: the stamps on the grid).
+    cmd = sorted(
+        {ns for ns in (cdr.stamp_ns(d) for _, d in tap.captured[T.WRENCH_CMD]) if ns % 10_000_000 == 0}
+    )
+    assert cmd == grid
