@@ -163,6 +163,39 @@ def test_ekf_update_equals_the_textbook_joint_kalman_update() -> None:
         assert not ok and s3 is s and p3 is p
 
 
+def test_the_filter_runs_its_own_kernels_compiled() -> None:
+    """One implementation: the compiled predict/update are the module's functions (their code
+    objects), give their floats exactly, and are what the Estimator calls."""
+    from auv_sync_ros.core.jit import VehicleConsts
+    from auv_sync_ros.core.navigation import estimator as est
+
+    k = est.kernels()
+    assert k.predict.py_func.__code__ is est.predict_kernel.__code__
+    assert k.update.py_func.__code__ is est.update_kernel.__code__
+    e = Estimator(EstimatorParams(), SC.slave, SC.dt, SC.x0_slave)
+    assert e._kpredict is k.predict and e._kupdate is k.update
+    rng = np.random.default_rng(3)
+    consts = VehicleConsts.of(SC.slave)
+    spec = np.array([[0, 3, -1, 0], [1, 4, -1, 1], [2, 8, 10, 0], [3, 9, 11, 0]], dtype=np.int64)
+    for _ in range(20):
+        m = rng.standard_normal((12, 12))
+        p = m @ m.T + 0.1 * np.eye(12)
+        s = rng.standard_normal(12) * 0.1
+        u = tuple(rng.standard_normal(5).tolist())
+        for aided in (True, False):
+            got = k.predict(s, p, u, consts, 0.01, p, aided)
+            want = est.predict_kernel(s, p, u, SC.slave, 0.01, p, aided)
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+            assert got[2] == want[2]
+        values, var = tuple(rng.standard_normal(4).tolist()), (1e-4, 0.0, 1e-6, 1e-6)
+        got_u = k.update(s, p, values, var, spec, 1e6)
+        want_u = est.update_kernel(s, p, values, var, spec, 1e6)
+        np.testing.assert_array_equal(got_u[0], want_u[0])
+        np.testing.assert_array_equal(got_u[1], want_u[1])
+        assert got_u[2:] == want_u[2:]
+
+
 def test_filter_equals_a_textbook_ekf_in_numpy() -> None:
     """The kinematic EKF against an independent one: numpy matrices, the Jacobian by central
     differences of the kinematics, the joint update ``K = P H^T (H P H^T + R)^-1``."""
@@ -299,6 +332,21 @@ def test_a_diverged_estimate_is_a_model_error() -> None:
     s[8] = 10.0
     with pytest.raises(ModelError, match="estimator: the predicted state left the model's domain"):
         ekf_predict(s, np.eye(12), (0.0,) * 5, SC.master, 0.01, np.eye(12), True)
+
+
+def test_nees_of_a_singular_covariance_is_a_number_not_an_exception() -> None:
+    """A filter with zero process noise comes to know some states exactly (P numerically singular):
+    its NEES is the least-squares e^T P^+ e, and the mission goes on."""
+    from auv_sync_ros.core.navigation import Estimate, nees
+
+    cov = np.eye(12)
+    cov[3, 3] = cov[8, 8] = cov[3, 8] = cov[8, 3] = 1.0  # theta and q known only as their sum
+    x = (0.0,) * 10
+    e = Estimate((0.1, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.2, 0.0), cov)
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(cov[:10, :10], np.ones(10))
+    assert nees(x, e) == pytest.approx(0.1**2 + (0.2 + 0.2) ** 2 / 4)  # P+ of [[1, 1], [1, 1]] is it / 4
+    assert nees(x, Estimate(e.x, np.eye(12))) == pytest.approx(0.01 + 0.04 + 0.04)
 
 
 def test_chi2_band_is_within_one_percent_of_scipy() -> None:
