@@ -16,6 +16,8 @@
     wrench_frame_id: auv_s/base_link_frd
     wrench_convention: ned_frd
     autostart: true
+    command_hold: 0.0
+    rtf: 1.0
     dt: 0.01
     master:
       mass: 30.5

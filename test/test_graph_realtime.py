@@ -29,6 +29,11 @@ def test_realtime_command_rate(domain: int, tmp_path, rtf: float) -> None:
     t = np.array([t for t, ns in rx if ns % 10_000_000 == 0]) * 1e-9
     rate = (len(t) - 1) / (t[-1] - t[0])
     assert rate == pytest.approx(100.0 * rtf, rel=0.05), f"command rate {rate:.1f} Hz on the wall clock"
+    # The realtime protocol: every command held to the samples' phase by the controller's pacer
+    # (ros/pacing.py) and none lost at the stop; how evenly they come out is the jitter bench's.
+    ctrl = g.stats["controller"]
+    assert ctrl["paced"]["sent"] == ctrl["published"][T.CONTROLLER_STATUS] >= n, ctrl
+    assert ctrl["paced"]["dropped"] == 0, ctrl
     timing = g.stats["monitor"]["timing"]
     assert timing["command_period_ms"]["p50"] == pytest.approx(10.0 / rtf, rel=0.1)
     assert timing["state_to_command_ms"]["n"] >= n - 2

@@ -9,8 +9,11 @@ the clock and the command. Repetitions are interleaved (graph, timer, graph, tim
 change of the machine's load hits both; the figure is the median over repetitions of the ratio
 graph p99 / timer p99 of ``|period - dt|``, on the reader's reception timestamps.
 
-``python -m auv_sync_ros.bench.jitter --reps 3 --length 20 [--no-markers] [--rt-priority 0]``
-prints each repetition (the investigation in docs/performance.md used it).
+``python -m auv_sync_ros.bench.jitter --reps 3 --length 20 [--no-markers] [--rt-priority 0]
+[--hold S] [--compare-unpaced]`` prints each repetition (the investigation in docs/performance.md
+used it). ``--hold`` sets the controller's ``command_hold`` (ros/pacing.py; 0: each command published
+as soon as computed, the protocol before 2026-12-18); ``--compare-unpaced`` adds, in each repetition,
+a graph with ``command_hold`` 0 to the default one, so old and new protocol are measured side by side.
 """
 
 from __future__ import annotations
@@ -107,16 +110,19 @@ def _p99(x: NDArray[np.float64]) -> float:
 
 def graph_run(length: float, dt: float, *, markers: bool = True, rt_priority: int | None = None,
               env: dict[str, str] | None = None, reader_priority: int = READER_PRIORITY,
-              domain_id: int | None = None) -> dict[str, Any]:
-    """One realtime graph (no recorder) of ``length`` s probed on the command topic."""
+              domain_id: int | None = None, hold: float | None = None) -> dict[str, Any]:
+    """One realtime graph (no recorder) of ``length`` s probed on the command topic.
+
+    ``hold``: the controller's ``command_hold`` (s); None: the launcher's."""
     from auv_sync_ros.bench.procs import Probe
     from auv_sync_ros.core import Scenario
     from auv_sync_ros.launch.graph import Graph
 
     saved = dict(os.environ)
     os.environ.update(env or {})  # the nodes' environment is this process's at start()
+    node_params = {} if hold is None else {"controller": {"command_hold": float(hold)}}
     g = Graph(Scenario(), duration=length, mode="realtime", markers=markers, rt_priority=rt_priority,
-              domain_id=domain_id)
+              domain_id=domain_id, node_params=node_params)
     try:
         g.start()
         with Probe(g.env, [topics.WRENCH_CMD]) as p:
@@ -129,7 +135,8 @@ def graph_run(length: float, dt: float, *, markers: bool = True, rt_priority: in
         os.environ.clear()
         os.environ.update(saved)
     return {"received": period_jitter_ms(rec, dt), "source": period_jitter_ms(rec, dt, "source_ns"),
-            "scheduling": {n: node.scheduling for n, node in g.nodes.items()}}  # fmt: skip
+            "scheduling": {n: node.scheduling for n, node in g.nodes.items()},
+            "paced": (g.stats.get("controller") or {}).get("paced")}  # fmt: skip
 
 
 def timer_run(length: float, dt: float, rt_priority: int, reader_priority: int = READER_PRIORITY,
@@ -166,8 +173,11 @@ def timer_run(length: float, dt: float, rt_priority: int, reader_priority: int =
 
 
 def interleaved(reps: int, length: float, dt: float = 0.01, log: Callable[[str], None] = print,
-                **graph_kw: Any) -> list[dict[str, Any]]:
-    """``reps`` x (graph, bare timer); per repetition both p99s (reader and writer time) and the ratio."""
+                compare_unpaced: bool = False, **graph_kw: Any) -> list[dict[str, Any]]:
+    """``reps`` x (graph, bare timer); per repetition both p99s (reader and writer time) and the ratio.
+
+    ``compare_unpaced``: each repetition also runs the graph with ``command_hold`` 0 (unpaced, the
+    old protocol) first, ``unpaced_*`` in its row."""
     from auv_sync_ros.launch.process import REALTIME_CHAIN, REALTIME_PRIORITY
 
     prio = graph_kw.get("rt_priority")
@@ -175,6 +185,7 @@ def interleaved(reps: int, length: float, dt: float = 0.01, log: Callable[[str],
     timer_prio = min(99, prio + REALTIME_CHAIN["controller"]) if prio > 0 else 0
     out = []
     for i in range(reps):
+        u = graph_run(length, dt, **{**graph_kw, "hold": 0.0}) if compare_unpaced else None
         g = graph_run(length, dt, **graph_kw)
         t = timer_run(length, dt, timer_prio, graph_kw.get("reader_priority", READER_PRIORITY),
                       graph_kw.get("domain_id"))
@@ -183,11 +194,17 @@ def interleaved(reps: int, length: float, dt: float = 0.01, log: Callable[[str],
                "graph_n": int(g["received"].size), "timer_n": int(t["received"].size),
                "timer_scheduling": t["scheduling"], "graph_scheduling": g["scheduling"]}  # fmt: skip
         row["ratio"] = row["graph_p99_ms"] / row["timer_p99_ms"]
-        log(f"rep {i + 1}/{reps}: graph p99 {row['graph_p99_ms']:.3f} ms "
+        row["paced"] = g["paced"]
+        unpaced = ""
+        if u is not None:
+            row["unpaced_p99_ms"] = _p99(u["received"])
+            row["unpaced_ratio"] = row["unpaced_p99_ms"] / row["timer_p99_ms"]
+            unpaced = f"unpaced graph p99 {row['unpaced_p99_ms']:.3f} ms (ratio {row['unpaced_ratio']:.2f}), "
+        log(f"rep {i + 1}/{reps}: {unpaced}graph p99 {row['graph_p99_ms']:.3f} ms "
             f"(writer {row['graph_src_p99_ms']:.3f}, n={row['graph_n']}), "
             f"timer p99 {row['timer_p99_ms']:.3f} ms "
             f"(writer {row['timer_src_p99_ms']:.3f}, n={row['timer_n']}), "
-            f"ratio {row['ratio']:.2f}; load {os.getloadavg()[0]:.1f}")
+            f"ratio {row['ratio']:.2f}; paced {row['paced']}; load {os.getloadavg()[0]:.1f}")
         out.append(row)
     return out
 
@@ -201,13 +218,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--no-markers", action="store_true")
     p.add_argument("--rt-priority", type=int)
     p.add_argument("--reader-priority", type=int, default=READER_PRIORITY)
+    p.add_argument("--hold", type=float, help="the controller's command_hold (s); default the launcher's")
+    p.add_argument("--compare-unpaced", action="store_true", help="also command_hold 0, each rep")
     p.add_argument("--env", action="append", default=[], metavar="VAR=VALUE", help="for the graph's nodes")
     a = p.parse_args(argv)
     if a.bare_timer:
         return bare_timer(a.dt, a.length)
     env = dict(kv.split("=", 1) for kv in a.env)
     rows = interleaved(a.reps, a.length, a.dt, markers=not a.no_markers, rt_priority=a.rt_priority, env=env,
-                       reader_priority=a.reader_priority)
+                       reader_priority=a.reader_priority, hold=a.hold, compare_unpaced=a.compare_unpaced)
+    if a.compare_unpaced:
+        print(f"unpaced median ratio {float(np.median([r['unpaced_ratio'] for r in rows])):.2f}")
     print(f"median ratio {float(np.median([r['ratio'] for r in rows])):.2f}; "
           f"scheduling {rows[0]['graph_scheduling']}, timer {rows[0]['timer_scheduling']}")
     return 0

@@ -353,6 +353,8 @@ class Graph:
             add(name, "plant", {**v, **layout} if role == "slave" else v)
         ctrl = P.scenario_values(sc, "controller")
         ctrl["controller"] = self.controller
+        if self.mode == "realtime":  # the command on the samples' phase (ros/pacing.py), within a period
+            ctrl.update(rtf=self.rtf, command_hold=min(P.COMMAND_HOLD_S, 0.25 * sc.dt / self.rtf))
         # With the estimators (docs/navigation.md) the controller, and the link, read their odometry.
         nav = sc.navigation.on
         add("controller", "controller", ctrl, remap=estimator_remaps(("master", "slave")) if nav else ())

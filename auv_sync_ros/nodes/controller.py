@@ -5,6 +5,9 @@ stamped t_k), it calls ``core.make_controller(...).step(t_k, x_M, x_S, state)`` 
 offline ``simulate()``) and publishes
 
 * the saturated body wrench on ``/auv_s/wrench_cmd``, stamped t_k (the time of the states used);
+  with ``command_hold`` > 0 (the launcher's realtime graph) this sample's outputs are held to a
+  steady phase of the samples, ``command_hold`` after the earliest recent ready time
+  (``ros.pacing``), so the command's period is a timer's rather than the upstream hops';
 * its internal state on ``/auv_s/controller/status`` (labelled fields, see ``ros.conversions``);
 * while a standoff is engaged, the shaped reference it tracked on ``/auv_s/controller/standoff``
   (``t, o, o_dot, o_dd``; a bag's analysis needs it for E1, E2).
@@ -80,6 +83,7 @@ from auv_sync_ros.ros.conversions import (
     swap_force_torque,
     wrench_to_force_torque,
 )
+from auv_sync_ros.ros.pacing import CommandPacer, SampleDeadline
 from auv_sync_ros.ros.pairing import StampPairer
 from auv_sync_ros.ros.runtime import Stats, run_node
 
@@ -196,6 +200,10 @@ class ControllerNode:
         self.ref_enc = cdr.Float64ArrayEncoder(STANDOFF_DIMS)
         self.ref_pub = qos.create_publisher(self.node, Float64MultiArray, T.STANDOFF_REF)
         self.diagnostics = D.DiagnosticsPublisher(self.node, self.stats.published)
+        # Realtime: each sample's outputs held to a steady phase of the samples (ros/pacing.py), so
+        # the command's period is a timer's, not the two hops' before the pair is in.
+        hold_ns = seconds_to_ns(v["command_hold"])
+        self.pacer = CommandPacer(SampleDeadline(v["rtf"], hold_ns)) if hold_ns > 0 else None
         # AUV-M over the link node (core/link.py) unless the controller has its odometry and model;
         # the link node then checks AUV-M's frames and convention in the controller's place.
         self.link = LinkDecoder() if needs_channel(self.config) else None
@@ -259,7 +267,11 @@ class ControllerNode:
         """Stop commanding: one explicit zero wrench, stamped now."""
         if self.commanding:
             now = self.node.get_clock().now().nanoseconds
-            self.wrench_pub.publish(self.wrench_enc.encode(now, self._body(ZERO5)))
+            zero = self.wrench_enc.encode(now, self._body(ZERO5))
+            if self.pacer is not None:  # nothing held goes out after the zero wrench
+                self.pacer.drop(then=lambda: self.wrench_pub.publish(zero))
+            else:
+                self.wrench_pub.publish(zero)
             self.stats.published[T.WRENCH_CMD] += 1
             self.suspended_why = why
             self._diagnose(now, force=True)
@@ -427,9 +439,8 @@ class ControllerNode:
         self.state = res.state
         self.last_step_ns = ns
         self.last_result = res
-        self.wrench_pub.publish(self.wrench_enc.encode(ns, self._body(res.wrench)))
-        self.stats.published[T.WRENCH_CMD] += 1
-        self.status_pub.publish(
+        out = [(self.wrench_pub, self.wrench_enc.encode(ns, self._body(res.wrench)), T.WRENCH_CMD)]
+        status = (
             self.status_enc.encode(
                 [
                     t,
@@ -448,14 +459,23 @@ class ControllerNode:
                 ]
             )
         )
-        self.stats.published[T.CONTROLLER_STATUS] += 1
+        out.append((self.status_pub, status, T.CONTROLLER_STATUS))
         if ref is not None:
-            self.ref_pub.publish(self.ref_enc.encode([t, *ref]))
-            self.stats.published[T.STANDOFF_REF] += 1
+            out.append((self.ref_pub, self.ref_enc.encode([t, *ref]), T.STANDOFF_REF))
+        if self.pacer is not None:
+            self.pacer.submit(ns, lambda: self._send(out))
+        else:
+            self._send(out)
         if res.weights_rejected and self.weights_refused == 1:
             self._diagnose(ns, force=True)  # the first refusal is reported at once
         elif ns >= self._next_diag_ns:
             self._diagnose(ns)
+
+    def _send(self, out: Sequence[tuple[Any, bytes, str]]) -> None:
+        """A sample's outputs, the command first (now, or from the pacer's thread at its deadline)."""
+        for pub, data, topic in out:
+            pub.publish(data)
+            self.stats.published[topic] += 1
 
     def _body(self, wrench: Sequence[float]) -> tuple[float, ...]:
         ft = wrench_to_force_torque(wrench)
@@ -535,6 +555,10 @@ class ControllerNode:
         self.stats.extra["weights"] = list(self.state.weights)
         self.stats.extra["lifecycle"] = self.node._state_machine.current_state[1]
         self.stats.extra["resumes"] = self.resumes
+        if self.pacer is not None:
+            self.pacer.close()
+            self.stats.extra["paced"] = {"sent": self.pacer.sent, "late": self.pacer.late,
+                                         "dropped": self.pacer.dropped}  # fmt: skip
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -64,6 +64,12 @@ LOCKSTEP_WINDOW_MAX = 1000
 """Largest ``lockstep_window``: the controller keeps that many unpaired states of one stream."""
 
 
+COMMAND_HOLD_S = 1e-3
+"""Realtime: the launcher's ``command_hold`` of the controller (at most a quarter of a sample period;
+ros/pacing.py, docs/performance.md): the command goes out this long after the earliest recent ready
+time, so the hops' usual spread lands before it and the state-to-command latency stays within 2 ms."""
+
+
 LOCKSTEP_PUBLISH_EVERY = 20
 """The lockstep clock publishes every 20th sample (0.2 s of sim time at dt = 0.01 s).
 
@@ -165,6 +171,16 @@ class ControllerSettings(PairInputs):
     autostart: bool = param(
         True, "configure and activate at startup (the managed node's transitions done by itself); "
         "false: wait unconfigured for controller/change_state (docs/operations.md)", read_only=True,
+    )  # fmt: skip
+    command_hold: float = param(
+        0.0, "realtime: publish each sample's command this long (wall time) after the earliest any of the "
+        "last 200 samples' commands was ready, on the samples' phase, so its period is a timer's, not the "
+        "hops' (ros/pacing.py); a later one goes out at once. 0: publish as soon as computed (lockstep)",
+        unit="s", lo=0.0, hi=0.1, read_only=True,
+    )  # fmt: skip
+    rtf: float = param(
+        1.0, "realtime: the clock's real-time factor (a sample lasts dt / rtf of wall time)",
+        unit="1", lo=0.01, hi=1000.0, read_only=True,
     )  # fmt: skip
 
 
