@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from auv_sync_ros.ros.pacing import CommandPacer, SampleDeadline
+from auv_sync_ros.ros.pacing import RESYNC, CommandPacer, SampleDeadline
 
 DT = 10_000_000  # ns of ROS time per sample
 HOLD = 1_000_000
@@ -42,15 +42,22 @@ def test_a_late_sample_is_not_held_and_moves_nothing() -> None:
     assert d(2 * DT, 2 * DT + 200) == 2 * DT + 100 + HOLD
 
 
-def test_a_shifted_origin_is_followed_after_the_window() -> None:
-    """A pause shifts the clock's origin: meanwhile the commands go out at once, then on the new phase."""
-    d = SampleDeadline(rtf=1.0, hold_ns=HOLD, window=4)
+def test_a_shifted_origin_is_followed_after_a_run_of_late_samples() -> None:
+    """A pause shifts the clock's origin: the commands go out at once, then on the new phase."""
+    d = SampleDeadline(rtf=1.0, hold_ns=HOLD)
     for k in range(4):
         d(k * DT, k * DT + 100)
     pause = 3_456_789
-    after = [d(k * DT, k * DT + pause + 100) for k in range(4, 10)]
-    assert after[:3] == [k * DT + 100 + HOLD for k in range(4, 7)]  # in the past: sent at once
-    assert after[3:] == [k * DT + pause + 100 + HOLD for k in range(7, 10)]
+    after = [d(k * DT, k * DT + pause + 100 + (k % 2) * 50) for k in range(4, 20)]
+    first = RESYNC - 1  # the late ones before the phase restarts: their deadlines passed, sent at once
+    assert after[:first] == [k * DT + 100 + HOLD for k in range(4, 4 + first)]
+    assert after[first:] == [k * DT + pause + 100 + HOLD for k in range(4 + first, 20)]
+
+
+def test_a_short_stall_does_not_move_the_phase() -> None:
+    d = SampleDeadline(rtf=1.0, hold_ns=HOLD)
+    ready = [k * DT + (5 * HOLD if 3 <= k < 3 + RESYNC - 1 else 100) for k in range(20)]
+    assert [d(k * DT, r) for k, r in enumerate(ready)] == [k * DT + 100 + HOLD for k in range(20)]
 
 
 def test_bad_arguments_are_refused() -> None:

@@ -110,10 +110,12 @@ def _p99(x: NDArray[np.float64]) -> float:
 
 def graph_run(length: float, dt: float, *, markers: bool = True, rt_priority: int | None = None,
               env: dict[str, str] | None = None, reader_priority: int = READER_PRIORITY,
-              domain_id: int | None = None, hold: float | None = None) -> dict[str, Any]:
+              domain_id: int | None = None, hold: float | None = None,
+              controller_priority: int | None = None) -> dict[str, Any]:
     """One realtime graph (no recorder) of ``length`` s probed on the command topic.
 
-    ``hold``: the controller's ``command_hold`` (s); None: the launcher's."""
+    ``hold``: the controller's ``command_hold`` (s); None: the launcher's. ``controller_priority``:
+    the controller's SCHED_RR priority set once the graph is ready (None: the launcher's)."""
     from auv_sync_ros.bench.procs import Probe
     from auv_sync_ros.core import Scenario
     from auv_sync_ros.launch.graph import Graph
@@ -128,6 +130,10 @@ def graph_run(length: float, dt: float, *, markers: bool = True, rt_priority: in
         with Probe(g.env, [topics.WRENCH_CMD]) as p:
             _raise_reader(p.pid, reader_priority)
             g.wait_ready(120.0)
+            controller_sched = g.nodes["controller"].scheduling
+            if controller_priority is not None and (proc := g.nodes["controller"].proc) is not None:
+                _raise_reader(proc.pid, controller_priority)
+                controller_sched = f"SCHED_RR {controller_priority} (set by the bench)"
             g.wait(length + 60.0)
             rec = p.stop()[topics.WRENCH_CMD]
     finally:
@@ -136,7 +142,9 @@ def graph_run(length: float, dt: float, *, markers: bool = True, rt_priority: in
         os.environ.update(saved)
     return {"received": period_jitter_ms(rec, dt), "source": period_jitter_ms(rec, dt, "source_ns"),
             "scheduling": {n: node.scheduling for n, node in g.nodes.items()},
-            "paced": (g.stats.get("controller") or {}).get("paced")}  # fmt: skip
+            "paced": (g.stats.get("controller") or {}).get("paced"),
+            "latency": ((g.stats.get("monitor") or {}).get("timing") or {}).get("state_to_command_ms"),
+            "controller_scheduling": controller_sched}  # fmt: skip
 
 
 def timer_run(length: float, dt: float, rt_priority: int, reader_priority: int = READER_PRIORITY,
@@ -176,8 +184,9 @@ def interleaved(reps: int, length: float, dt: float = 0.01, log: Callable[[str],
                 compare_unpaced: bool = False, **graph_kw: Any) -> list[dict[str, Any]]:
     """``reps`` x (graph, bare timer); per repetition both p99s (reader and writer time) and the ratio.
 
-    ``compare_unpaced``: each repetition also runs the graph with ``command_hold`` 0 (unpaced, the
-    old protocol) first, ``unpaced_*`` in its row."""
+    ``compare_unpaced``: each repetition also runs, first, the graph of the protocol before
+    2026-12-18: ``command_hold`` 0 (each command published as soon as computed) and the controller
+    at its old priority, below the plants (``rt_priority`` + 1); ``unpaced_*`` in its row."""
     from auv_sync_ros.launch.process import REALTIME_CHAIN, REALTIME_PRIORITY
 
     prio = graph_kw.get("rt_priority")
@@ -185,7 +194,8 @@ def interleaved(reps: int, length: float, dt: float = 0.01, log: Callable[[str],
     timer_prio = min(99, prio + REALTIME_CHAIN["controller"]) if prio > 0 else 0
     out = []
     for i in range(reps):
-        u = graph_run(length, dt, **{**graph_kw, "hold": 0.0}) if compare_unpaced else None
+        old = {"hold": 0.0, "controller_priority": prio + 1 if prio > 0 else None}
+        u = graph_run(length, dt, **{**graph_kw, **old}) if compare_unpaced else None
         g = graph_run(length, dt, **graph_kw)
         t = timer_run(length, dt, timer_prio, graph_kw.get("reader_priority", READER_PRIORITY),
                       graph_kw.get("domain_id"))
@@ -195,6 +205,7 @@ def interleaved(reps: int, length: float, dt: float = 0.01, log: Callable[[str],
                "timer_scheduling": t["scheduling"], "graph_scheduling": g["scheduling"]}  # fmt: skip
         row["ratio"] = row["graph_p99_ms"] / row["timer_p99_ms"]
         row["paced"] = g["paced"]
+        row["monitor_latency_ms"] = g["latency"]
         unpaced = ""
         if u is not None:
             row["unpaced_p99_ms"] = _p99(u["received"])
@@ -204,7 +215,8 @@ def interleaved(reps: int, length: float, dt: float = 0.01, log: Callable[[str],
             f"(writer {row['graph_src_p99_ms']:.3f}, n={row['graph_n']}), "
             f"timer p99 {row['timer_p99_ms']:.3f} ms "
             f"(writer {row['timer_src_p99_ms']:.3f}, n={row['timer_n']}), "
-            f"ratio {row['ratio']:.2f}; paced {row['paced']}; load {os.getloadavg()[0]:.1f}")
+            f"ratio {row['ratio']:.2f}; paced {row['paced']}; monitor's state-to-command "
+            f"{row['monitor_latency_ms']}; load {os.getloadavg()[0]:.1f}")
         out.append(row)
     return out
 

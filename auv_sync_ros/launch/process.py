@@ -47,8 +47,11 @@ LOCKSTEP_RT_NODES = ("auv_m_plant", "auv_s_plant", "controller", "recorder", "li
 master it pairs with (and the link node between them, when the graph has one), and the recorder,
 the one follower nothing paces (the clock waits for the monitor), which must keep up so a crash
 loses little."""
-REALTIME_CHAIN = {"clock": 3, "auv_m_plant": 2, "auv_s_plant": 2, "link": 2, "controller": 1}
-"""Realtime: priority above ``rt_priority`` of each node a sample goes through, in its order."""
+REALTIME_CHAIN = {"clock": 3, "auv_m_plant": 2, "auv_s_plant": 2, "link": 2, "controller": 4}
+"""Realtime: priority above ``rt_priority`` of each node a sample goes through, in its order (clock,
+plants), and the controller above them all: its paced command (ros/pacing.py) is the sample's
+timing point, and below the plants the slave plant, woken by the command, can preempt it before
+it has delivered the command to its other readers (docs/performance.md)."""
 FOLLOWER_PRIORITY_DROP = 10
 """Realtime: how far below ``rt_priority`` the followers (monitor, recorder) run."""
 
@@ -56,9 +59,10 @@ FOLLOWER_PRIORITY_DROP = 10
 def node_priority(name: str, mode: str, rt_priority: int) -> int:
     """SCHED_RR priority of node ``name`` (0: normal scheduling).
 
-    Realtime: graded along a sample's path (clock, plants, controller, then the followers 10
-    below), every node under SCHED_RR. Lockstep: the loop's nodes and the recorder only
-    (:data:`LOCKSTEP_RT_NODES`); the clock and the monitor use the CPU the loop leaves. Why these
+    Realtime: graded along a sample's path (clock, plants; the controller, whose paced command is
+    the sample's timing point, above them; the followers 10 below), every node under SCHED_RR.
+    Lockstep: the loop's nodes and the recorder only (:data:`LOCKSTEP_RT_NODES`); the clock and
+    the monitor use the CPU the loop leaves. Why these
     choices, with the measurements: docs/performance.md, "Scheduling".
     """
     if rt_priority <= 0:

@@ -558,7 +558,8 @@ class ControllerNode:
         if self.pacer is not None:
             self.pacer.close()
             self.stats.extra["paced"] = {"sent": self.pacer.sent, "late": self.pacer.late,
-                                         "dropped": self.pacer.dropped}  # fmt: skip
+                                         "dropped": self.pacer.dropped,
+                                         "ready_after_earliest_ms": self.pacer.lag.summary_ms()}  # fmt: skip
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -15,8 +15,9 @@ deadline on the monotonic clock, phase-locked to the samples:
 so the deadlines are ``dt / rtf`` apart whatever the hops did, ``hold`` after the earliest any recent
 sample's command was ready; a command ready after its deadline goes out at once (counted late). The
 minimum only looks at arrivals, so it needs no shared clock with the clock node (another host's
-clock works too) and forgets a pause (the clock shifts its origin on resume) after ``window``
-samples, publishing at once meanwhile, i.e. as without pacing.
+clock works too). After a pause the clock resumes with its wall origin shifted: every sample is
+then late, and after :data:`RESYNC` consecutive late samples the minimum restarts from them (until
+then each command goes out at once, as without pacing).
 """
 
 from __future__ import annotations
@@ -26,9 +27,13 @@ import time
 from collections import deque
 from collections.abc import Callable
 
+from auv_sync_ros.ros.histogram import DurationHistogram
+
 WINDOW = 200
 """Samples the minimum looks back (2 s at 100 Hz): long enough that a stall does not move the phase,
-short enough that a pause (which shifts the clock's origin) is forgotten soon."""
+short enough that a slow drift of the hops is followed."""
+RESYNC = 10
+"""Consecutive late samples after which the phase restarts from them (a pause shifted the origin)."""
 
 
 class SampleDeadline:
@@ -53,6 +58,7 @@ class SampleDeadline:
         self._first: int | None = None
         self._i = 0
         self._mins: deque[tuple[int, int]] = deque()  # (index, offset), offsets increasing
+        self._late: deque[tuple[int, int]] = deque(maxlen=RESYNC)  # the current run of late samples
 
     def __call__(self, stamp_ns: int, ready_ns: int) -> int:
         if self._first is None:
@@ -60,13 +66,25 @@ class SampleDeadline:
         # Relative to the first stamp: small numbers, so wall-clock stamps (1.7e18 ns) lose nothing.
         wall = round((stamp_ns - self._first) / self.rtf)
         offset = ready_ns - wall
-        while self._mins and self._mins[-1][1] >= offset:
-            self._mins.pop()
-        self._mins.append((self._i, offset))
+        if self._mins and offset - self._mins[0][1] > self.hold_ns:
+            self._late.append((self._i, offset))
+            if len(self._late) == RESYNC:  # the origin moved: the phase from the late run
+                self._mins.clear()
+                for i, o in self._late:
+                    self._push(i, o)
+                self._late.clear()
+        else:
+            self._late.clear()
+        self._push(self._i, offset)
         while self._mins[0][0] <= self._i - self.window:
             self._mins.popleft()
         self._i += 1
         return self._mins[0][1] + wall + self.hold_ns
+
+    def _push(self, i: int, offset: int) -> None:
+        while self._mins and self._mins[-1][1] >= offset:
+            self._mins.pop()
+        self._mins.append((i, offset))
 
 
 class CommandPacer:
@@ -90,12 +108,16 @@ class CommandPacer:
         self.sent = 0
         self.late = 0  # ready after its deadline: sent at once
         self.dropped = 0
+        # How long after the earliest recent one each sample was ready: the spread the hold must cover.
+        self.lag = DurationHistogram()
         self._thread = threading.Thread(target=self._run, name="command_pacer", daemon=True)
         self._thread.start()
 
     def submit(self, stamp_ns: int, send: Callable[[], None]) -> None:
         """Hold ``send`` (the sample's publications) until the deadline of ``stamp_ns``."""
-        due = self.deadline(stamp_ns, self._clock())
+        ready = self._clock()
+        due = self.deadline(stamp_ns, ready)
+        self.lag.add(ready - (due - self.deadline.hold_ns))
         with self._cv:
             self._queue.append((due, send))
             self._cv.notify()
