@@ -267,12 +267,11 @@ class ControllerNode:
         """Stop commanding: one explicit zero wrench, stamped now."""
         if self.commanding:
             now = self.node.get_clock().now().nanoseconds
-            zero = self.wrench_enc.encode(now, self._body(ZERO5))
+            zero = [(self.wrench_pub, self.wrench_enc.encode(now, self._body(ZERO5)), T.WRENCH_CMD)]
             if self.pacer is not None:  # nothing held goes out after the zero wrench
-                self.pacer.drop(then=lambda: self.wrench_pub.publish(zero))
+                self.pacer.drop(then=lambda: self._send(zero))
             else:
-                self.wrench_pub.publish(zero)
-            self.stats.published[T.WRENCH_CMD] += 1
+                self._send(zero)
             self.suspended_why = why
             self._diagnose(now, force=True)
         self.node.get_logger().info(f"{why}: zero wrench, no command until resumed")
