@@ -170,6 +170,7 @@ def test_stats_zero_loss(lockstep_run) -> None:
         assert published[topic] == n, (topic, published[topic])
     # Every reader of the loop received everything its publishers sent.
     assert stats["controller"]["received"] == {T.ODOM_MASTER: n, T.ODOM_SLAVE: n}
+    assert "paced" not in stats["controller"], "lockstep publishes each command as soon as it is computed"
     assert stats["monitor"]["received"][T.CONTROLLER_STATUS] == n
     # The clock follows the monitor's progress (a message every few ms, not every sample).
     assert stats["clock"]["received"] == {T.SYNC_PROGRESS: published[T.SYNC_PROGRESS]}
