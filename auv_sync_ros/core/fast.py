@@ -24,7 +24,6 @@ kernels' sources, so an edited equation is never served from a stale cache.
 from __future__ import annotations
 
 import dataclasses
-import fcntl
 import hashlib
 import json
 import os
@@ -56,6 +55,7 @@ from auv_sync_ros.core.controllers import (
     weight_step,
 )
 from auv_sync_ros.core.jit import VehicleConsts
+from auv_sync_ros.core.jit import cache_lock as _cache_lock
 from auv_sync_ros.core.jit import compile_kernels as _compile_kernels
 from auv_sync_ros.core.link import MasterChannel, channel_step, loss_draws, needs_channel
 from auv_sync_ros.core.navigation.estimator import kernels as estimator_kernels
@@ -652,14 +652,8 @@ def warm_up(controllers: Iterable[str] = CONTROLLERS) -> float:
 @contextmanager
 def cache_lock() -> Iterator[None]:
     """An exclusive ``flock`` of this source version's cache directory, for the block."""
-    d = _cache_dir()
-    d.mkdir(parents=True, exist_ok=True)
-    with open(d.with_name(d.name + ".lock"), "a") as f:
-        fcntl.flock(f, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
+    with _cache_lock(_cache_dir()):
+        yield
 
 
 _STAMP = "warm"
