@@ -659,17 +659,20 @@ def cache_lock() -> Iterator[None]:
 _STAMP = "warm"
 
 
+def _source_files() -> tuple[str, ...]:
+    return (*(str(m.__file__) for m in KERNELS), __file__)
+
+
 def _sources_stamp() -> list[list[Any]]:
     # numba's cache index is keyed by each source file's mtime and size: a fresh clone recompiles.
-    files = (*(str(m.__file__) for m in KERNELS), __file__)
-    return [[p, os.stat(p).st_mtime_ns, os.stat(p).st_size] for p in files]
+    return [[p, os.stat(p).st_mtime_ns, os.stat(p).st_size] for p in _source_files()]
 
 
 def _stamp_path() -> Path:
     # One stamp per checkout: clones of the same sources share the cache directory (keyed by the
     # sources' content) but not numba's index entries (keyed by path and mtime), so one stamp for
     # all of them would be overwritten by each in turn.
-    key = hashlib.sha1(json.dumps([p for p, *_ in _sources_stamp()]).encode()).hexdigest()[:12]
+    key = hashlib.sha1(json.dumps(_source_files()).encode()).hexdigest()[:12]
     return _cache_dir() / f"{_STAMP}-{key}.json"
 
 
