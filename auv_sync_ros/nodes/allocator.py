@@ -51,7 +51,7 @@ from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
     envelope_dims,
-    force_torque_to_wrench,
+    read_wrench,
     seconds_to_ns,
     swap_force_torque,
     wrench_problem,
@@ -126,8 +126,7 @@ class AllocatorNode:
 
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
-        ns, ft = cdr.decode_wrench(data)
-        w = force_torque_to_wrench(swap_force_torque(ft) if self.wrench_flu else ft)
+        ns, w = read_wrench(data, self.wrench_flu)
         problem = wrench_problem(w, self.limit)
         if problem is not None:
             self.stats.refuse(self.node, T.WRENCH_CMD, ns, problem + "; allocating the last valid one")

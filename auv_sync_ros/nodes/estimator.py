@@ -37,18 +37,16 @@ from auv_sync_ros.core.navigation import make_estimator
 from auv_sync_ros.core.navigation.estimator import SENSORS
 from auv_sync_ros.core.navigation.sensors import Readings, initial_estimate
 from auv_sync_ros.errors import ConfigError, ModelError
-from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import navigation as N
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
-    force_torque_to_wrench,
+    read_wrench,
     seconds_to_ns,
     stamp_to_ns,
     state_to_pose_twist,
-    swap_force_torque,
     swap_pose_twist,
 )
 from auv_sync_ros.ros.runtime import Stats, run_node
@@ -145,8 +143,8 @@ class EstimatorNode:
 
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
-        ns, ft = cdr.decode_wrench(data)
-        self.wrench[ns] = force_torque_to_wrench(swap_force_torque(ft) if self.wrench_flu else ft)
+        ns, w = read_wrench(data, self.wrench_flu)
+        self.wrench[ns] = w
         self._progress()
 
     # -- stepping ------------------------------------------------------------------------------

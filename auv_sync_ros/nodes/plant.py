@@ -61,10 +61,9 @@ from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
-    force_torque_to_wrench,
+    read_wrench,
     seconds_to_ns,
     state_to_pose_twist,
-    swap_force_torque,
     swap_pose_twist,
     wrench_problem,
 )
@@ -160,8 +159,7 @@ class PlantNode:
 
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
-        ns, ft = cdr.decode_wrench(data)
-        w = force_torque_to_wrench(swap_force_torque(ft) if self.wrench_flu else ft)
+        ns, w = read_wrench(data, self.wrench_flu)
         problem = wrench_problem(w, self.limit)
         if problem is not None:
             self.rejected += 1

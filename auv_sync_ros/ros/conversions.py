@@ -172,6 +172,14 @@ def force_torque_to_wrench(ft: Sequence[float]) -> tuple[float, float, float, fl
     return (ft[0], ft[1], ft[2], ft[4], ft[5])
 
 
+def read_wrench(data: bytes, enu: bool) -> tuple[int, tuple[float, float, float, float, float]]:
+    """``(stamp_ns, wrench)`` of a serialized WrenchStamped command: the body wrench ``[X, Y, Z, M, N]``
+    in FRD (``enu``: the message is in FLU, the ``enu_flu`` wrench convention). The one place where
+    the plant, the allocator and the estimator read the controller's command."""
+    ns, ft = cdr.decode_wrench(data)
+    return ns, force_torque_to_wrench(swap_force_torque(ft) if enu else ft)
+
+
 def wrench_problem(wrench: Sequence[float], limit: Sequence[float]) -> str | None:
     """Why a body wrench must be refused (non-finite, or beyond ``limit`` per axis), or None."""
     names = ("X", "Y", "Z", "M", "N")
