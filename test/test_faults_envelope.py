@@ -24,7 +24,7 @@ import pytest
 
 from auv_sync_ros.core import ControllerState, Scenario, make_controller, simulate
 from auv_sync_ros.interface import topics as T
-from test.faults.graphs import assert_commands_sane, live_graph
+from test.faults.graphs import assert_clean_exit, assert_commands_sane, live_graph
 from test.faults.injector import ERROR, WARN, wait_for
 
 DURATION = 3.0
@@ -42,8 +42,8 @@ def test_envelope_violation_goes_through_the_guard_is_diagnosed_and_counted(tmp_
     sc = replace(base, eta0_slave=(-10.0, 0.0, 0.0, 0.0, 0.0), duration=DURATION)
     with live_graph(tmp_path, scenario=sc, mode="lockstep", duration=DURATION, record=True) as (g, inj):
         g.wait(timeout=120)
-        codes = g.stop()
-    assert all(rc == 0 for rc in codes.values()), codes
+        g.stop()
+    assert_clean_exit(g)
     st = _statuses(inj)
     n = round(DURATION / sc.dt) + 1
     assert len(st) == n
@@ -88,8 +88,8 @@ def test_disturbance_kick_beyond_the_envelope_stays_bounded_and_is_diagnosed(tmp
             time.sleep(0.002)
         t_after = time.monotonic()
         assert wait_for(lambda: len(inj.statuses(since=t_after)) >= 150, 20.0), "the controller stopped"
-        codes = g.stop()
-    assert all(rc == 0 for rc in codes.values()), codes
+        g.stop()
+    assert_clean_exit(g)
     after = [s.fields for s in inj.statuses(since=t_kick)]
     ratio = [max(abs(a) / b for a, b in zip(s["s"], s["rho"], strict=True)) for s in after]
     guarded = sum(s["guard"][0] > 0.5 for s in after)
@@ -118,8 +118,8 @@ def test_weights_beyond_their_bound_are_refused_held_and_diagnosed(tmp_path: Pat
     assert rejected > 100  # the scenario really exercises the bound
     with live_graph(tmp_path, scenario=sc, mode="lockstep", duration=DURATION) as (g, inj):
         g.wait(timeout=120)
-        codes = g.stop()
-    assert all(rc == 0 for rc in codes.values()), codes
+        g.stop()
+    assert_clean_exit(g)
     st = _statuses(inj)
     weights = np.array([s["weights"] for s in st])
     limit = sc.osm_adp.weight_limit

@@ -21,7 +21,7 @@ import pytest
 from auv_sync_ros.core import Scenario, simulate
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.conversions import seconds_to_ns
-from test.faults.graphs import assert_commands_sane, live_graph
+from test.faults.graphs import assert_clean_exit, assert_commands_sane, live_graph
 from test.faults.injector import BAD_ODOMETRY_KINDS, WARN, bad_odometry, wait_for
 
 SC = Scenario()
@@ -47,9 +47,9 @@ def test_bad_states_are_refused_counted_diagnosed_and_never_reach_the_weights(tm
                 sent[topic] += 1
             time.sleep(0.004)
         g.wait(timeout=120)
-        codes = g.stop()
+        g.stop()
         stats = g.stats
-    assert all(rc == 0 for rc in codes.values()), codes
+    assert_clean_exit(g)
     assert min(sent.values()) >= 20, f"too few injections landed during the run: {sent}"
     # Counted: every bad state, exactly, by both consumers of the states.
     for node in ("controller", "monitor"):

@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from auv_sync_ros.core import Scenario
-from test.faults.graphs import assert_commands_sane, live_graph
+from test.faults.graphs import assert_clean_exit, assert_commands_sane, live_graph
 from test.faults.injector import wait_for
 
 SC = Scenario()
@@ -123,9 +123,9 @@ def test_runtime_gains_validated_and_applied_between_steps_plant_constants_refus
         t_calls = time.monotonic()
         stepping = wait_for(lambda: len(inj.statuses(since=t_calls)) >= 50, 10.0)
         assert stepping, "the controller stopped stepping"
-        codes = g.stop()
+        g.stop()
         stats = g.stats
-    assert all(rc == 0 for rc in codes.values()), codes
+    assert_clean_exit(g)
     ctrl = stats["controller"]
     assert ctrl is not None
     # Realtime on a shared 2-core machine: a late state (> 50 ms of ROS time) is a stale event by

@@ -25,7 +25,7 @@ import pytest
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.interface import topics as T
 from test.faults.domains import fault_domains
-from test.faults.graphs import assert_commands_sane, live_graph
+from test.faults.graphs import assert_clean_exit, assert_commands_sane, live_graph
 from test.faults.injector import ERROR, FaultInjector, dds_env, odometry_msg, wait_for
 
 SC = Scenario()
@@ -53,9 +53,9 @@ def test_stopped_state_stream_gives_zero_wrench_error_frozen_weights_then_resume
         cleared = lambda: any(d.level != ERROR for d in inj.diags(since=t_cont, match="controller: inputs"))  # noqa: E731
         assert wait_for(cleared, 5.0), "the controller's ERROR did not clear"
         time.sleep(0.5)
-        codes = g.stop()
+        g.stop()
         stats = g.stats
-    assert all(rc == 0 for rc in codes.values()), codes
+    assert_clean_exit(g)
 
     # Zero wrench, not silence: explicit zero commands at the watchdog rate while the master is frozen.
     paused = [w for w in inj.wrenches() if t_stop <= w.wall <= t_cont]

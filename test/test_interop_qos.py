@@ -17,6 +17,7 @@ import pytest
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.interface import topics as T
+from test.faults.graphs import assert_clean_exit
 from test.faults.injector import odometry_msg
 from test.faults.outside import Outside, start_node, wait_matched
 
@@ -142,8 +143,8 @@ def test_a_sensor_data_publisher_in_the_launchers_graph(domain: int, tmp_path: P
             matched = max(matched, pub.get_subscription_count())
             g.wait(timeout=120.0)
         finally:
-            codes = g.stop()
-    assert all(rc == 0 for rc in codes.values()), codes
+            g.stop()
+    assert_clean_exit(g)
     ctrl, plant = g.stats["controller"], g.stats["auv_m_plant"]
     assert ctrl is not None and plant is not None
     refused = ctrl.get("rejected", {}).get(T.ODOM_MASTER, 0)

@@ -63,3 +63,11 @@ def assert_commands_sane(wrenches: Sequence[Wrench], limit: Sequence[float]) -> 
         assert all(math.isfinite(v) for v in w.values), f"non-finite command {w}"
         assert all(abs(v) <= m for v, m in zip(w.values, limit, strict=True)), f"command beyond the limit {w}"
         assert w.torque_x == 0.0, w
+
+
+def assert_clean_exit(graph: Any) -> None:
+    """Every node of ``graph`` (stopped) exited with code 0; else name each one with its log's tail."""
+    bad = {name: rc for name, rc in graph.exit_codes.items() if rc != 0}
+    detail = "\n".join(f"--- {name} exited with {rc}; its log ends:\n" + "\n".join(
+        graph.nodes[name].output().splitlines()[-15:]) for name, rc in bad.items())  # fmt: skip
+    assert not bad, f"nodes exited non-zero: {bad}\n{detail}"
