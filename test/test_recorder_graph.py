@@ -254,14 +254,20 @@ def test_split_bag_is_loss_free_and_opens_in_every_reader(tmp_path: Path, split:
 
 @pytest.mark.slow
 def test_zero_loss_realtime_60s_of_sim_time(tmp_path: Path, domain: int) -> None:
-    """The nominal graph's traffic in realtime for 60 s of sim time: /clock + 4 topics at 100 Hz."""
+    """The nominal graph's traffic paced in realtime at 4x for 60 s of sim time: /clock + 4 topics
+    at 100 Hz of sim time (400 Hz of wall time each), 6000 samples per topic in 15 s of wall time.
+
+    At 4x rather than 1x: the same 60 s of sim time and recorder flushes, at four times the
+    recorder's load, in a quarter of the suite's time (the 2 kHz test above is the rate limit)."""
     env = h.ros_env(domain)
     bag = tmp_path / "bag"
     rec = h.start_recorder(bag, env, topics=[T.CLOCK, *DEFAULT_TOPICS], use_sim_time=True)
-    pub = h.run_synthetic(env, 6000, 400.0, clock_dt=0.01, timeout=200.0)
+    rtf = 4.0
+    pub = h.run_synthetic(env, 6000, rtf * 400.0, clock_dt=0.01, timeout=100.0)
     rc, out, err = h.stop(rec)
     assert rc == 0, err
-    assert pub["elapsed_s"] >= 59.0
+    assert pub["elapsed_s"] >= 0.98 * 60.0 / rtf  # paced, not unpaced
+    assert bag_info(bag)["duration_s"] >= 59.9  # log time on the sim clock: 60 s of it
     assert h.parse_stats(out)[0]["received"] == pub["published"] == _bag_counts(bag)
     assert _indices(bag, T.ODOM_SLAVE) == list(range(6000))
 

@@ -34,20 +34,26 @@ if [ -z "$workers" ] || [ "$workers" = 0 ]; then
   exit "$rc"
 fi
 both() { if [ -n "$marks" ]; then echo "($marks) and $1"; else echo "$1"; fi; }
+# Each phase's test times as JUnit XML (python tools/durations.py summarises them per file), and
+# each phase's wall and CPU time on stderr: the suite is CPU-bound on 2 cores (docs/testing.md).
+report="${AUV_SYNC_TEST_REPORT:-$root/.test-report}"
+mkdir -p "$report" && rm -f "$report"/*.xml
+TIMEFORMAT='test.sh: that pytest run took %R s wall, %U s user + %S s sys'
 # 1. The graph tests that are not bound to wall time, on the workers: they keep both cores busy.
-.venv/bin/python -m pytest -n "$workers" --dist loadgroup -m "$(both 'graph and not serial')" "${args[@]}"
+time .venv/bin/python -m pytest -n "$workers" --dist loadgroup -m "$(both 'graph and not serial')" \
+  --junitxml="$report/graph.xml" "${args[@]}"
 rc1=$?
 echo "test.sh: graph phase done (rc $rc1); the serial tests run alone, the tests without a graph beside them at nice 10" >&2
 # 2. The wall-time-bound tests alone in one process, and beside them the tests without a graph at
-# nice 10: those only take the CPU the serial tests leave idle (they mostly wait on realtime clocks,
-# discovery and deadlines; their graph nodes run at SCHED_RR or at nice 0), so the serial tests see
-# an idle machine and the suite does not wait for them with a core to spare.
+# nice 10: those only take the CPU the serial tests leave (about a core: a realtime graph keeps one
+# busy; their graph nodes run at SCHED_RR or at nice 0), so the serial tests see the machine they
+# would see alone and the suite does not wait for them with a core to spare.
 log="$(mktemp "${TMPDIR:-/tmp}/auv_sync_ros-test-nograph.XXXXXX")"
-nice -n 10 .venv/bin/python -m pytest -n "$workers" --dist loadgroup -m "$(both 'not graph and not serial')" \
-  "${args[@]}" >"$log" 2>&1 &
+( time nice -n 10 .venv/bin/python -m pytest -n "$workers" --dist loadgroup \
+  -m "$(both 'not graph and not serial')" --junitxml="$report/nograph.xml" "${args[@]}" ) >"$log" 2>&1 &
 nograph=$!
 trap 'kill "$nograph" 2>/dev/null; rm -f "$log"' EXIT
-.venv/bin/python -m pytest -m "$(both serial)" "${args[@]}"
+time .venv/bin/python -m pytest -m "$(both serial)" --junitxml="$report/serial.xml" "${args[@]}"
 rc2=$?
 wait "$nograph"
 rc3=$?
