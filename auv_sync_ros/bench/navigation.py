@@ -23,7 +23,7 @@ from auv_sync_ros.bench.results import Figure, figure, not_available, spread
 from auv_sync_ros.core import Scenario, make_controller, simulate
 from auv_sync_ros.core.navigation.estimator import Estimator
 from auv_sync_ros.core.navigation.sensors import Readings, SensorSuite, initial_estimate
-from auv_sync_ros.errors import AuvSyncError
+from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError
 from auv_sync_ros.interface import topics
 
 if TYPE_CHECKING:
@@ -182,7 +182,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--consistency", metavar="SCENARIO", help="print the estimators' consistency instead")
     args = ap.parse_args(argv)
     if args.consistency:
-        print(json.dumps(consistency(args.consistency), indent=1))
+        try:
+            print(json.dumps(consistency(args.consistency), indent=1))
+        except AuvSyncError as exc:  # a lost mission (ModelError), a bad scenario: one line, as the CLI
+            print(f"{ap.prog}: error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
         return 0
     t = step_times(Scenario())
     e, c = spread(t["estimator"])["median"], spread(t["controller"])["median"]
