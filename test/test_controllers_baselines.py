@@ -143,14 +143,19 @@ def test_pole_placement_of_the_tuned_structure():
 
 
 @pytest.mark.slow
-def test_tuning_procedure_reproduces_the_defaults():
-    from auv_sync_ros.analysis.tune import tune
+def test_tuning_procedure_reproduces_the_defaults(compiled_core):
+    """The whole procedure (~20 nominal 200-s missions) on the compiled core, which returns
+    simulate()'s Trajectory (test_fast_core.py); its two end points are checked on simulate() here."""
+    from auv_sync_ros.analysis.tune import _with, peak_tau, tune
     from auv_sync_ros.core.baselines import PID_BANDWIDTH, SMC_BANDWIDTH
+    from auv_sync_ros.core.fast import simulate_fast
 
-    res = tune()
+    res = tune(engine=simulate_fast)
     assert f"{res['pid']['omega']:.3g}" == f"{PID_BANDWIDTH:.3g}"
     assert f"{res['smc']['omega']:.3g}" == f"{SMC_BANDWIDTH:.3g}"
     assert res["pid"]["peak"] == pytest.approx(res["target_peak"], rel=1e-3)
+    assert peak_tau(SC, "osm_adp") == res["target_peak"]
+    assert peak_tau(_with(SC, "pid", res["pid"]["omega"]), "pid") == res["pid"]["peak"]
 
 
 def test_bench_times_every_step_side_by_side_with_its_ratio_to_the_paper():

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_sync_ros.core import Scenario, simulate
+from auv_sync_ros.core import Scenario, Trajectory, simulate
 from auv_sync_ros.core.baselines import (
     PID_BANDWIDTH,
     SMC_BANDWIDTH,
@@ -38,10 +38,14 @@ BRACKET = (0.05, 20.0)
 """omega search interval (1/s): at 0.05 every baseline's peak is below OSM-ADP's, at 20 it is at gamma."""
 POSITION = [0, 1, 2]
 
+Engine = Callable[[Scenario, str], Trajectory]
+"""``(scenario, controller) -> Trajectory``: ``core.simulate`` or the compiled ``core.fast.simulate_fast``
+(the same Trajectory, docs/fast-core.md), which runs the procedure's ~20 missions ~20x faster."""
 
-def peak_tau(scenario: Scenario, controller: str) -> float:
+
+def peak_tau(scenario: Scenario, controller: str, engine: Engine = simulate) -> float:
     """max over the mission and over x, y, z of |tau_i| (m/s²)."""
-    traj = simulate(scenario, controller)
+    traj = engine(scenario, controller)
     return float(np.max(np.abs(traj.tau[:, POSITION])))
 
 
@@ -54,19 +58,20 @@ def _with(scenario: Scenario, name: str, omega: float) -> Scenario:
 
 
 def tune(scenario: Scenario | None = None, names: Sequence[str] = ("pid", "smc"),
-         log: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Rerun the procedure: ``{"target_peak": p, name: {"omega": w, "peak": p_w, "evaluations": n}}``."""
+         log: Callable[[str], None] | None = None, engine: Engine = simulate) -> dict[str, Any]:
+    """Rerun the procedure: ``{"target_peak": p, name: {"omega": w, "peak": p_w, "evaluations": n}}``,
+    each mission run by ``engine``."""
     from scipy.optimize import brentq
 
     sc = scenario or Scenario()
-    target = peak_tau(sc, "osm_adp")
+    target = peak_tau(sc, "osm_adp", engine)
     out: dict[str, Any] = {"target_peak": target}
     for name in names:
         calls = [0]
 
         def f(omega: float, name: str = name, calls: list[int] = calls) -> float:
             calls[0] += 1
-            return peak_tau(_with(sc, name, omega), name) - target
+            return peak_tau(_with(sc, name, omega), name, engine) - target
 
         omega = float(brentq(f, *BRACKET, xtol=1e-4, rtol=1e-6))
         out[name] = {"omega": omega, "peak": f(omega) + target, "evaluations": calls[0]}
@@ -79,8 +84,16 @@ def tune(scenario: Scenario | None = None, names: Sequence[str] = ("pid", "smc")
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m auv_sync_ros.analysis.tune", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.parse_args(argv)
-    res = tune(log=print)
+    parser.add_argument("--engine", choices=("python", "compiled"), default="python",
+                        help="mission core: python (core.simulate) or compiled (core.fast: the same "
+                        "missions ~20x faster once compiled, ~1 min the first time)")
+    args = parser.parse_args(argv)
+    engine: Engine = simulate
+    if args.engine == "compiled":
+        from auv_sync_ros.core.fast import simulate_fast
+
+        engine = simulate_fast
+    res = tune(log=print, engine=engine)
     for name, stored in (("pid", PID_BANDWIDTH), ("smc", SMC_BANDWIDTH)):
         found = res[name]["omega"]
         same = f"{found:.3g}" == f"{stored:.3g}"
