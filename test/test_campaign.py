@@ -334,11 +334,15 @@ def test_a_killed_worker_has_its_chunk_rerun(sized: tuple[Path, pa.Table]) -> No
 
 
 @pytest.mark.slow
-def test_dask_local_cluster_gives_the_same_table(sized: tuple[Path, pa.Table]) -> None:
+def test_dask_local_cluster_gives_the_same_table(tmp_path: Path) -> None:
     from distributed import Client, LocalCluster
 
-    d, reference = sized
-    plan = load_plan(d / "spec.yaml")
+    # 16 one-run tasks (~40 ms each): a worker killed at the second result dies mid-campaign, with
+    # up to 14 tasks left. (Not :func:`sized`: that campaign is sized for a Ctrl-C's timing, 7x
+    # larger; the scheduler's re-run and the table's equality do not depend on the size.)
+    spec = {**SPEC, "duration": 5, "samples": 8, "chunk": 1}
+    plan = load_plan(write_spec(tmp_path / "spec.yaml", spec))
+    reference = local_table(spec, tmp_path / "reference")
     with (
         LocalCluster(
             n_workers=2,
@@ -349,7 +353,7 @@ def test_dask_local_cluster_gives_the_same_table(sized: tuple[Path, pa.Table]) -
         ) as cluster,
         Client(cluster) as client,
     ):
-        store = Store(d / "dask", plan, _engine.metric_columns())
+        store = Store(tmp_path / "dask", plan, _engine.metric_columns())
         seen: list[int] = []
         killed = False
 
