@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Sequence
+from typing import NamedTuple
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 _STAMP = struct.Struct("<iI")
@@ -22,6 +23,7 @@ _U32 = struct.Struct("<I")
 _F64 = struct.Struct("<d")
 _ODOM_VALUES = struct.Struct("<7d")
 _TWIST_VALUES = struct.Struct("<6d")
+_COV36 = struct.Struct("<36d")
 _ZERO36 = bytes(36 * 8)
 NS = 1_000_000_000
 
@@ -88,17 +90,20 @@ class OdometryEncoder:
         self._pose_cov = _ZERO36 if pose_covariance is None else struct.pack("<36d", *pose_covariance)
         self._twist_cov = _ZERO36 if twist_covariance is None else struct.pack("<36d", *twist_covariance)
 
-    def encode(self, ns: int, pose: Sequence[float], twist: Sequence[float]) -> bytes:
-        """Serialized message; ``pose`` = position + quaternion (x, y, z, w), ``twist`` = linear + angular."""
+    def encode(self, ns: int, pose: Sequence[float], twist: Sequence[float],
+               pose_covariance: Sequence[float] | None = None,
+               twist_covariance: Sequence[float] | None = None) -> bytes:  # fmt: skip
+        """Serialized message; ``pose`` = position + quaternion (x, y, z, w), ``twist`` = linear + angular;
+        covariances given here (36 floats each, row-major) replace the encoder's fixed ones."""
         return b"".join(
             (
                 ENCAPSULATION,
                 _stamp_bytes(ns),
                 self._layout.after_stamp,
                 _ODOM_VALUES.pack(*pose),
-                self._pose_cov,
+                self._pose_cov if pose_covariance is None else _COV36.pack(*pose_covariance),
                 _TWIST_VALUES.pack(*twist),
-                self._twist_cov,
+                self._twist_cov if twist_covariance is None else _COV36.pack(*twist_covariance),
             )
         )
 
@@ -133,6 +138,179 @@ def decode_wrench(data: bytes) -> tuple[int, tuple[float, ...]]:
     off = _skip_string(body, 8)
     off += _pad(off, 8)
     return stamp_ns(data), _TWIST_VALUES.unpack_from(body, off)
+
+
+def _header(data: bytes) -> tuple[str, int]:
+    """``(frame_id, body offset just past it)`` of a message that starts with a std_msgs/Header."""
+    body = memoryview(data)[4:]
+    (n,) = _U32.unpack_from(body, 8)
+    return bytes(body[12 : 11 + n]).decode(), 12 + n
+
+
+def _doubles_after_header(data: bytes, values: struct.Struct) -> tuple[int, str, tuple[float, ...]]:
+    """``(stamp ns, frame_id, the doubles)`` of a message that is a Header then only doubles."""
+    frame, off = _header(data)
+    return stamp_ns(data), frame, values.unpack_from(data, 4 + off + _pad(off, 8))
+
+
+# Messages that are a std_msgs/Header followed by doubles only (every nested field a double or a
+# fixed array of them, so the doubles are contiguous after one alignment to 8): one encoder class
+# (fixed frame_id: the bytes after the stamp precomputed) and one decoder each.
+_IMU_VALUES = struct.Struct("<37d")  # orientation 4, cov 9, angular velocity 3, cov 9, linear acc 3, cov 9
+_TWIST_COV_VALUES = struct.Struct("<42d")  # twist: linear 3, angular 3; covariance 36
+_POSE_COV_VALUES = struct.Struct("<43d")  # pose: position 3, orientation 4; covariance 36
+_PRESSURE_VALUES = struct.Struct("<2d")  # fluid_pressure, variance
+
+
+class ImuMsg(NamedTuple):
+    """The fields of a sensor_msgs/Imu (covariances row-major 3x3)."""
+
+    stamp_ns: int
+    frame_id: str
+    orientation: tuple[float, ...]  # x, y, z, w
+    orientation_covariance: tuple[float, ...]
+    angular_velocity: tuple[float, ...]
+    angular_velocity_covariance: tuple[float, ...]
+    linear_acceleration: tuple[float, ...]
+    linear_acceleration_covariance: tuple[float, ...]
+
+
+class ImuEncoder:
+    """sensor_msgs/Imu bytes for a fixed ``frame_id``."""
+
+    def __init__(self, frame_id: str) -> None:
+        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
+
+    def encode(self, ns: int, orientation: Sequence[float], orientation_covariance: Sequence[float],
+               angular_velocity: Sequence[float], angular_velocity_covariance: Sequence[float],
+               linear_acceleration: Sequence[float],
+               linear_acceleration_covariance: Sequence[float]) -> bytes:  # fmt: skip
+        """The message; ``orientation`` = quaternion (x, y, z, w), vectors (x, y, z), covariances 9 each."""
+        values = _IMU_VALUES.pack(*orientation, *orientation_covariance, *angular_velocity,
+                                  *angular_velocity_covariance, *linear_acceleration,
+                                  *linear_acceleration_covariance)  # fmt: skip
+        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+
+
+def decode_imu(data: bytes) -> ImuMsg:
+    """The fields of a serialized sensor_msgs/Imu."""
+    ns, frame, v = _doubles_after_header(data, _IMU_VALUES)
+    return ImuMsg(ns, frame, v[0:4], v[4:13], v[13:16], v[16:25], v[25:28], v[28:37])
+
+
+class TwistWithCovarianceMsg(NamedTuple):
+    """The fields of a geometry_msgs/TwistWithCovarianceStamped (covariance row-major 6x6)."""
+
+    stamp_ns: int
+    frame_id: str
+    twist: tuple[float, ...]  # linear x, y, z, angular x, y, z
+    covariance: tuple[float, ...]
+
+
+class TwistWithCovarianceEncoder:
+    """geometry_msgs/TwistWithCovarianceStamped bytes for a fixed ``frame_id``."""
+
+    def __init__(self, frame_id: str) -> None:
+        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
+
+    def encode(self, ns: int, twist: Sequence[float], covariance: Sequence[float]) -> bytes:
+        """``twist`` = linear + angular (6), ``covariance`` 36 floats."""
+        values = _TWIST_COV_VALUES.pack(*twist, *covariance)
+        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+
+
+def decode_twist_with_covariance(data: bytes) -> TwistWithCovarianceMsg:
+    """The fields of a serialized geometry_msgs/TwistWithCovarianceStamped."""
+    ns, frame, v = _doubles_after_header(data, _TWIST_COV_VALUES)
+    return TwistWithCovarianceMsg(ns, frame, v[0:6], v[6:42])
+
+
+class PoseWithCovarianceMsg(NamedTuple):
+    """The fields of a geometry_msgs/PoseWithCovarianceStamped (covariance row-major 6x6)."""
+
+    stamp_ns: int
+    frame_id: str
+    pose: tuple[float, ...]  # position x, y, z, orientation x, y, z, w
+    covariance: tuple[float, ...]
+
+
+class PoseWithCovarianceEncoder:
+    """geometry_msgs/PoseWithCovarianceStamped bytes for a fixed ``frame_id``."""
+
+    def __init__(self, frame_id: str) -> None:
+        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
+
+    def encode(self, ns: int, pose: Sequence[float], covariance: Sequence[float]) -> bytes:
+        """``pose`` = position + quaternion (x, y, z, w) (7), ``covariance`` 36 floats."""
+        values = _POSE_COV_VALUES.pack(*pose, *covariance)
+        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+
+
+def decode_pose_with_covariance(data: bytes) -> PoseWithCovarianceMsg:
+    """The fields of a serialized geometry_msgs/PoseWithCovarianceStamped."""
+    ns, frame, v = _doubles_after_header(data, _POSE_COV_VALUES)
+    return PoseWithCovarianceMsg(ns, frame, v[0:7], v[7:43])
+
+
+class FluidPressureMsg(NamedTuple):
+    """The fields of a sensor_msgs/FluidPressure."""
+
+    stamp_ns: int
+    frame_id: str
+    fluid_pressure: float  # Pa
+    variance: float  # Pa^2
+
+
+class FluidPressureEncoder:
+    """sensor_msgs/FluidPressure bytes for a fixed ``frame_id``."""
+
+    def __init__(self, frame_id: str) -> None:
+        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
+
+    def encode(self, ns: int, fluid_pressure: float, variance: float) -> bytes:
+        """The message (Pa, Pa^2)."""
+        values = _PRESSURE_VALUES.pack(fluid_pressure, variance)
+        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+
+
+def decode_fluid_pressure(data: bytes) -> FluidPressureMsg:
+    """The fields of a serialized sensor_msgs/FluidPressure."""
+    ns, frame, v = _doubles_after_header(data, _PRESSURE_VALUES)
+    return FluidPressureMsg(ns, frame, v[0], v[1])
+
+
+class TimeReferenceMsg(NamedTuple):
+    """The fields of a sensor_msgs/TimeReference."""
+
+    stamp_ns: int
+    frame_id: str
+    time_ref_ns: int
+    source: str
+
+
+class TimeReferenceEncoder:
+    """sensor_msgs/TimeReference bytes for a fixed ``frame_id``."""
+
+    def __init__(self, frame_id: str) -> None:
+        s = _cdr_string(frame_id, 8)
+        self._after_stamp = s + bytes(_pad(8 + len(s), 4))  # time_ref: two 4-byte integers
+
+    def encode(self, ns: int, time_ref_ns: int, source: str) -> bytes:
+        """The message; ``source`` any string (its length follows the 4-aligned time_ref)."""
+        ref = _stamp_bytes(time_ref_ns)
+        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, ref, _cdr_string(source, 0)))
+
+
+def decode_time_reference(data: bytes) -> TimeReferenceMsg:
+    """The fields of a serialized sensor_msgs/TimeReference."""
+    body = memoryview(data)[4:]
+    frame, off = _header(data)
+    off += _pad(off, 4)
+    sec, nsec = _STAMP.unpack_from(body, off)
+    off += 8
+    (n,) = _U32.unpack_from(body, off)
+    source = bytes(body[off + 4 : off + 3 + n]).decode()
+    return TimeReferenceMsg(stamp_ns(data), frame, sec * NS + nsec, source)
 
 
 class Float64ArrayEncoder:

@@ -27,6 +27,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -37,6 +38,7 @@ from auv_sync_ros.core.navigation import make_estimator
 from auv_sync_ros.core.navigation.estimator import SENSORS
 from auv_sync_ros.core.navigation.sensors import Readings, initial_estimate
 from auv_sync_ros.errors import ConfigError, ModelError
+from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import navigation as N
@@ -45,7 +47,6 @@ from auv_sync_ros.ros import qos
 from auv_sync_ros.ros.conversions import (
     read_wrench,
     seconds_to_ns,
-    stamp_to_ns,
     state_to_pose_twist,
     swap_pose_twist,
 )
@@ -105,40 +106,40 @@ class EstimatorNode:
                 (T.USBL, PoseWithCovarianceStamped, "usbl"))  # fmt: skip
         enabled = {"imu": sensors.imu.enabled, "dvl": sensors.dvl.enabled, "depth": sensors.depth.enabled,
                    "usbl": sensors.usbl.enabled}  # fmt: skip
+        # Raw CDR in and out (interface.cdr): as message objects the ~100 readings and markers a
+        # second and the odometry cost the node more than its filter (docs/performance.md).
         for table, mtype, key in subs:
             if enabled[key]:  # the plant publishes only the sensors it has
-                qos.create_subscription(self.node, mtype, table[role], self._reader(key, table[role]),
-                                        raw=False)  # fmt: skip
-        qos.create_subscription(self.node, TimeReference, T.SENSOR_SAMPLE[role], self._on_sample, raw=False)
+                qos.create_subscription(self.node, mtype, table[role], self._reader(key, table[role]))
+        qos.create_subscription(self.node, TimeReference, T.SENSOR_SAMPLE[role], self._on_sample)
         if not self.master:
             qos.create_subscription(self.node, WrenchStamped, T.WRENCH_CMD, self._on_wrench)
 
     # -- inputs --------------------------------------------------------------------------------
 
     def _reader(self, key: str, topic: str) -> Any:
-        def on_msg(msg: Any) -> None:
+        enu, dt_ns = self.enu_in, self.dt_ns
+        if key == "usbl":  # keyed by its stamp: the marker of its delivery names it
+            def decode(data: bytes) -> tuple[int, Any]:
+                return N.usbl_reading(data, enu, dt_ns)
+        else:
+            read = {"imu": N.imu_reading, "dvl": N.dvl_reading, "depth": N.depth_reading}[key]
+
+            def decode(data: bytes) -> tuple[int, Any]:
+                return read(data, enu)
+
+        def on_msg(data: bytes) -> None:
             self.stats.received[topic] += 1
-            if key == "usbl":  # keyed by its delivery: the marker of that sample names its stamp
-                self.readings[(key, stamp_to_ns(msg.header.stamp))] = N.usbl_reading(
-                    msg, self.enu_in, self.dt_ns
-                )
-            else:
-                self.readings[(key, stamp_to_ns(msg.header.stamp))] = self._decode(key, msg)
+            ns, reading = decode(data)
+            self.readings[(key, ns)] = reading
             self._progress()
 
         return on_msg
 
-    def _decode(self, key: str, msg: Any) -> Any:
-        if key == "imu":
-            return N.imu_reading(msg, self.enu_in)
-        if key == "dvl":
-            return N.dvl_reading(msg, self.enu_in)
-        return N.depth_reading(msg, self.enu_in)
-
-    def _on_sample(self, msg: TimeReference) -> None:
+    def _on_sample(self, data: bytes) -> None:
         self.stats.received[T.SENSOR_SAMPLE[self.role]] += 1
-        sources = {s for s in msg.source.split(",") if s}
-        self.markers[stamp_to_ns(msg.header.stamp)] = (sources, stamp_to_ns(msg.time_ref))
+        ns, sources, usbl_ns = N.sample_marker(data)
+        self.markers[ns] = (sources, usbl_ns)
         self._progress()
 
     def _on_wrench(self, data: bytes) -> None:
@@ -220,38 +221,31 @@ class EstimatorNode:
 
 
 class _OdometryOut:
-    """nav_msgs/Odometry of an estimate: pose and twist with their covariances (ROS order: x y z
+    """nav_msgs/Odometry bytes of an estimate: pose and twist with their covariances (ROS order: x y z
     roll pitch yaw, u v w p q r; roll and p, not in the model, variance 0)."""
 
     _POSE, _TWIST = (0, 1, 2, -1, 3, 4), (5, 6, 7, -1, 8, 9)
 
     def __init__(self, frame: str, child: str, enu: bool) -> None:
-        self.frame, self.child, self.enu = frame, child, enu
+        self.enu = enu
+        self.encoder = cdr.OdometryEncoder(frame, child)
+        pidx = (1, 0, 2, -1, 3, 4) if enu else self._POSE
+        # Each 6x6 block as one gather from the 10x10 covariance bordered by a zero row and column
+        # (index 10): row-major flat indices, -1 (roll, p) -> the zero border.
+        self._pose_at, self._twist_at = (
+            np.array([11 * (i % 11) + (j % 11) for i in idx for j in idx]) for idx in (pidx, self._TWIST)
+        )
 
-    def odometry(self, t_ns: int, x: Sequence[float], cov: Any) -> Odometry:
+    def odometry(self, t_ns: int, x: Sequence[float], cov: Any) -> bytes:
         pose, twist = state_to_pose_twist(x)
-        pidx, tidx = self._POSE, self._TWIST
         if self.enu:
             pose, twist = swap_pose_twist(pose, twist)
-            pidx = (1, 0, 2, -1, 3, 4)
-        m = Odometry()
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
-        m.header.frame_id = self.frame
-        m.child_frame_id = self.child
-        p = m.pose.pose
-        p.position.x, p.position.y, p.position.z = pose[0], pose[1], pose[2]
-        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = pose[3:7]
-        tw = m.twist.twist
-        tw.linear.x, tw.linear.y, tw.linear.z = twist[0], twist[1], twist[2]
-        tw.angular.x, tw.angular.y, tw.angular.z = twist[3], twist[4], twist[5]
-        m.pose.covariance = _block(cov, pidx)
-        m.twist.covariance = _block(cov, tidx)
-        return m
-
-
-def _block(cov: Any, idx: Sequence[int]) -> list[float]:
-    c = cov.tolist()
-    return [c[i][j] if i >= 0 and j >= 0 else 0.0 for i in idx for j in idx]
+        bordered = np.zeros((11, 11))
+        bordered[:10, :10] = cov[:10, :10]  # the state's block (a filter may carry more, e.g. gyro biases)
+        flat = bordered.ravel()
+        return self.encoder.encode(
+            t_ns, pose, twist, flat[self._pose_at].tolist(), flat[self._twist_at].tolist()
+        )
 
 
 def _given_role() -> str:

@@ -12,6 +12,12 @@
 Frames: ``ned_frd`` (the paper's) or ``enu_flu`` (REP-103), converted with the odometry's own
 :func:`~auv_sync_ros.ros.conversions.swap_pose_twist`; variances are unchanged by the swap but for
 the order of x and y (the earth axes swap).
+
+The plants write and the estimator reads these messages as raw CDR (``interface/cdr.py``, one codec
+per message type): as message objects they cost the estimator graph more than its filter
+(docs/performance.md, "Navigation graph"). :class:`SensorEncoder` writes them, the ``*_reading``
+functions read them; the message-object builders (``imu_msg``, ...; for publishers off the hot
+path: tests, a user's tool) are rclpy's reading of the same bytes.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure, Imu, TimeReference
 
 from auv_sync_ros.core.navigation.sensors import (
@@ -31,23 +38,19 @@ from auv_sync_ros.core.navigation.sensors import (
     SensorSuite,
     UsblReading,
 )
+from auv_sync_ros.interface import cdr
 from auv_sync_ros.ros.conversions import (
     attitude_to_quaternion,
-    ns_to_stamp,
     quaternion_to_attitude,
-    stamp_to_ns,
     swap_pose_twist,
 )
 
 UNKNOWN = 1e6
 """Variance of a component a message carries but the sensor does not measure."""
 
-_ZERO_POSE = (0.0, 0.0, 0.0)
-
-
-def _pose(xyz: Sequence[float], quat: Sequence[float], enu: bool) -> tuple[float, ...]:
-    pose = (*xyz, *quat)
-    return swap_pose_twist(pose, (0.0,) * 6)[0] if enu else pose
+_ZERO3 = (0.0, 0.0, 0.0)
+_NO_ACCELERATION = (-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # REP-145: not provided
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
 def _cov6(diag: Sequence[float]) -> list[float]:
@@ -57,107 +60,141 @@ def _cov6(diag: Sequence[float]) -> list[float]:
     return c
 
 
-def imu_msg(r: ImuReading, stamp_ns: int, frame: str, enu: bool) -> Imu:
-    m = Imu()
-    m.header.stamp = ns_to_stamp(stamp_ns)
-    m.header.frame_id = frame
-    pose: tuple[float, ...] = (0.0, 0.0, 0.0, *attitude_to_quaternion(r.pitch, r.yaw))
-    twist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, r.q, r.r)
-    if enu:
-        pose, twist = swap_pose_twist(pose, twist)
-    m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = pose[3:7]
-    m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = twist[3:6]
-    m.orientation_covariance = [0.0, 0.0, 0.0, 0.0, r.var[0], 0.0, 0.0, 0.0, r.var[1]]
-    m.angular_velocity_covariance = [0.0, 0.0, 0.0, 0.0, r.var[2], 0.0, 0.0, 0.0, r.var[3]]
-    m.linear_acceleration_covariance = [-1.0] + [0.0] * 8
-    return m
+class SensorEncoder:
+    """One vehicle's sensor messages as CDR bytes: the frames fixed, the convention (``enu``) applied.
+
+    ``frame`` is the earth frame of the positions (depth, USBL) and of the per-sample marker,
+    ``body_frame`` the frame of the IMU, the DVL and the pressure sensor.
+    """
+
+    def __init__(self, frame: str, body_frame: str, enu: bool) -> None:
+        self.enu = enu
+        self._imu = cdr.ImuEncoder(body_frame)
+        self._dvl = cdr.TwistWithCovarianceEncoder(body_frame)
+        self._pose = cdr.PoseWithCovarianceEncoder(frame)
+        self._pressure = cdr.FluidPressureEncoder(body_frame)
+        self._sample = cdr.TimeReferenceEncoder(frame)
+
+    def imu(self, r: ImuReading, stamp_ns: int) -> bytes:
+        """``sensor_msgs/Imu``: the attitude (roll 0, pitch, yaw) and rates (0, q, r) with their variances."""
+        pose: tuple[float, ...] = (0.0, 0.0, 0.0, *attitude_to_quaternion(r.pitch, r.yaw))
+        twist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, r.q, r.r)
+        if self.enu:
+            pose, twist = swap_pose_twist(pose, twist)
+        return self._imu.encode(stamp_ns, pose[3:7], (0.0, 0.0, 0.0, 0.0, r.var[0], 0.0, 0.0, 0.0, r.var[1]),
+                                twist[3:6], (0.0, 0.0, 0.0, 0.0, r.var[2], 0.0, 0.0, 0.0, r.var[3]),
+                                _ZERO3, _NO_ACCELERATION)  # fmt: skip
+
+    def dvl(self, r: DvlReading, stamp_ns: int) -> bytes:
+        """``geometry_msgs/TwistWithCovarianceStamped``: the body velocity (angular unknown)."""
+        v = (r.u, -r.v, -r.w) if self.enu else (r.u, r.v, r.w)
+        return self._dvl.encode(stamp_ns, (*v, 0.0, 0.0, 0.0), _cov6((*r.var, UNKNOWN, UNKNOWN, UNKNOWN)))
+
+    def position(self, xyz: Sequence[float], var: Sequence[float], stamp_ns: int) -> bytes:
+        """``geometry_msgs/PoseWithCovarianceStamped``: a position (NED given) with its variances, the
+        attitude identity with variance :data:`UNKNOWN`."""
+        pose: tuple[float, ...] = (*xyz, *_IDENTITY)
+        if self.enu:
+            pose = swap_pose_twist(pose, (0.0,) * 6)[0]
+        v = (var[1], var[0], var[2]) if self.enu else tuple(var)
+        return self._pose.encode(stamp_ns, pose, _cov6((*v, UNKNOWN, UNKNOWN, UNKNOWN)))
+
+    def depth(self, r: DepthReading, stamp_ns: int) -> bytes:
+        """The depth as a ``PoseWithCovarianceStamped`` carrying z (x and y variance :data:`UNKNOWN`)."""
+        return self.position((0.0, 0.0, r.z), (UNKNOWN, UNKNOWN, r.var), stamp_ns)
+
+    def pressure(self, r: DepthReading, p: DepthParams, stamp_ns: int) -> bytes:
+        """The depth as a ``sensor_msgs/FluidPressure``, ``p_atm + rho g z`` (Pa)."""
+        g = p.fluid_density * GRAVITY
+        return self._pressure.encode(stamp_ns, p.atmospheric_pressure + g * r.z, g * g * r.var)
+
+    def sample(self, stamp_ns: int, sources: Sequence[str], usbl_ns: int) -> bytes:
+        """The per-sample marker (``sensor_msgs/TimeReference``; the module docstring)."""
+        return self._sample.encode(stamp_ns, usbl_ns, ",".join(sources))
 
 
-def imu_reading(m: Imu, enu: bool) -> ImuReading:
-    o, w = m.orientation, m.angular_velocity
-    pose: tuple[float, ...] = (0.0, 0.0, 0.0, o.x, o.y, o.z, o.w)
-    twist: tuple[float, ...] = (0.0, 0.0, 0.0, w.x, w.y, w.z)
+# -- reading (the estimator's inputs); each returns (stamp ns, reading) ----------------------------
+
+
+def imu_reading(data: bytes, enu: bool) -> tuple[int, ImuReading]:
+    m = cdr.decode_imu(data)
+    pose: tuple[float, ...] = (0.0, 0.0, 0.0, *m.orientation)
+    twist: tuple[float, ...] = (0.0, 0.0, 0.0, *m.angular_velocity)
     if enu:
         pose, twist = swap_pose_twist(pose, twist)
     _, pitch, yaw = quaternion_to_attitude(*pose[3:7])
     oc, wc = m.orientation_covariance, m.angular_velocity_covariance
-    return ImuReading(pitch, yaw, twist[4], twist[5], (oc[4], oc[8], wc[4], wc[8]))
+    return m.stamp_ns, ImuReading(pitch, yaw, twist[4], twist[5], (oc[4], oc[8], wc[4], wc[8]))
+
+
+def dvl_reading(data: bytes, enu: bool) -> tuple[int, DvlReading]:
+    m = cdr.decode_twist_with_covariance(data)
+    lin, c = m.twist, m.covariance
+    s = -1.0 if enu else 1.0
+    return m.stamp_ns, DvlReading(lin[0], s * lin[1], s * lin[2], (c[0], c[7], c[14]))
+
+
+def position(m: cdr.PoseWithCovarianceMsg, enu: bool) -> tuple[tuple[float, float, float], tuple[float, ...]]:
+    """Position (NED) and its variances of a pose message."""
+    p, c = m.pose, m.covariance
+    if enu:
+        return (p[1], p[0], -p[2]), (c[7], c[0], c[14])
+    return (p[0], p[1], p[2]), (c[0], c[7], c[14])
+
+
+def depth_reading(data: bytes, enu: bool) -> tuple[int, DepthReading]:
+    m = cdr.decode_pose_with_covariance(data)
+    xyz, var = position(m, enu)
+    return m.stamp_ns, DepthReading(xyz[2], var[2])
+
+
+def usbl_reading(data: bytes, enu: bool, dt_ns: int) -> tuple[int, UsblReading]:
+    m = cdr.decode_pose_with_covariance(data)
+    xyz, var = position(m, enu)
+    return m.stamp_ns, UsblReading(round(m.stamp_ns / dt_ns), *xyz, (var[0], var[1], var[2]))
+
+
+def sample_marker(data: bytes) -> tuple[int, set[str], int]:
+    """``(stamp ns, the readings of the sample, the USBL fix's stamp ns)`` of a marker."""
+    m = cdr.decode_time_reference(data)
+    return m.stamp_ns, {s for s in m.source.split(",") if s}, m.time_ref_ns
+
+
+# -- message objects of the same bytes (publishers off the hot path) ------------------------------
+
+
+def imu_msg(r: ImuReading, stamp_ns: int, frame: str, enu: bool) -> Imu:
+    return deserialize_message(SensorEncoder(frame, frame, enu).imu(r, stamp_ns), Imu)
 
 
 def dvl_msg(r: DvlReading, stamp_ns: int, frame: str, enu: bool) -> TwistWithCovarianceStamped:
-    m = TwistWithCovarianceStamped()
-    m.header.stamp = ns_to_stamp(stamp_ns)
-    m.header.frame_id = frame
-    v = (r.u, -r.v, -r.w) if enu else (r.u, r.v, r.w)
-    m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z = v
-    m.twist.covariance = _cov6((*r.var, UNKNOWN, UNKNOWN, UNKNOWN))
-    return m
-
-
-def dvl_reading(m: TwistWithCovarianceStamped, enu: bool) -> DvlReading:
-    lin, c = m.twist.twist.linear, m.twist.covariance
-    s = -1.0 if enu else 1.0
-    return DvlReading(lin.x, s * lin.y, s * lin.z, (c[0], c[7], c[14]))
+    return deserialize_message(SensorEncoder(frame, frame, enu).dvl(r, stamp_ns), TwistWithCovarianceStamped)
 
 
 def depth_msgs(
     r: DepthReading, p: DepthParams, stamp_ns: int, frame: str, sensor_frame: str, enu: bool
 ) -> tuple[PoseWithCovarianceStamped, FluidPressure]:
-    pose = pose_msg((0.0, 0.0, r.z), (UNKNOWN, UNKNOWN, r.var), stamp_ns, frame, enu)
-    f = FluidPressure()
-    f.header.stamp = ns_to_stamp(stamp_ns)
-    f.header.frame_id = sensor_frame
-    g = p.fluid_density * GRAVITY
-    f.fluid_pressure = p.atmospheric_pressure + g * r.z
-    f.variance = g * g * r.var
-    return pose, f
+    enc = SensorEncoder(frame, sensor_frame, enu)
+    return (deserialize_message(enc.depth(r, stamp_ns), PoseWithCovarianceStamped),
+            deserialize_message(enc.pressure(r, p, stamp_ns), FluidPressure))  # fmt: skip
 
 
 def pose_msg(
     xyz: Sequence[float], var: Sequence[float], stamp_ns: int, frame: str, enu: bool
 ) -> PoseWithCovarianceStamped:
     """A position with its variances (the attitude identity, variance :data:`UNKNOWN`)."""
-    m = PoseWithCovarianceStamped()
-    m.header.stamp = ns_to_stamp(stamp_ns)
-    m.header.frame_id = frame
-    x, y, z, qx, qy, qz, qw = _pose(xyz, (0.0, 0.0, 0.0, 1.0), enu)
-    p = m.pose.pose
-    p.position.x, p.position.y, p.position.z = x, y, z
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = qx, qy, qz, qw
-    v = (var[1], var[0], var[2]) if enu else tuple(var)
-    m.pose.covariance = _cov6((*v, UNKNOWN, UNKNOWN, UNKNOWN))
-    return m
-
-
-def position(m: PoseWithCovarianceStamped, enu: bool) -> tuple[tuple[float, float, float], tuple[float, ...]]:
-    """Position (NED) and its variances of a pose message."""
-    p, c = m.pose.pose.position, m.pose.covariance
-    if enu:
-        return (p.y, p.x, -p.z), (c[7], c[0], c[14])
-    return (p.x, p.y, p.z), (c[0], c[7], c[14])
-
-
-def depth_reading(m: PoseWithCovarianceStamped, enu: bool) -> DepthReading:
-    xyz, var = position(m, enu)
-    return DepthReading(xyz[2], var[2])
-
-
-def usbl_reading(m: PoseWithCovarianceStamped, enu: bool, dt_ns: int) -> UsblReading:
-    xyz, var = position(m, enu)
-    return UsblReading(round(stamp_to_ns(m.header.stamp) / dt_ns), *xyz, (var[0], var[1], var[2]))
+    return deserialize_message(SensorEncoder(frame, frame, enu).position(xyz, var, stamp_ns),
+                               PoseWithCovarianceStamped)  # fmt: skip
 
 
 def sample_msg(stamp_ns: int, sources: Sequence[str], usbl_ns: int, frame: str) -> TimeReference:
-    m = TimeReference()
-    m.header.stamp = ns_to_stamp(stamp_ns)
-    m.header.frame_id = frame
-    m.time_ref = ns_to_stamp(usbl_ns)
-    m.source = ",".join(sources)
-    return m
+    return deserialize_message(SensorEncoder(frame, frame, False).sample(stamp_ns, sources, usbl_ns),
+                               TimeReference)  # fmt: skip
 
 
 __all__ = [
     "UNKNOWN",
+    "SensorEncoder",
     "SensorPublisher",
     "depth_msgs",
     "depth_reading",
@@ -167,6 +204,7 @@ __all__ = [
     "imu_reading",
     "pose_msg",
     "position",
+    "sample_marker",
     "sample_msg",
     "usbl_reading",
 ]  # fmt: skip
@@ -185,7 +223,8 @@ class SensorPublisher:
         from auv_sync_ros.interface import topics as T
         from auv_sync_ros.ros import qos
 
-        self.suite, self.frame, self.body, self.enu, self.stats = suite, frame_id, body_frame, enu, stats
+        self.suite, self.stats = suite, stats
+        self.encoder = SensorEncoder(frame_id, body_frame, enu)
         self.depth_params = suite.p.depth
         self.dt_ns = round(suite.dt * 1e9)
         self.topics = {"imu": T.IMU[role], "dvl": T.DVL[role], "depth": T.DEPTH[role],
@@ -198,30 +237,28 @@ class SensorPublisher:
               "usbl": suite.m_usbl, "sample": 1}  # fmt: skip
         self.pubs = {k: qos.create_publisher(node, types[k], self.topics[k]) for k in types if on[k]}
 
-    def _send(self, key: str, msg: Any) -> None:
-        self.pubs[key].publish(msg)
+    def _send(self, key: str, data: bytes) -> None:
+        self.pubs[key].publish(data)
         self.stats.published[self.topics[key]] += 1
 
     def publish(self, k: int, t_ns: int, x: Sequence[float]) -> None:
         """Sample the sensors at k (true state ``x`` at ``t_ns``) and publish what they deliver."""
         r = self.suite.sample(k, x)
+        enc = self.encoder
         sources = []
         if r.imu is not None:
-            self._send("imu", imu_msg(r.imu, t_ns, self.body, self.enu))
+            self._send("imu", enc.imu(r.imu, t_ns))
             sources.append("imu")
         if r.dvl is not None:
-            self._send("dvl", dvl_msg(r.dvl, t_ns, self.body, self.enu))
+            self._send("dvl", enc.dvl(r.dvl, t_ns))
             sources.append("dvl")
         if r.depth is not None:
-            pose, pressure = depth_msgs(r.depth, self.depth_params, t_ns, self.frame, self.body, self.enu)
-            self._send("depth", pose)
-            self._send("pressure", pressure)
+            self._send("depth", enc.depth(r.depth, t_ns))
+            self._send("pressure", enc.pressure(r.depth, self.depth_params, t_ns))
             sources.append("depth")
         usbl_ns = 0
         if r.usbl is not None:
             usbl_ns = r.usbl.k * self.dt_ns
-            self._send(
-                "usbl", pose_msg((r.usbl.x, r.usbl.y, r.usbl.z), r.usbl.var, usbl_ns, self.frame, self.enu)
-            )
+            self._send("usbl", enc.position((r.usbl.x, r.usbl.y, r.usbl.z), r.usbl.var, usbl_ns))
             sources.append("usbl")
-        self._send("sample", sample_msg(t_ns, sources, usbl_ns, self.frame))
+        self._send("sample", enc.sample(t_ns, sources, usbl_ns))
