@@ -149,3 +149,117 @@ def test_state_round_trip_and_problems() -> None:
     assert "theta" in str(odometry_problem(state_to_pose_twist((0, 0, 0, 1.53, 0, 0, 0, 0, 0, 0))[0], twist))
     assert "velocity" in str(odometry_problem(pose, (1e3, 0, 0, 0, 0, 0)))
     assert "quaternion" in str(odometry_problem((*pose[:3], 0.0, 0.0, 0.0, 0.5), twist))
+
+
+# -- the navigation messages (the plants' sensors, the estimator's odometry) --------------------
+
+cov9 = st.lists(floats, min_size=9, max_size=9)
+cov36 = st.lists(floats, min_size=36, max_size=36)
+
+
+def _stamp(ns: int) -> Time:
+    return Time(sec=ns // 10**9, nanosec=ns % 10**9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(stamps, frames, st.lists(floats, min_size=10, max_size=10), cov9, cov9, cov9)
+def test_imu_codec_against_rclpy(ns: int, frame: str, v: list[float], oc: list[float], wc: list[float],
+                                 ac: list[float]) -> None:  # fmt: skip
+    from sensor_msgs.msg import Imu
+
+    data = cdr.ImuEncoder(frame).encode(ns, v[0:4], oc, v[4:7], wc, v[7:10], ac)
+    m = deserialize_message(data, Imu)
+    assert (m.header.frame_id, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) == (frame, ns)
+    o, w, a = m.orientation, m.angular_velocity, m.linear_acceleration
+    assert [o.x, o.y, o.z, o.w, w.x, w.y, w.z, a.x, a.y, a.z] == v
+    assert list(m.orientation_covariance) == oc and list(m.angular_velocity_covariance) == wc
+    assert list(m.linear_acceleration_covariance) == ac
+    # rclpy's bytes of a message built field by field read back the same fields.
+    ref = Imu()
+    ref.header.stamp, ref.header.frame_id = _stamp(ns), frame
+    ref.orientation.x, ref.orientation.y, ref.orientation.z, ref.orientation.w = v[0:4]
+    ref.angular_velocity.x, ref.angular_velocity.y, ref.angular_velocity.z = v[4:7]
+    ref.linear_acceleration.x, ref.linear_acceleration.y, ref.linear_acceleration.z = v[7:10]
+    ref.orientation_covariance, ref.angular_velocity_covariance = oc, wc
+    ref.linear_acceleration_covariance = ac
+    assert cdr.decode_imu(serialize_message(ref)) == cdr.ImuMsg(
+        ns, frame, tuple(v[0:4]), tuple(oc), tuple(v[4:7]), tuple(wc), tuple(v[7:10]), tuple(ac))  # fmt: skip
+
+
+@settings(max_examples=60, deadline=None)
+@given(stamps, frames, st.lists(floats, min_size=6, max_size=6), cov36)
+def test_twist_with_covariance_codec_against_rclpy(ns: int, frame: str, v: list[float],
+                                                   c: list[float]) -> None:  # fmt: skip
+    from geometry_msgs.msg import TwistWithCovarianceStamped
+
+    data = cdr.TwistWithCovarianceEncoder(frame).encode(ns, v, c)
+    m = deserialize_message(data, TwistWithCovarianceStamped)
+    assert (m.header.frame_id, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) == (frame, ns)
+    lin, ang = m.twist.twist.linear, m.twist.twist.angular
+    assert [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z] == v and list(m.twist.covariance) == c
+    ref = TwistWithCovarianceStamped()
+    ref.header.stamp, ref.header.frame_id = _stamp(ns), frame
+    t = ref.twist.twist
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = v
+    ref.twist.covariance = c
+    assert cdr.decode_twist_with_covariance(serialize_message(ref)) == (ns, frame, tuple(v), tuple(c))
+
+
+@settings(max_examples=60, deadline=None)
+@given(stamps, frames, st.lists(floats, min_size=7, max_size=7), cov36)
+def test_pose_with_covariance_codec_against_rclpy(ns: int, frame: str, v: list[float],
+                                                  c: list[float]) -> None:  # fmt: skip
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    m = deserialize_message(cdr.PoseWithCovarianceEncoder(frame).encode(ns, v, c), PoseWithCovarianceStamped)
+    assert (m.header.frame_id, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) == (frame, ns)
+    p, o = m.pose.pose.position, m.pose.pose.orientation
+    assert [p.x, p.y, p.z, o.x, o.y, o.z, o.w] == v and list(m.pose.covariance) == c
+    ref = PoseWithCovarianceStamped()
+    ref.header.stamp, ref.header.frame_id = _stamp(ns), frame
+    q = ref.pose.pose
+    q.position.x, q.position.y, q.position.z = v[0:3]
+    q.orientation.x, q.orientation.y, q.orientation.z, q.orientation.w = v[3:7]
+    ref.pose.covariance = c
+    assert cdr.decode_pose_with_covariance(serialize_message(ref)) == (ns, frame, tuple(v), tuple(c))
+
+
+@settings(max_examples=40, deadline=None)
+@given(stamps, frames, floats, floats)
+def test_fluid_pressure_codec_against_rclpy(ns: int, frame: str, p: float, var: float) -> None:
+    from sensor_msgs.msg import FluidPressure
+
+    m = deserialize_message(cdr.FluidPressureEncoder(frame).encode(ns, p, var), FluidPressure)
+    assert (m.header.frame_id, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) == (frame, ns)
+    assert (m.fluid_pressure, m.variance) == (p, var)
+    ref = FluidPressure(fluid_pressure=p, variance=var)
+    ref.header.stamp, ref.header.frame_id = _stamp(ns), frame
+    assert cdr.decode_fluid_pressure(serialize_message(ref)) == (ns, frame, p, var)
+
+
+@settings(max_examples=60, deadline=None)
+@given(stamps, frames, stamps, st.text(alphabet="abcdefghijklmnopqrstuvwxyz,", max_size=30))
+def test_time_reference_codec_against_rclpy(ns: int, frame: str, ref_ns: int, source: str) -> None:
+    from sensor_msgs.msg import TimeReference
+
+    m = deserialize_message(cdr.TimeReferenceEncoder(frame).encode(ns, ref_ns, source), TimeReference)
+    assert (m.header.frame_id, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) == (frame, ns)
+    assert (m.time_ref.sec * 10**9 + m.time_ref.nanosec, m.source) == (ref_ns, source)
+    ref = TimeReference(time_ref=_stamp(ref_ns), source=source)
+    ref.header.stamp, ref.header.frame_id = _stamp(ns), frame
+    assert cdr.decode_time_reference(serialize_message(ref)) == (ns, frame, ref_ns, source)
+
+
+@settings(max_examples=40, deadline=None)
+@given(stamps, frames, frames, st.lists(floats, min_size=13, max_size=13), cov36, cov36)
+def test_odometry_with_covariances_per_message(ns: int, frame: str, child: str, v: list[float],
+                                                pc: list[float], tc: list[float]) -> None:  # fmt: skip
+    enc = cdr.OdometryEncoder(frame, child, [1.0] * 36, [2.0] * 36)
+    m = deserialize_message(enc.encode(ns, v[:7], v[7:], pc, tc), Odometry)
+    assert (m.header.frame_id, m.child_frame_id) == (frame, child)
+    assert list(m.pose.covariance) == pc and list(m.twist.covariance) == tc
+    p, o = m.pose.pose.position, m.pose.pose.orientation
+    assert [p.x, p.y, p.z, o.x, o.y, o.z, o.w] == v[:7]
+    # Without them, the encoder's fixed ones.
+    m = deserialize_message(enc.encode(ns, v[:7], v[7:]), Odometry)
+    assert list(m.pose.covariance) == [1.0] * 36 and list(m.twist.covariance) == [2.0] * 36
