@@ -217,3 +217,15 @@ def test_the_recorder_is_told_the_controller_and_the_link_graph_has_its_override
     assert ctrl["/auv_s/master_link.subscription.reliability"] == "reliable"
     assert "/auv_m/odom.subscription.reliability" not in ctrl
     assert overrides(linked, "link")["/auv_m/odom.subscription.reliability"] == "reliable"
+
+
+def test_the_estimators_are_scheduled_as_part_of_the_loop() -> None:
+    from auv_sync_ros.launch.process import node_priority
+
+    # Between the plants and the controller in an estimator graph: the loop's priority in lockstep,
+    # in realtime below the plants (woken once per sample) and above the followers.
+    for name in ("auv_m_estimator", "auv_s_estimator"):
+        assert node_priority(name, "lockstep", 20) == node_priority("controller", "lockstep", 20) == 20
+        rt = node_priority(name, "realtime", 20)
+        assert node_priority("monitor", "realtime", 20) < rt < node_priority("auv_s_plant", "realtime", 20)
+        assert node_priority(name, "lockstep", 0) == node_priority(name, "realtime", 0) == 0

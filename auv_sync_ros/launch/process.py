@@ -42,14 +42,18 @@ WAIT_POLL_S = 0.01
 
 REALTIME_PRIORITY = 20
 """SCHED_RR priority of the realtime nodes and of the lockstep loop (see :func:`node_priority`)."""
-LOCKSTEP_RT_NODES = ("auv_m_plant", "auv_s_plant", "controller", "recorder", "link", "allocator")
+LOCKSTEP_RT_NODES = ("auv_m_plant", "auv_s_plant", "controller", "recorder", "link", "allocator",
+                     "auv_m_estimator", "auv_s_estimator")  # fmt: skip
 """Nodes at real-time priority in lockstep: the loop (slave state -> controller -> command), the
-master it pairs with (and the link node between them, when the graph has one), and the recorder,
+master it pairs with (and the link node between them, when the graph has one; the estimators
+between the plants and the controller, in a ``navigation.mode: estimator`` graph), and the recorder,
 the one follower nothing paces (the clock waits for the monitor), which must keep up so a crash
 loses little."""
-REALTIME_CHAIN = {"clock": 3, "auv_m_plant": 2, "auv_s_plant": 2, "link": 2, "controller": 4}
+REALTIME_CHAIN = {"clock": 3, "auv_m_plant": 2, "auv_s_plant": 2, "link": 2, "auv_m_estimator": 1,
+                  "auv_s_estimator": 1, "controller": 4}  # fmt: skip
 """Realtime: priority above ``rt_priority`` of each node a sample goes through, in its order (clock,
-plants), and the controller above them all: its paced command (ros/pacing.py) is the sample's
+plants, estimators: woken once the plant has sent all of a sample's readings, not at each), and
+the controller above them all: its paced command (ros/pacing.py) is the sample's
 timing point, and below the plants the slave plant, woken by the command, can preempt it before
 it has delivered the command to its other readers (docs/performance.md)."""
 FOLLOWER_PRIORITY_DROP = 10
