@@ -1,5 +1,6 @@
 """The estimator node's bad input (issue 20): a bad parameter exits 2 with one line; NaN readings
-are refused and counted, a silent sensor is reported, on /diagnostics, and its covariance grows."""
+are refused and counted, a silent sensor is reported, on /diagnostics, and its covariance grows; a
+message whose bytes are not its type's is refused and counted."""
 
 from __future__ import annotations
 
@@ -69,6 +70,8 @@ def test_refused_readings_and_a_silent_sensor_are_reported(domain: int, tmp_path
             ns = k * 10_000_000
             pitch = math.nan if k == 30 else x0[3]
             imu.publish(N.imu_msg(ImuReading(pitch, x0[4], 0.0, 0.0, var), ns, T.FRAME_MASTER, False))
+            if k == 40:  # bytes that are no Imu (a header, then nothing): refused, counted, not fatal
+                imu.publish(b"\x00\x01\x00\x00" + bytes(12))
             src = ["imu"]
             if k == 50:  # the only fix: of t = 0, 0.5 s late; then the USBL falls silent
                 usbl.publish(N.pose_msg(x0[:3], (0.04, 0.04, 0.04), 0, T.FRAME_WORLD, False))
@@ -86,7 +89,8 @@ def test_refused_readings_and_a_silent_sensor_are_reported(domain: int, tmp_path
     text = run.output()
     assert code == 0 and "Traceback" not in text, text[-2000:]
     st = run.stats()  # one estimate per sample, the NaN one too
-    assert st["received"][T.IMU["master"]] == 301 and st["published"][T.FILTERED["master"]] == 301
+    assert st["received"][T.IMU["master"]] == 302 and st["published"][T.FILTERED["master"]] == 301
+    assert st["rejected"] == {T.IMU["master"]: 1} and "malformed message" in text, st
     msgs = {round(float(dict((v.key, v.value) for v in s.values)["t"]), 2): s for s in diags}
     assert msgs[1.0].level == WARN and "imu0 (1 refused" in msgs[1.0].message, msgs[1.0].message
     assert msgs[2.0].level == WARN and "silent longer than sensor_timeout: pose1" in msgs[2.0].message

@@ -23,6 +23,7 @@ every input is silent). A bad parameter exits 2 with one line.
 
 from __future__ import annotations
 
+import struct
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -55,6 +56,7 @@ from auv_sync_ros.ros.runtime import Stats, run_node
 NODE_NAME = "estimator"
 DIAG_PERIOD_NS = 1_000_000_000
 _SOURCE = {"imu": "imu0", "dvl": "twist0", "depth": "pose0", "usbl": "pose1"}
+_MALFORMED = (struct.error, ValueError, IndexError)  # what the CDR codecs raise on bytes that do not fit
 
 
 class EstimatorNode:
@@ -130,17 +132,30 @@ class EstimatorNode:
 
         def on_msg(data: bytes) -> None:
             self.stats.received[topic] += 1
-            ns, reading = decode(data)
+            try:
+                ns, reading = decode(data)
+            except _MALFORMED as exc:
+                self._malformed(topic, exc)
+                return
             self.readings[(key, ns)] = reading
             self._progress()
 
         return on_msg
 
     def _on_sample(self, data: bytes) -> None:
-        self.stats.received[T.SENSOR_SAMPLE[self.role]] += 1
-        ns, sources, usbl_ns = N.sample_marker(data)
+        topic = T.SENSOR_SAMPLE[self.role]
+        self.stats.received[topic] += 1
+        try:
+            ns, sources, usbl_ns = N.sample_marker(data)
+        except _MALFORMED as exc:
+            self._malformed(topic, exc)
+            return
         self.markers[ns] = (sources, usbl_ns)
         self._progress()
+
+    def _malformed(self, topic: str, exc: Exception) -> None:
+        """A message whose bytes are not its type's (too short, a bad string): refused, counted, WARN."""
+        self.stats.refuse(self.node, topic, 0, f"malformed message ({type(exc).__name__}: {exc})")
 
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
