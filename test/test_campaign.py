@@ -182,6 +182,8 @@ def test_a_lost_mission_is_a_row_not_a_crash(monkeypatch: pytest.MonkeyPatch, tm
 
 
 def test_two_dimensional_grid_gets_heat_maps(tmp_path: Path) -> None:
+    from auv_sync_ros.cli import main
+
     spec = {
         "duration": 2,
         "controllers": ["osm_adp"],
@@ -189,8 +191,8 @@ def test_two_dimensional_grid_gets_heat_maps(tmp_path: Path) -> None:
         "heatmap": "peak_force_N",
         "vary": {"osm_adp.k1": {"values": [0.5, 1.0]}, "osm_adp.mu": {"linspace": [0.5, 1.0, 3]}},
     }
-    r = cli("campaign", str(write_spec(tmp_path / "g.yaml", spec)), "--out", str(tmp_path / "o"))
-    assert r.returncode == 0, r.stderr
+    # In this process: the command end to end is the small fixture's (a process of its own each).
+    assert main(["campaign", str(write_spec(tmp_path / "g.yaml", spec)), "--out", str(tmp_path / "o")]) == 0
     assert read_table(tmp_path / "o").num_rows == 6
     assert (tmp_path / "o" / "figures" / "heatmap_osm_adp.png").stat().st_size > 10_000
 
