@@ -62,18 +62,18 @@ def test_two_runs_give_the_whole_set_of_distinct_pngs(runs: dict[str, Trajectory
 
 
 def test_every_run_and_the_master_are_labelled(runs: dict[str, Trajectory]) -> None:
-    figs = dict(iter_figures(runs))
+    figs = dict(iter_figures(runs, only=["fig06_position"]))  # the figure read here, not all 16
     labels = {t.get_text() for t in figs["fig06_position"].axes[0].get_legend().get_texts()}
     assert labels == {"AUV-M", "AUV-S (OSM-ADP)", "AUV-S (ADP)"}
     # A different master (e.g. two bags of different scenarios) is drawn once per run.
     other = dataclasses.replace(runs["adp"], eta_m=runs["adp"].eta_m + 1.0)
-    figs = dict(iter_figures({"osm_adp": runs["osm_adp"], "adp": other}))
+    figs = dict(iter_figures({"osm_adp": runs["osm_adp"], "adp": other}, only=["fig06_position"]))
     labels = {t.get_text() for t in figs["fig06_position"].axes[0].get_legend().get_texts()}
     assert {"AUV-M (OSM-ADP)", "AUV-M (ADP)"} <= labels
 
 
 def test_ned_depth_axes_are_inverted(runs: dict[str, Trajectory]) -> None:
-    figs = dict(iter_figures(runs))
+    figs = dict(iter_figures(runs, only=["fig04_trajectory_3d", "fig05_planes"]))
     ax3d = figs["fig04_trajectory_3d"].axes[0]
     lo, hi = ax3d.get_zlim()
     assert lo > hi, "z (down) must be drawn downwards"
