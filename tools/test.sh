@@ -53,7 +53,8 @@ log="$(mktemp "${TMPDIR:-/tmp}/auv_sync_ros-test-nograph.XXXXXX")"
   -m "$(both 'not graph and not serial')" --junitxml="$report/nograph.xml" "${args[@]}" ) >"$log" 2>&1 &
 nograph=$!
 trap 'kill "$nograph" 2>/dev/null; rm -f "$log"' EXIT
-time .venv/bin/python -m pytest -m "$(both serial)" --junitxml="$report/serial.xml" "${args[@]}"
+# In a subshell: bash's `time` counts every child reaped meanwhile, the lane above included.
+( time .venv/bin/python -m pytest -m "$(both serial)" --junitxml="$report/serial.xml" "${args[@]}" )
 rc2=$?
 wait "$nograph"
 rc3=$?
