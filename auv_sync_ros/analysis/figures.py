@@ -597,13 +597,9 @@ def write_figure_set(runs: Mapping[str, Trajectory], out_dir: str | os.PathLike[
     else:
         # matplotlib draws in one thread, and drawing (ticks, text) is most of the cost: render the
         # set in `jobs` processes. Fork (no re-import: ~0.5 s less) unless this process runs threads,
-        # including the middleware threads of rclpy that `threading` cannot see; then fork from a
-        # forkserver, which imports this module once per process (spawned workers re-imported it,
-        # matplotlib and the core in each worker at each call: ~1 CPU-s per worker and call).
+        # including the middleware threads of rclpy that `threading` cannot see; then spawn.
         threaded = threading.active_count() > 1 or "rclpy" in sys.modules
-        ctx = multiprocessing.get_context("forkserver" if threaded else "fork")
-        if threaded:
-            ctx.set_forkserver_preload([__name__])
+        ctx = multiprocessing.get_context("spawn" if threaded else "fork")
         with ctx.Pool(jobs) as pool:
             pool.starmap(_render, [(runs, out, stems[i::jobs]) for i in range(jobs)])
     return [out / f"{stem}.png" for stem in stems]
