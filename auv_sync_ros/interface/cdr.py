@@ -119,17 +119,23 @@ def decode_odometry(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, .
     return stamp_ns(data), pose, twist
 
 
-class WrenchEncoder:
-    """geometry_msgs/WrenchStamped bytes for a fixed ``frame_id``."""
+class _FrameEncoder:
+    """Bytes of a message that is a std_msgs/Header with a fixed ``frame_id``, then doubles only:
+    the bytes after the stamp precomputed; each subclass packs its own fields."""
 
     def __init__(self, frame_id: str) -> None:
-        self._layout = _HeaderedLayout((frame_id,))
+        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
+
+    def _message(self, ns: int, values: bytes) -> bytes:
+        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+
+
+class WrenchEncoder(_FrameEncoder):
+    """geometry_msgs/WrenchStamped bytes for a fixed ``frame_id``."""
 
     def encode(self, ns: int, force_torque: Sequence[float]) -> bytes:
         """``force_torque`` = force x, y, z + torque x, y, z."""
-        return b"".join(
-            (ENCAPSULATION, _stamp_bytes(ns), self._layout.after_stamp, _TWIST_VALUES.pack(*force_torque))
-        )
+        return self._message(ns, _TWIST_VALUES.pack(*force_torque))
 
 
 def decode_wrench(data: bytes) -> tuple[int, tuple[float, ...]]:
@@ -175,11 +181,8 @@ class ImuMsg(NamedTuple):
     linear_acceleration_covariance: tuple[float, ...]
 
 
-class ImuEncoder:
+class ImuEncoder(_FrameEncoder):
     """sensor_msgs/Imu bytes for a fixed ``frame_id``."""
-
-    def __init__(self, frame_id: str) -> None:
-        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
 
     def encode(self, ns: int, orientation: Sequence[float], orientation_covariance: Sequence[float],
                angular_velocity: Sequence[float], angular_velocity_covariance: Sequence[float],
@@ -189,7 +192,7 @@ class ImuEncoder:
         values = _IMU_VALUES.pack(*orientation, *orientation_covariance, *angular_velocity,
                                   *angular_velocity_covariance, *linear_acceleration,
                                   *linear_acceleration_covariance)  # fmt: skip
-        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+        return self._message(ns, values)
 
 
 def decode_imu(data: bytes) -> ImuMsg:
@@ -207,16 +210,13 @@ class TwistWithCovarianceMsg(NamedTuple):
     covariance: tuple[float, ...]
 
 
-class TwistWithCovarianceEncoder:
+class TwistWithCovarianceEncoder(_FrameEncoder):
     """geometry_msgs/TwistWithCovarianceStamped bytes for a fixed ``frame_id``."""
-
-    def __init__(self, frame_id: str) -> None:
-        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
 
     def encode(self, ns: int, twist: Sequence[float], covariance: Sequence[float]) -> bytes:
         """``twist`` = linear + angular (6), ``covariance`` 36 floats."""
         values = _TWIST_COV_VALUES.pack(*twist, *covariance)
-        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+        return self._message(ns, values)
 
 
 def decode_twist_with_covariance(data: bytes) -> TwistWithCovarianceMsg:
@@ -234,16 +234,13 @@ class PoseWithCovarianceMsg(NamedTuple):
     covariance: tuple[float, ...]
 
 
-class PoseWithCovarianceEncoder:
+class PoseWithCovarianceEncoder(_FrameEncoder):
     """geometry_msgs/PoseWithCovarianceStamped bytes for a fixed ``frame_id``."""
-
-    def __init__(self, frame_id: str) -> None:
-        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
 
     def encode(self, ns: int, pose: Sequence[float], covariance: Sequence[float]) -> bytes:
         """``pose`` = position + quaternion (x, y, z, w) (7), ``covariance`` 36 floats."""
         values = _POSE_COV_VALUES.pack(*pose, *covariance)
-        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+        return self._message(ns, values)
 
 
 def decode_pose_with_covariance(data: bytes) -> PoseWithCovarianceMsg:
@@ -261,16 +258,13 @@ class FluidPressureMsg(NamedTuple):
     variance: float  # Pa^2
 
 
-class FluidPressureEncoder:
+class FluidPressureEncoder(_FrameEncoder):
     """sensor_msgs/FluidPressure bytes for a fixed ``frame_id``."""
-
-    def __init__(self, frame_id: str) -> None:
-        self._after_stamp = _HeaderedLayout((frame_id,)).after_stamp
 
     def encode(self, ns: int, fluid_pressure: float, variance: float) -> bytes:
         """The message (Pa, Pa^2)."""
         values = _PRESSURE_VALUES.pack(fluid_pressure, variance)
-        return b"".join((ENCAPSULATION, _stamp_bytes(ns), self._after_stamp, values))
+        return self._message(ns, values)
 
 
 def decode_fluid_pressure(data: bytes) -> FluidPressureMsg:
