@@ -19,6 +19,7 @@ from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.conversions import YawUnwrapper, force_torque_to_wrench, pose_twist_to_state
 from test.conftest import lease_test_domain
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -54,7 +55,7 @@ def test_lockstep_graph_equals_offline(name: str) -> None:
         graph.stop()
         tap.close()
         lease.release()
-    assert all(rc == 0 for rc in graph.exit_codes.values()), graph.exit_codes
+    assert_clean_exit(graph)
     traj = simulate(sc, name)
     for topic, eta, nu in ((T.ODOM_MASTER, traj.eta_m, traj.nu_m), (T.ODOM_SLAVE, traj.eta_s, traj.nu_s)):
         x = _states(tap.captured, topic)

@@ -24,6 +24,7 @@ from auv_sync_ros.core import Scenario
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from test.conftest import lease_test_domain
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = pytest.mark.graph
 
@@ -102,7 +103,7 @@ def test_ctl_operates_a_running_realtime_graph() -> None:
         tap.close()
         lease.release()
     assert len(rtts) == 6
-    assert all(rc == 0 for rc in graph.exit_codes.values()), graph.exit_codes
+    assert_clean_exit(graph)
     st = graph.stats["controller"]
     assert st["lifecycle"] == "active" and st["resumes"] == 2, st
     # One zero wrench at the deactivation, then nothing until the activate call; then commands again.

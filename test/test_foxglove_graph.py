@@ -23,6 +23,7 @@ from auv_sync_ros.core import Scenario
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from test.conftest import lease_test_domain
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = pytest.mark.graph
 
@@ -55,7 +56,7 @@ def test_live_view_serves_every_topic_decodably() -> None:
         graph.stop()
         lease.release()
     assert client.error is None, repr(client.error)
-    assert all(rc == 0 for rc in graph.exit_codes.values()), graph.exit_codes
+    assert_clean_exit(graph)
     assert client.subprotocol == "foxglove.sdk.v1"
     assert client.info.get("op") == "serverInfo"
     # every topic of the table, cdr with the full ros2msg definition the bags carry
@@ -89,7 +90,7 @@ def test_a_lockstep_mission_with_the_live_view_runs_to_the_end() -> None:
         graph, client = lockstep_with_view(sc, True, lease.domain_id)
     finally:
         lease.release()
-    assert all(rc == 0 for rc in graph.exit_codes.values()), graph.exit_codes
+    assert_clean_exit(graph)
     assert client is not None and client.error is None, repr(client and client.error)
     assert graph.stats["controller"]["published"][T.WRENCH_CMD] == sc.steps + 1
     got = {topic for _, topic, _, _ in client.frames}

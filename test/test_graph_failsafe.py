@@ -23,6 +23,7 @@ from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import Graph
 from auv_sync_ros.ros.conversions import state_to_pose_twist, wrench_to_force_torque
+from test.faults.graphs import assert_clean_exit
 from test.faults.tap import Tap
 
 pytestmark = pytest.mark.graph
@@ -106,7 +107,7 @@ def test_watchdog_zero_wrench_then_resume(domain: int, tmp_path) -> None:
     assert ctrl["stale_events"] >= 1
     assert ctrl["frozen_steps"] >= 1
     assert all(math.isfinite(w) for w in ctrl["weights"])
-    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    assert_clean_exit(g)
 
 
 def test_bad_command_refused_by_plant_and_bad_state_by_controller(domain: int, tmp_path) -> None:
@@ -128,7 +129,7 @@ def test_bad_command_refused_by_plant_and_bad_state_by_controller(domain: int, t
     ctrl = g.stats["controller"]
     assert ctrl["rejected"][T.ODOM_MASTER] == 2
     assert all(math.isfinite(w) for w in ctrl["weights"])
-    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    assert_clean_exit(g)
 
 
 def test_runtime_parameters(domain: int, tmp_path) -> None:
@@ -146,7 +147,7 @@ def test_runtime_parameters(domain: int, tmp_path) -> None:
         ok, reason = tap.set_parameters("auv_s_plant", {"vehicle.mass": 10.0})[0]
         assert not ok and "read-only" in reason.lower()
         g.stop()
-    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    assert_clean_exit(g)
 
 
 def test_lockstep_stall_is_reported(domain: int, tmp_path) -> None:

@@ -17,6 +17,7 @@ from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros import params as P
 from auv_sync_ros.ros.conversions import YawUnwrapper, force_torque_to_wrench, pose_twist_to_state
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = pytest.mark.graph
 
@@ -136,7 +137,7 @@ def test_post_shutdown_exit_codes_zero(lockstep_run) -> None:
     codes = lockstep_run.graph.exit_codes
     assert set(codes) == {"recorder", "clock", "auv_m_plant", "auv_s_plant", "controller", "monitor",
                           "markers"}
-    assert all(rc == 0 for rc in codes.values()), codes
+    assert_clean_exit(lockstep_run.graph)
 
 
 def test_post_shutdown_no_traceback(lockstep_run) -> None:

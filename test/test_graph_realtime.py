@@ -8,6 +8,7 @@ import pytest
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import Graph
+from test.faults.graphs import assert_clean_exit
 from test.faults.tap import Tap
 
 pytestmark = pytest.mark.graph
@@ -37,4 +38,4 @@ def test_realtime_command_rate(domain: int, tmp_path, rtf: float) -> None:
     timing = g.stats["monitor"]["timing"]
     assert timing["command_period_ms"]["p50"] == pytest.approx(10.0 / rtf, rel=0.1)
     assert timing["state_to_command_ms"]["n"] >= n - 2
-    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    assert_clean_exit(g)

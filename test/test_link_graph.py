@@ -18,6 +18,7 @@ from auv_sync_ros.interface import topics as T
 from auv_sync_ros.interface.link import LinkDecoder
 from auv_sync_ros.ros.conversions import force_torque_to_wrench
 from test.conftest import GraphRun, run_lockstep, tapped_states
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = pytest.mark.graph
 
@@ -34,7 +35,7 @@ def link_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
 def test_the_graph_has_the_link_node_and_ran(link_run: GraphRun) -> None:
     assert link_run.error is None, link_run.error
     assert "link" in link_run.graph.nodes
-    assert all(rc == 0 for rc in link_run.graph.exit_codes.values()), link_run.graph.exit_codes
+    assert_clean_exit(link_run.graph)
 
 
 def test_one_link_message_per_sample_and_zero_loss(link_run: GraphRun) -> None:

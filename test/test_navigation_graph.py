@@ -18,6 +18,7 @@ from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.conversions import force_torque_to_wrench
 from test.conftest import GraphRun, run_lockstep, tapped_states
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = pytest.mark.graph
 
@@ -35,7 +36,7 @@ def nav_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
 def test_the_estimator_graph_ran_with_zero_loss(nav_run: GraphRun) -> None:
     assert nav_run.error is None, nav_run.error
     assert set(T.ESTIMATORS.values()) <= set(nav_run.graph.nodes)
-    assert all(rc == 0 for rc in nav_run.graph.exit_codes.values()), nav_run.graph.exit_codes
+    assert_clean_exit(nav_run.graph)
     n = nav_run.scenario.steps + 1
     st = nav_run.graph.stats
     for role, plant in (("master", "auv_m_plant"), ("slave", "auv_s_plant")):

@@ -13,6 +13,7 @@ from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.launch import Graph
 from auv_sync_ros.ros.conversions import YawUnwrapper, pose_twist_to_state
+from test.faults.graphs import assert_clean_exit
 from test.faults.tap import Tap
 
 pytestmark = pytest.mark.graph
@@ -35,7 +36,7 @@ def test_the_estimator_graph_runs_in_realtime(domain: int, tmp_path) -> None:
     with Tap(domain, capture=capture) as tap:
         g = Graph(sc, mode="realtime", domain_id=domain, work_dir=tmp_path, observers=tap.observers)
         wall = g.run(ready_timeout=120.0)
-    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    assert_clean_exit(g)
     assert sc.duration * 0.95 <= wall <= sc.duration + 6.0
     n = sc.steps + 1
     grid = [k * 10_000_000 for k in range(n)]

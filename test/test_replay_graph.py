@@ -17,6 +17,7 @@ from auv_sync_ros.core import Scenario, simulate
 from auv_sync_ros.interface import topics as T
 from test import harness as h
 from test.conftest import lease_test_domain
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = pytest.mark.graph
 
@@ -144,7 +145,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
             g.wait()
     finally:
         lease.release()
-    assert all(c == 0 for c in g.exit_codes.values()), g.exit_codes
+    assert_clean_exit(g)
     return bag, g.stats
 
 

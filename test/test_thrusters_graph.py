@@ -20,6 +20,7 @@ from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
 from auv_sync_ros.ros.conversions import force_torque_to_wrench
 from test.conftest import GraphRun, run_lockstep, tapped_states
+from test.faults.graphs import assert_clean_exit
 
 pytestmark = pytest.mark.graph
 
@@ -35,7 +36,7 @@ def thr_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
 def test_the_graph_has_the_allocator_and_ran(thr_run: GraphRun) -> None:
     assert thr_run.error is None, thr_run.error
     assert "allocator" in thr_run.graph.nodes
-    assert all(rc == 0 for rc in thr_run.graph.exit_codes.values()), thr_run.graph.exit_codes
+    assert_clean_exit(thr_run.graph)
 
 
 def test_one_thrust_message_per_sample_and_zero_loss(thr_run: GraphRun) -> None:
@@ -115,7 +116,7 @@ def test_realtime_graph_with_the_allocator(domain: int, tmp_path: Path) -> None:
     sc = load_scenario(None, ["duration=3.0", "thrusters.layout=paper_six", "thrusters.allocation=pinv"])
     g = Graph(sc, mode="realtime", rtf=1.0, domain_id=domain, work_dir=tmp_path)
     g.run()
-    assert all(rc == 0 for rc in g.exit_codes.values()), g.exit_codes
+    assert_clean_exit(g)
     n = sc.steps + 1
     stats = g.stats
     assert (
