@@ -109,10 +109,32 @@ a campaign's Ctrl-C): marked ``serial``, so ``tools/test.sh`` runs them alone af
 phase. Each of them failed in a 4-worker run of the whole suite on 2 cores and passes alone
 (docs/testing.md); prefixes of node ids below ``test/``."""
 
+NOT_SERIAL = (
+    # Lockstep graphs checked by exact counts and stamps after the run, bounded only by generous
+    # timeouts: none is bound to wall time (a slower machine runs them longer, not differently).
+    "test_faults_process.py::test_launchers_picking_domains_at_once_get_different_ones",
+    "test_faults_process.py::test_two_graphs_at_once_do_not_cross_talk",
+    "test_faults_process.py::test_two_launches_recording_in_one_folder_keep_their_files_apart",
+    "test_interop_namespaces.py::test_enu_flu_graph_equals_ned",
+    # Bad input at startup: the node or command exits 2 before it publishes or waits for anything.
+    "test_ctl_graph.py::test_bad_ctl_input_is_one_line_and_exit_2",
+    "test_thrusters_nodes.py::test_bad_layout_or_failure_exits_2_with_one_line",
+    "test_replay_graph.py::test_replay_bad_input_exits_2",
+    "test_recorder_graph.py::test_bad_parameters_exit_2_with_one_line",
+    "test_recorder_graph.py::test_existing_bag_path_exits_2",
+    "test_recorder_graph.py::test_custom_data_entries_must_be_key_value",
+    # The standard lifecycle by hand: each ctl call waits for its answer (20-60 s), nothing is timed.
+    "test_ctl_graph.py::test_a_controller_without_autostart_waits_unconfigured_and_follows_the_transitions",
+)
+"""Tests of a :data:`SERIAL` file that are not bound to wall time: they run in the graph phase
+(prefixes of node ids below ``test/``, as in :data:`SERIAL`). A new test of a SERIAL file is serial
+until it is listed here."""
+
 
 def _mark_serial(items: list[pytest.Item]) -> None:
     for item in items:
-        if item.nodeid.split("/", 1)[-1].startswith(SERIAL):
+        nodeid = item.nodeid.split("/", 1)[-1]
+        if nodeid.startswith(SERIAL) and not nodeid.startswith(NOT_SERIAL):
             item.add_marker(pytest.mark.serial)
 
 
@@ -124,7 +146,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
     xdist 3.8 passes a group to its scheduler as a ``@group`` suffix of ``item._nodeid``, which
     pytest 9 no longer reads: the first worker writes ``{nodeid: group}`` to a file instead, and
-    :func:`pytest_xdist_make_scheduler` schedules by it."""
+    :func:`pytest_xdist_make_scheduler` schedules by it, with the nodeids of the ``slow`` tests."""
     _mark_serial(items)
     # The serial tests that load the compiled core last: on a cold cache the tests without a graph,
     # run beside them (tools/test.sh), compile it meanwhile under the cache's lock.
@@ -145,6 +167,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         for a, b in itertools.pairwise(keys):
             parent[find(a)] = find(b)
     groups: dict[str, str] = {}
+    slow = [item.nodeid for item in items if item.get_closest_marker("slow") is not None]
     for item, keys in zip(items, per_item, strict=True):
         if keys and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(find(keys[0]).replace(":", "-")))
@@ -156,14 +179,18 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     if worker is not None and worker.get("workerid") == "gw0" and config.getvalue("loadgroup"):
         path = _groups_file(config)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(groups))
+        tmp.write_text(json.dumps({"groups": groups, "slow": slow}))
         os.replace(tmp, path)
 
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
     """``--dist loadgroup``: xdist's scope scheduling over the groups the workers wrote (a test of no
-    group is a unit of its own, as under ``--dist load``)."""
+    group is a unit of its own, as under ``--dist load``), the units holding a ``slow`` test first.
+
+    xdist hands out the largest groups first, then single tests in collection order, so a long
+    test of its own (the quick bench: a third of the graph phase) could start last and leave the
+    other worker idle at the end; started first, the short units fill in around it."""
     if config.getvalue("dist") != "loadgroup":
         return None
     from xdist.scheduler import LoadScopeScheduling
@@ -172,14 +199,25 @@ def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
 
     class _FixtureGroups(LoadScopeScheduling):  # type: ignore[misc]
         _groups: dict[str, str] | None = None
+        _slow: frozenset[str] = frozenset()
+        _ordered = False
 
         def _split_scope(self, nodeid: str) -> str:
             if self._groups is None:
                 try:
-                    self._groups = json.loads(path.read_text())
-                except (OSError, ValueError):
+                    data = json.loads(path.read_text())
+                    self._groups, self._slow = data["groups"], frozenset(data["slow"])
+                except (OSError, ValueError, KeyError, TypeError):
                     self._groups = {}
             return self._groups.get(nodeid, nodeid)
+
+        def _assign_work_unit(self, node: Any) -> None:
+            if not self._ordered:  # the queue is complete at the first assignment
+                self._ordered = True
+                units = sorted(self.workqueue.items(), key=lambda u: not self._slow.intersection(u[1]))
+                self.workqueue.clear()
+                self.workqueue.update(units)
+            super()._assign_work_unit(node)
 
     return _FixtureGroups(config, log)
 

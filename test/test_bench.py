@@ -243,6 +243,7 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
 
 
 @pytest.mark.graph
+@pytest.mark.slow  # a minute alone; the scheduler starts it first (conftest.pytest_xdist_make_scheduler)
 def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain, compiled_core):
     out, md = tmp_path / "bench.json", tmp_path / "bench.md"
     p = subprocess.run(
