@@ -23,6 +23,10 @@ class Budget:
         Length of the recorded mission analysed, and analyses timed.
     ready_timeout_s : float
         How long a graph may take to come up before its rows say why they are not available.
+    shared_nominal : bool
+        One nominal lockstep run serves every comparison against it (the old QoS, the link node, the
+        estimators) instead of one run beside each: with one run per comparison there is no
+        alternation to keep, and each lockstep graph costs seconds to start.
     """
 
     step_samples: int
@@ -35,9 +39,11 @@ class Budget:
     analyze_runs: int
     ready_timeout_s: float
     quick: bool
+    shared_nominal: bool = False
 
 
 FULL = Budget(step_samples=2000, step_repeats=20, offline_runs=5, lockstep_mission_s=200.0, lockstep_runs=3,
               realtime_s=60.0, analyze_mission_s=200.0, analyze_runs=3, ready_timeout_s=60.0, quick=False)
 QUICK = Budget(step_samples=400, step_repeats=5, offline_runs=1, lockstep_mission_s=20.0, lockstep_runs=1,
-               realtime_s=4.0, analyze_mission_s=10.0, analyze_runs=1, ready_timeout_s=20.0, quick=True)
+               realtime_s=4.0, analyze_mission_s=10.0, analyze_runs=1, ready_timeout_s=20.0, quick=True,
+               shared_nominal=True)

@@ -7,6 +7,8 @@ timestamp probe (:mod:`auv_sync_ros.bench.probe`) subscribed to the states and t
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import functools
 import tempfile
 import time
 from collections.abc import Callable
@@ -228,6 +230,35 @@ class _Run:
         return rec, startup
 
 
+class LockstepRuns:
+    """The lockstep runs of one bench run (timed by the clock node, no probe, no recorder).
+
+    Under ``budget.shared_nominal`` a section that compares a graph against the nominal one (the
+    link node, the estimators) reads the nominal run the lockstep section made instead of running
+    the nominal graph again beside its own.
+    """
+
+    def __init__(self, budget: Budget, domain_id: int | None) -> None:
+        self.budget = budget
+        self.domain_id = domain_id
+        self._kept: list[tuple[Scenario, _Run, float]] = []
+
+    def run(self, sc: Scenario, mission: float, timeout: float, *, reuse: bool = False,
+            node_params: dict[str, dict[str, Any]] | None = None) -> tuple[_Run, float, bool]:
+        """``sc`` for ``mission`` s of sim time: (the run, its start-up s, whether it was an earlier
+        run's). ``reuse``: an earlier run of ``sc`` will do, if the budget shares the nominal run."""
+        sc = dataclasses.replace(sc, duration=mission)
+        if reuse and self.budget.shared_nominal:
+            for kept, r, startup in self._kept:
+                if kept == sc:
+                    return r, startup, True
+        r = _Run(sc, "lockstep", mission, self.domain_id, None, node_params=node_params)
+        _, startup = r.run(timeout=timeout, ready_timeout=self.budget.ready_timeout_s, probe=False)
+        if node_params is None:  # a graph with parameters of its own is no other section's nominal
+            self._kept = [k for k in self._kept if k[0] != sc] + [(sc, r, startup)]
+        return r, startup, False
+
+
 def _delivery_ms(rec: dict[str, Any]) -> float | None:
     """Median DDS delivery delay to the probe (received - source, ms) over every probed topic."""
     d = [(r - s) / 1e6 for t in rec.values() for s, r in zip(t["source_ns"], t["received_ns"], strict=True)]
@@ -244,7 +275,8 @@ def _clock_wall_s(stats: dict[str, Any] | None) -> float | None:
 
 
 def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
-                     peaks: dict[str, list[float]]) -> list[Figure]:
+                     peaks: dict[str, list[float]], lockstep: LockstepRuns | None = None) -> list[Figure]:
+    lockstep = lockstep or LockstepRuns(budget, domain_id)
     mission = budget.lockstep_mission_s
     runs: list[tuple[float, float, float, int]] = []
     cores: list[dict[str, float]] = []
@@ -253,14 +285,12 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
     for i in range(budget.lockstep_runs):
         # The old QoS side by side (interleaved, so a change of the machine's load hits both).
         log(f"lockstep graph, old QoS ({OLD_QOS_DURABILITY}): {mission:.0f}-s mission, run {i + 1}")
-        r_old = _Run(sc, "lockstep", mission, domain_id, None, node_params=old_qos_params())
-        r_old.run(timeout=3.0 * mission + 60.0, ready_timeout=budget.ready_timeout_s, probe=False)
+        r_old, _, _ = lockstep.run(sc, mission, 3.0 * mission + 60.0, node_params=old_qos_params())
         wall_old = _clock_wall_s(r_old.graph.stats.get("clock"))
         if wall_old:
             old_rtf.append(mission / wall_old)
         log(f"lockstep graph: {mission:.0f}-s mission, run {i + 1}/{budget.lockstep_runs}")
-        r = _Run(sc, "lockstep", mission, domain_id, None)
-        _, startup = r.run(timeout=3.0 * mission + 60.0, ready_timeout=budget.ready_timeout_s, probe=False)
+        r, startup, _ = lockstep.run(sc, mission, 3.0 * mission + 60.0)
         for k, v in r.peaks.items():
             peaks.setdefault(k, []).append(v)
         stats = r.graph.stats
@@ -324,8 +354,9 @@ def realtime_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
 
 
 def graph_figures(sc: Scenario, budget: Budget, domain_id: int | None,
-                  log: Callable[[str], None]) -> list[Figure]:
-    """Lockstep, realtime and memory figures (or why each is not available)."""
+                  log: Callable[[str], None], lockstep: LockstepRuns | None = None) -> list[Figure]:
+    """Lockstep, realtime and memory figures (or why each is not available); ``lockstep`` keeps the
+    nominal run for the later sections under ``budget.shared_nominal``."""
     try:
         import auv_sync_ros.launch.graph  # noqa: F401 - only to tell a missing launcher apart
     except ImportError as exc:
@@ -333,7 +364,9 @@ def graph_figures(sc: Scenario, budget: Budget, domain_id: int | None,
         return _lockstep_na(reason) + _realtime_na(reason) + _rss_na(reason)
     peaks: dict[str, list[float]] = {}
     figs: list[Figure] = []
-    for section, na in ((lockstep_section, _lockstep_na), (realtime_section, _realtime_na)):
+    lockstep = lockstep or LockstepRuns(budget, domain_id)
+    for section, na in ((functools.partial(lockstep_section, lockstep=lockstep), _lockstep_na),
+                        (realtime_section, _realtime_na)):  # fmt: skip
         try:
             figs += section(sc, budget, domain_id, log, peaks)
         except (AuvSyncError, OSError, RuntimeError) as exc:  # a graph that fails explains its rows

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from auv_sync_ros.bench.graph import _clock_wall_s, _Run
+from auv_sync_ros.bench.graph import LockstepRuns, _clock_wall_s
 from auv_sync_ros.bench.results import Figure, figure, not_available, spread
 from auv_sync_ros.core import CONTROLLERS, Scenario, compute_metrics, simulate
 from auv_sync_ros.core.link import LinkParams, MasterChannel
@@ -52,10 +52,13 @@ def _na(reason: str) -> list[Figure]:
     ]  # fmt: skip
 
 
-def link_figures(sc: Scenario, budget: Budget, domain_id: int | None,
-                 log: Callable[[str], None]) -> list[Figure]:  # fmt: skip
-    """The link graph's speed against the nominal graph's, measured alternately (or why not)."""
+def link_figures(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
+                 lockstep: LockstepRuns | None = None) -> list[Figure]:  # fmt: skip
+    """The link graph's speed against the nominal graph's, measured alternately (or why not); the
+    nominal run is ``lockstep``'s under ``budget.shared_nominal``."""
+    lockstep = lockstep or LockstepRuns(budget, domain_id)
     mission = budget.lockstep_mission_s
+    shared = False
     variants = (("nominal", sc), ("link", acoustic(sc)))
     rtf: dict[str, list[float]] = {"nominal": [], "link": []}
     cores: dict[str, dict[str, float]] = {}
@@ -64,8 +67,8 @@ def link_figures(sc: Scenario, budget: Budget, domain_id: int | None,
         for i in range(budget.lockstep_runs):
             for name, scen in variants:
                 log(f"lockstep graph ({name}): {mission:.0f}-s mission, run {i + 1}/{budget.lockstep_runs}")
-                r = _Run(scen, "lockstep", mission, domain_id, None)
-                r.run(timeout=3.0 * mission + 60.0, ready_timeout=budget.ready_timeout_s, probe=False)
+                r, _, reused = lockstep.run(scen, mission, 3.0 * mission + 60.0, reuse=name == "nominal")
+                shared |= reused
                 stats = r.graph.stats
                 wall = _clock_wall_s(stats.get("clock"))
                 n = int((stats.get("controller") or {}).get("published", {}).get(topics.WRENCH_CMD, 0))
@@ -79,7 +82,8 @@ def link_figures(sc: Scenario, budget: Budget, domain_id: int | None,
         log(f"graph failed: {exc}")
         return _na(f"{type(exc).__name__}: {exc}")
     ratios = [lk / nom for lk, nom in zip(rtf["link"], rtf["nominal"], strict=True)]
-    cond = {"mission_s": mission, "runs": budget.lockstep_runs, "order": "nominal, link, alternately",
+    order = "link; nominal: the lockstep section's run" if shared else "nominal, link, alternately"
+    cond = {"mission_s": mission, "runs": budget.lockstep_runs, "order": order,
             "link": dataclasses.asdict(acoustic(sc).link), "master_knowledge": "measured",
             "statistic": "median over runs; ratio per pair of neighbouring runs",
             "timed_by": "the clock node's stats (as lockstep.rtf)", "cpu_cores_by_node": cores}  # fmt: skip

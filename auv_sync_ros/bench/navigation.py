@@ -28,6 +28,7 @@ from auv_sync_ros.interface import topics
 
 if TYPE_CHECKING:
     from auv_sync_ros.bench.budget import Budget
+    from auv_sync_ros.bench.graph import LockstepRuns
 
 STEP_RATIO_TARGET = 2.0
 _GROUP = "navigation: sensors and estimators"
@@ -84,8 +85,8 @@ def _na(reason: str) -> list[Figure]:
                           "x", reason)]  # fmt: skip
 
 
-def navigation_figures(sc: Scenario, budget: Budget, domain_id: int | None,
-                       log: Callable[[str], None]) -> list[Figure]:  # fmt: skip
+def navigation_figures(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
+                       lockstep: LockstepRuns | None = None) -> list[Figure]:  # fmt: skip
     """The estimator step against the controller step, and the estimator graph's speed (or why not)."""
     t = step_times(sc, 5.0 if budget.quick else 20.0, max(2, budget.step_repeats))
     ratios = [e / c for e, c in zip(t["estimator"], t["controller"], strict=True)]
@@ -100,22 +101,27 @@ def navigation_figures(sc: Scenario, budget: Budget, domain_id: int | None,
                spread(ratios)["median"], spread_=spread(ratios), target=("<=", STEP_RATIO_TARGET),
                conditions=cond),
     ]  # fmt: skip
-    return figs + _graph_figures(sc, budget, domain_id, log)
+    if lockstep is None:
+        from auv_sync_ros.bench.graph import LockstepRuns
+
+        lockstep = LockstepRuns(budget, domain_id)
+    return figs + _graph_figures(sc, budget, lockstep, log)
 
 
-def _graph_figures(sc: Scenario, budget: Budget, domain_id: int | None,
+def _graph_figures(sc: Scenario, budget: Budget, lockstep: LockstepRuns,
                    log: Callable[[str], None]) -> list[Figure]:  # fmt: skip
-    from auv_sync_ros.bench.graph import _clock_wall_s, _Run
+    from auv_sync_ros.bench.graph import _clock_wall_s
 
     mission = budget.lockstep_mission_s
+    shared = False
     variants = (("nominal", sc), ("estimators", navigation_scenario(sc, mission)))
     rtf: dict[str, list[float]] = {"nominal": [], "estimators": []}
     try:
         for i in range(budget.lockstep_runs):
             for name, scen in variants:
                 log(f"lockstep graph ({name}): {mission:.0f}-s mission, run {i + 1}/{budget.lockstep_runs}")
-                r = _Run(dataclasses.replace(scen, duration=mission), "lockstep", mission, domain_id, None)
-                r.run(timeout=5.0 * mission + 60.0, ready_timeout=budget.ready_timeout_s, probe=False)
+                r, _, reused = lockstep.run(scen, mission, 5.0 * mission + 60.0, reuse=name == "nominal")
+                shared |= reused
                 stats = r.graph.stats
                 wall = _clock_wall_s(stats.get("clock"))
                 n = int((stats.get("controller") or {}).get("published", {}).get(topics.WRENCH_CMD, 0))
@@ -128,7 +134,9 @@ def _graph_figures(sc: Scenario, budget: Budget, domain_id: int | None,
         log(f"graph failed: {exc}")
         return _na(f"{type(exc).__name__}: {exc}")
     ratios = [e / n for e, n in zip(rtf["estimators"], rtf["nominal"], strict=True)]
-    cond = {"mission_s": mission, "runs": budget.lockstep_runs, "order": "nominal, estimators, alternately",
+    order = ("estimators; nominal: the lockstep section's run" if shared
+             else "nominal, estimators, alternately")  # fmt: skip
+    cond = {"mission_s": mission, "runs": budget.lockstep_runs, "order": order,
             "timed_by": "the clock node's stats (as lockstep.rtf)"}  # fmt: skip
     return [
         figure("navigation.lockstep_rtf", _GROUP, "lockstep real-time factor with estimators", "x",

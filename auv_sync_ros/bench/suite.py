@@ -72,13 +72,14 @@ def run_suite(budget: Budget, scenario: Scenario | None = None, domain_id: int |
 
     figs += campaign.campaign_figures(sc, budget)
     log("lockstep and realtime graphs")
-    figs += graph.graph_figures(sc, budget, domain_id, log)
+    lockstep = graph.LockstepRuns(budget, domain_id)  # the nominal run, shared under budget.shared_nominal
+    figs += graph.graph_figures(sc, budget, domain_id, log, lockstep)
     log("lockstep graph with the link node, beside the nominal one")
-    figs += link.link_figures(sc, budget, domain_id, log)
+    figs += link.link_figures(sc, budget, domain_id, log, lockstep)
     log("navigation: estimator step beside the controller step, the estimator graph beside the nominal")
     from auv_sync_ros.bench import navigation
 
-    figs += navigation.navigation_figures(sc, budget, domain_id, log)
+    figs += navigation.navigation_figures(sc, budget, domain_id, log, lockstep)
     log("live view and auv-sync ctl (full bench only)")
     from auv_sync_ros.bench import liveview
 
