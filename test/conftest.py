@@ -110,11 +110,11 @@ phase. Each of them failed in a 4-worker run of the whole suite on 2 cores and p
 (docs/testing.md); prefixes of node ids below ``test/``."""
 
 NOT_SERIAL = (
-    # Lockstep graphs checked by exact counts and stamps after the run, bounded only by generous
-    # timeouts: none is bound to wall time (a slower machine runs them longer, not differently).
+    # A lockstep graph checked by exact values after the run, and two domain leases: neither is
+    # bound to wall time. (The two-graph tests of test_faults_process and ctl walking a lone
+    # controller's lifecycle are not either, but they start 6-14 processes: beside the other
+    # worker they took 2.2-4.3x their time alone, more than the serial phase saves; they stay.)
     "test_faults_process.py::test_launchers_picking_domains_at_once_get_different_ones",
-    "test_faults_process.py::test_two_graphs_at_once_do_not_cross_talk",
-    "test_faults_process.py::test_two_launches_recording_in_one_folder_keep_their_files_apart",
     "test_interop_namespaces.py::test_enu_flu_graph_equals_ned",
     # Bad input at startup: the node or command exits 2 before it publishes or waits for anything.
     "test_ctl_graph.py::test_bad_ctl_input_is_one_line_and_exit_2",
@@ -123,8 +123,6 @@ NOT_SERIAL = (
     "test_recorder_graph.py::test_bad_parameters_exit_2_with_one_line",
     "test_recorder_graph.py::test_existing_bag_path_exits_2",
     "test_recorder_graph.py::test_custom_data_entries_must_be_key_value",
-    # The standard lifecycle by hand: each ctl call waits for its answer (20-60 s), nothing is timed.
-    "test_ctl_graph.py::test_a_controller_without_autostart_waits_unconfigured_and_follows_the_transitions",
 )
 """Tests of a :data:`SERIAL` file that are not bound to wall time: they run in the graph phase
 (prefixes of node ids below ``test/``, as in :data:`SERIAL`). A new test of a SERIAL file is serial

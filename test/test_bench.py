@@ -9,6 +9,7 @@ from __future__ import annotations
 import fcntl
 import json
 import math
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -242,13 +243,32 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
 
 
+def _capable(cap: int) -> bool:
+    """This process holds capability number ``cap`` (``CapEff`` of /proc/self/status)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("CapEff:"):
+            return bool(int(line.split()[1], 16) >> cap & 1)
+    return False
+
+
+CAP_SETPCAP, CAP_SYS_NICE = 8, 23
+UNPRIVILEGED = (["setpriv", "--bounding-set", "-sys_nice"]
+                if _capable(CAP_SYS_NICE) and _capable(CAP_SETPCAP) and shutil.which("setpriv")
+                else [])  # fmt: skip
+"""The bench's command without CAP_SYS_NICE (when this process has it to drop): its nodes, probe and
+timer fall back to normal scheduling."""
+
+
 @pytest.mark.graph
 @pytest.mark.slow  # a minute alone; the scheduler starts it first (conftest.pytest_xdist_make_scheduler)
+@pytest.mark.background  # no SCHED_RR: tools/test.sh runs it at nice 10 beside the serial tests
 def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain, compiled_core):
     out, md = tmp_path / "bench.json", tmp_path / "bench.md"
+    # Without the privilege to raise its processes (the path of a machine without CAP_SYS_NICE), so
+    # nothing it starts outranks the wall-time-bound tests that run beside it.
     p = subprocess.run(
-        [sys.executable, "-m", "auv_sync_ros", "bench", "--quick", "--out", str(out), "--markdown", str(md),
-         "--domain-id", str(bench_domain)],
+        [*UNPRIVILEGED, sys.executable, "-m", "auv_sync_ros", "bench", "--quick", "--out", str(out),
+         "--markdown", str(md), "--domain-id", str(bench_domain)],
         # Validity, not speed, is asserted here: a loaded worker may take several minutes.
         capture_output=True, text=True, timeout=900, check=False,
     )
@@ -267,6 +287,14 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain, compiled_core
     from auv_sync_ros.bench.liveview import IDS
 
     view = {f["id"]: f for f in report["figures"] if f["id"] in IDS}
+    # One nominal lockstep run, read by the link and estimator comparisons (Budget.shared_nominal).
+    by_id = {f["id"]: f for f in report["figures"]}
+    if UNPRIVILEGED and by_id["lockstep.rtf"]["value"] != NOT_AVAILABLE:
+        sched = by_id["lockstep.rtf"]["conditions"]["scheduling"]
+        assert sched and set(sched.values()) == {"normal"}, sched
+    for fid in ("link.speed_ratio", "navigation.rtf_ratio"):
+        if by_id[fid]["value"] != NOT_AVAILABLE:  # a graph that failed says why instead
+            assert "the lockstep section's run" in by_id[fid]["conditions"]["order"], by_id[fid]
     assert set(view) == set(IDS) and all("full bench only" in f["reason"] for f in view.values()), view
     # The core figures need no ROS graph: they are always measured.
     core = [f for f in report["figures"] if f["id"].startswith(("step.", "offline."))]
@@ -274,6 +302,44 @@ def test_quick_suite_writes_a_valid_report(tmp_path, bench_domain, compiled_core
     text = md.read_text()
     assert report["machine"]["cpu_model"] in text and "| group | figure |" in text
     assert p.stdout == text
+
+
+def test_the_nominal_lockstep_run_is_shared_only_where_the_budget_says(monkeypatch):
+    """``LockstepRuns``: a section asking to reuse gets the earlier run of the same scenario under
+    ``shared_nominal`` (the quick budget), a fresh run otherwise; a graph with parameters of its own
+    (the old QoS) is never handed out as the nominal one."""
+    import dataclasses
+
+    from auv_sync_ros.bench import graph
+    from auv_sync_ros.bench.budget import FULL, QUICK
+    from auv_sync_ros.core import Scenario
+
+    started: list[tuple[float, object]] = []
+
+    class FakeRun:
+        def __init__(self, sc, mode, duration, domain_id, record_dir, node_params=None):
+            assert mode == "lockstep" and sc.duration == duration
+            started.append((duration, node_params))
+
+        def run(self, timeout, ready_timeout, probe=True):
+            assert probe is False
+            return {}, 1.5
+
+    monkeypatch.setattr(graph, "_Run", FakeRun)
+    sc = Scenario()
+    runs = graph.LockstepRuns(QUICK, None)
+    old, _, shared = runs.run(sc, 20.0, 60.0, node_params={"controller": {}})
+    assert not shared and len(started) == 1
+    nominal, startup, shared = runs.run(sc, 20.0, 60.0, reuse=True)  # the old-QoS run is no nominal
+    assert not shared and nominal is not old and startup == 1.5 and len(started) == 2
+    again, _, shared = runs.run(dataclasses.replace(sc, duration=123.0), 20.0, 60.0, reuse=True)
+    assert shared and again is nominal and len(started) == 2  # the same 20-s graph
+    other, _, shared = runs.run(dataclasses.replace(sc, seed=sc.seed + 1), 20.0, 60.0, reuse=True)
+    assert not shared and other is not nominal and len(started) == 3
+    assert runs.run(sc, 10.0, 60.0, reuse=True)[2] is False  # another mission length
+    full = graph.LockstepRuns(FULL, None)
+    first = full.run(sc, 20.0, 60.0)[0]
+    assert full.run(sc, 20.0, 60.0, reuse=True)[0] is not first  # the full bench alternates its runs
 
 
 def test_period_jitter_uses_first_copies_of_consecutive_stamps_only():

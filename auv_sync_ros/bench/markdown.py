@@ -112,7 +112,9 @@ def render(report: Mapping[str, Any]) -> str:
         f"({report['wall_time_s']:.0f} s for the whole suite). Regenerate this page with "
         "`auv-sync bench --out bench.json --markdown docs/performance.md`.",
         "",
-        *(["**Quick run**: every figure from short runs, for CI; not the numbers to choose a stack by.", ""]
+        *(["**Quick run**: every figure from short runs, for CI (one lockstep run of the nominal graph, "
+           "which the link and estimator graphs are compared with); not the numbers to choose a stack by.",
+           ""]
           if report["quick"] else []),
         "| machine | |",
         "|---|---|",
