@@ -39,10 +39,16 @@ both() { if [ -n "$marks" ]; then echo "($marks) and $1"; else echo "$1"; fi; }
 report="${AUV_SYNC_TEST_REPORT:-$root/.test-report}"
 mkdir -p "$report" && rm -f "$report"/*.xml
 TIMEFORMAT='test.sh: that pytest run took %R s wall, %U s user + %S s sys'
+# The compiled core, at nice 10 beside the graph phase (which needs it nowhere): on a cold cache its
+# one compile (~1 min, under the cache's lock) uses the CPU the graph phase leaves, not the lane
+# beside the serial tests that needs it.
+nice -n 10 .venv/bin/python -c 'from auv_sync_ros.core import fast; fast.warm_up()' &
+warm=$!
 # 1. The graph tests that are not bound to wall time, on the workers: they keep both cores busy.
 time .venv/bin/python -m pytest -n "$workers" --dist loadgroup -m "$(both 'graph and not serial and not background')" \
   --junitxml="$report/graph.xml" "${args[@]}"
 rc1=$?
+wait "$warm" || echo "test.sh: warming up the compiled core failed; the tests that need it compile it" >&2
 echo "test.sh: graph phase done (rc $rc1); the serial tests run alone, the tests without a graph (and the background ones) beside them at nice 10" >&2
 # 2. The wall-time-bound tests alone in one process, and beside them the tests without a graph at
 # nice 10: those only take the CPU the serial tests leave (about a core: a realtime graph keeps one
