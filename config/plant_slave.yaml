@@ -36,6 +36,7 @@
       random_std: [0.0, 0.0, 0.0, 0.0, 0.0]
       random_period: 8.0
       random_damping: 0.1
+      white_density: [0.0, 0.0, 0.0, 0.0, 0.0]
     noise:
       pose_std: [0.0, 0.0, 0.0, 0.0, 0.0]
       pose_bias: [0.0, 0.0, 0.0, 0.0, 0.0]

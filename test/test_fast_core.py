@@ -47,6 +47,18 @@ def test_every_controller_in_every_sea_is_simulate(name: str) -> None:
         assert_same(fast.simulate_fast(sc, controller), simulate(sc, controller))
 
 
+def test_the_white_body_wrench_is_simulate() -> None:
+    """``waves.*.white_density`` (navigation's unmodelled forcing) reaches the compiled plant
+    through the same wave table, with the navigation scenario's densities."""
+    nav = load_scenario(scenario="navigation")
+    dens = [f"waves.{v}.white_density=[{','.join(map(repr, nav.plant_conditions(v).waves.white_density))}]"
+            for v in ("master", "slave")]  # fmt: skip
+    sc = load_scenario(scenario="waves", overrides=[f"duration={SHORT:g}", *dens])
+    assert any(sc.plant_conditions("slave").waves.white_density)
+    for controller in ("osm_adp", "pid"):
+        assert_same(fast.simulate_fast(sc, controller), simulate(sc, controller))
+
+
 @pytest.mark.parametrize("controller", ["osm_adp", "adp"])
 def test_the_paper_mission_is_simulate(controller: str) -> None:
     sc = Scenario()  # nominal, 200 s

@@ -373,15 +373,30 @@ def test_navigation_loop_keeps_true_states_and_the_estimates(nav_run: tuple[Scen
     assert 1e-4 < np.sqrt(np.mean(err[:, 0] ** 2)) < 0.05  # an estimate, not the truth
 
 
-def test_navigation_estimator_is_not_overconfident(nav_run: tuple[Scenario, object]) -> None:
-    """NEES of the 10-state after 10 s: at most 5 % above the 97.5 % chi-square quantile (an
-    overconfident filter gates good data and diverges); the in-band share is in docs/navigation.md."""
+def test_navigation_estimator_is_consistent(nav_run: tuple[Scenario, object]) -> None:
+    """NEES of the 10-state after 10 s: >= 90 % of the samples inside the 95 % chi-square band
+    (issue 20's target) and at most 5 % above it (an overconfident filter gates good data and
+    diverges). The whole mission's figures: docs/navigation.md, "Consistency"."""
     _, tr = nav_run
-    _, hi = chi2_band(10)
+    lo, hi = chi2_band(10)
     after = tr.t >= 10.0
     for nees in (tr.nees_m[after], tr.nees_s[after]):
         assert np.all(np.isfinite(nees))
+        assert np.mean((nees >= lo) & (nees <= hi)) >= 0.90
         assert np.mean(nees > hi) <= 0.05
+
+
+def test_without_the_unmodelled_forcing_the_default_q_is_conservative() -> None:
+    """Why `navigation` has a white body wrench: against a truth with no process noise at all the
+    filter's Q > 0 has nothing to match, its covariance is too large (mean NEES well below the 10 of
+    a chi-square with 10 dof) and the band is missed from below."""
+    off = [f"waves.{v}.white_density=[0,0,0,0,0]" for v in ("master", "slave")]
+    sc = load_scenario(scenario="navigation", overrides=["duration=40.0", *off])
+    tr = simulate(sc, "osm_adp")
+    lo, _ = chi2_band(10)
+    after = tr.t >= 10.0
+    for nees in (tr.nees_m[after], tr.nees_s[after]):
+        assert np.mean(nees) < 5.0 and np.mean(nees < lo) > 0.3
 
 
 def test_compiled_core_refuses_navigation_and_campaigns_fall_back_loudly() -> None:

@@ -242,3 +242,44 @@ def test_random_wave_part_is_the_exact_discretisation_of_fossens_model() -> None
     want = std * np.sqrt(4 * lam * w0) * np.array(ys)
     got = np.array([sea.wave_wrench(k)[1] for k in range(3 * BLOCK)])
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * std)
+
+
+def test_white_wrench_is_held_white_noise_of_its_density_on_its_own_stream() -> None:
+    """``white_density`` S: per sample S / sqrt(dt) n[k] (so the impulse over a sample has variance
+    S^2 dt), uncorrelated from sample to sample, on a stream of its own: adding it leaves the random
+    wave part's numbers as they were."""
+    dt, s = 0.01, (0.0, 0.5, 0.0, 0.0, 0.08)
+    waves = WaveForcing(random_std=(0, 4.0, 0, 0, 0), random_period=7.0)
+    both = replace(waves, white_density=s)
+    a = Sea(PlantConditions("slave", 3, waves=waves), dt)
+    b = Sea(PlantConditions("slave", 3, waves=both), dt)
+    fa = np.array([a.wave_wrench(k) for k in range(20_000)])
+    fb = np.array([b.wave_wrench(k) for k in range(20_000)])
+    white = fb - fa
+    assert np.all(white[:, [0, 2, 3]] == 0.0)
+    for i in (1, 4):
+        w = white[:, i]
+        assert w.std() == pytest.approx(s[i] / math.sqrt(dt), rel=0.03)
+        assert abs(np.corrcoef(w[1:], w[:-1])[0, 1]) < 0.03
+    assert abs(np.corrcoef(white[:, 1], white[:, 4])[0, 1]) < 0.03
+    assert abs(np.corrcoef(white[:, 1], fa[:, 1])[0, 1]) < 0.05
+    master = Sea(PlantConditions("master", 3, waves=both), dt)
+    assert master.wave_wrench(5)[1] - a.wave_wrench(5)[1] != white[5, 1]  # each vehicle its own
+    assert WaveForcing(white_density=s).on and not WaveForcing().on
+
+
+def test_white_wrench_of_the_models_q_drives_the_velocity_as_a_random_walk_of_that_q() -> None:
+    """The density the navigation scenario gives (S = m_ii sqrt(Q)) makes the body velocity of a
+    vehicle with no damping nor restoring (a free mass) a random walk of intensity Q: Var(u(T)) = Q T."""
+    dt, q, m = 0.01, 1e-7, PAPER_SLAVE.inertia
+    p = replace(PAPER_SLAVE, linear_damping=(1e-12,) * 5, quadratic_damping=(0.0,) * 5, bg=0.0)
+    s = tuple(mi * math.sqrt(q) for mi in m)
+    ends = []
+    for seed in range(200):
+        sea = Sea(PlantConditions("slave", seed, waves=WaveForcing(white_density=s)), dt)
+        x = (0.0,) * 10
+        for k in range(200):
+            x = sea.step(k, x, (0.0,) * 5, p, 1)
+        ends.append(x[5:10])
+    var = np.var(np.array(ends), axis=0)
+    np.testing.assert_allclose(var[:3], q * 200 * dt, rtol=0.25)  # 200 seeds: ~10 % std of a variance

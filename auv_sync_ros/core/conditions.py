@@ -49,8 +49,9 @@ _ONE5 = (1.0,) * 5
 BLOCK = 1024
 """Samples per random block: one generator per block keeps the per-sample cost at a list index."""
 
-STREAM_CURRENT, STREAM_WAVES, STREAM_NOISE = 0, 1, 3
-"""Stream ids (``+ 0`` master, ``+ 1`` slave for waves and noise); the current is one stream."""
+STREAM_CURRENT, STREAM_WAVES, STREAM_NOISE, STREAM_WHITE = 0, 1, 3, 5
+"""Stream ids (``+ 0`` master, ``+ 1`` slave for waves, noise and the white wrench); the current is
+one stream."""
 
 _ROLE = {"master": 0, "slave": 1}
 
@@ -113,13 +114,19 @@ class WaveForcing:
         0.1, "damping ratio lambda of the random wrench's spectrum (small: narrow band)", unit="1", lo=0.01,
         hi=0.99, read_only=True,
     )  # fmt: skip
+    white_density: Vec5 = param(
+        _ZERO5, "two-sided spectral density S of a white body wrench per DOF: the forcing no model has "
+        "(turbulence, unmodelled hydrodynamics); held per sample with std S / sqrt(dt). A navigation "
+        "filter with Q = (S / m_ii)^2 on the body velocity is then consistent (docs/navigation.md)",
+        unit="N/sqrt(Hz), N/sqrt(Hz), N/sqrt(Hz), N m/sqrt(Hz), N m/sqrt(Hz)", lo=0.0, hi=1e4, read_only=True,
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         validate(self, f"{self.name}." if self.name else "")
 
     @property
     def on(self) -> bool:
-        return any(self.amplitude) or any(self.random_std)
+        return any(self.amplitude) or any(self.random_std) or any(self.white_density)
 
 
 @dataclass(frozen=True)
@@ -360,12 +367,18 @@ class _WaveSeries(_BlockSeries):
     modal coordinate ``z`` (``x = V z``, eigenvalue ``mu = e^{s dt}``, ``x2 = 2 Re(s z)``),
     a block of :data:`BLOCK` samples at a time in numpy: ``z[j] = mu^j (z0 + sum_{m<j} mu^-(m+1)
     d[m])``, in chunks short enough that ``|mu|^-j`` stays below e^10.
+
+    White part per DOF: ``S / sqrt(dt) n[k]`` held over the sample (zero-order hold of white noise
+    of two-sided density ``S``: the impulse over the sample has variance ``S^2 dt``), ``n`` from
+    stream ``STREAM_WHITE + role``.
     """
 
-    def __init__(self, w: WaveForcing, seed: int, stream: int, dt: float) -> None:
+    def __init__(self, w: WaveForcing, seed: int, stream: int, dt: float, white: int) -> None:
         super().__init__()
         self.dt = dt
         self.normals = _Normals(seed, stream, 10)
+        self.white = [(i, s / math.sqrt(dt)) for i, s in enumerate(w.white_density) if s > 0.0]
+        self.white_normals = _Normals(seed, white, 5) if self.white else None
         self.periodic = [(i, a, 2.0 * math.pi / T, ph) for i, (a, T, ph)
                          in enumerate(zip(w.amplitude, w.period, w.phase, strict=True)) if a]  # fmt: skip
         self.dofs = [i for i in range(5) if w.random_std[i] > 0.0]
@@ -421,6 +434,10 @@ class _WaveSeries(_BlockSeries):
             table[:, i] = a * np.sin(om * t + ph)
         if self.dofs:
             table[:, self.dofs] += self._random_block(b)
+        if self.white_normals is not None:
+            n = self.white_normals.array(b)
+            for i, s in self.white:
+                table[:, i] += s * n[:, i]
         return table
 
 
@@ -464,7 +481,8 @@ class Sea:
         self.dt = dt
         r = _ROLE[cond.role]
         self.current = _CurrentSeries(cond.current, cond.seed, dt) if cond.current.on else None
-        self.waves = _WaveSeries(cond.waves, cond.seed, STREAM_WAVES + r, dt) if cond.waves.on else None
+        self.waves = (_WaveSeries(cond.waves, cond.seed, STREAM_WAVES + r, dt, STREAM_WHITE + r)
+                      if cond.waves.on else None)  # fmt: skip
         nz = cond.noise
         self.noisy = nz.on
         self._noise = _Normals(cond.seed, STREAM_NOISE + r, 10)

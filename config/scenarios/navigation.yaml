@@ -4,6 +4,16 @@
 # 5 Hz with 2 % dropouts, Bar30-class depth at 10 Hz, Micro-Ranger 2 / S2C-class USBL at 1 Hz, 1 % of
 # slant range, 0.5 s latency, 2 % outliers); the USBL transceiver hangs 2 m under a surface vessel.
 seed: 5
+# The sea is calm, but not free of the forcing no model has (turbulence, unmodelled hydrodynamics): a
+# white body wrench whose density S per DOF is the one the filters' default process noise assumes,
+# S = m_ii sqrt(Q), Q = 1e-7 (m/s)^2/s and (rad/s)^2/s on u v w q r, m_ii the vehicle's inertia with
+# added mass (AUV-M 31.43 66 66 8.33 8.33; AUV-S 215 265 265 80 80). A truth without it makes every
+# Q > 0 conservative and the NEES test meaningless (docs/navigation.md, "Consistency").
+waves:
+  master:
+    white_density: [0.009939, 0.020871, 0.020871, 0.002634, 0.002634]
+  slave:
+    white_density: [0.067989, 0.0838, 0.0838, 0.025298, 0.025298]
 sensors:
   master:
     imu: {enabled: true}
