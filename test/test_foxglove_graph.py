@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from auv_sync_ros.bag.msgdefs import full_definition
-from auv_sync_ros.bench.liveview import Client, free_port, lockstep_with_view
+from auv_sync_ros.bench.liveview import Client, free_port, lockstep_with_view, wrench_stamps
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
@@ -95,5 +95,9 @@ def test_a_lockstep_mission_with_the_live_view_runs_to_the_end() -> None:
     assert graph.stats["controller"]["published"][T.WRENCH_CMD] == sc.steps + 1
     got = {topic for _, topic, _, _ in client.frames}
     assert {T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.CONTROLLER_STATUS, T.CLOCK} <= got, got
-    stamps = [cdr.decode_wrench(p)[0] for _, topic, _, p in client.frames if topic == T.WRENCH_CMD]
-    assert stamps == sorted(stamps) and len(stamps) > 0.5 * (sc.steps + 1)  # best effort: most of them
+    # Best effort by design: how many frames arrive depends on the load (a benchmark figure,
+    # liveview.lockstep_wrench_share); what must hold is that they arrive in order over the whole
+    # mission: from its first second and its last.
+    stamps = wrench_stamps(client)
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps), "frames out of order or repeated"
+    assert stamps[0] <= 1e9 and stamps[-1] >= (sc.duration - 1.0) * 1e9, (stamps[0], stamps[-1], len(stamps))

@@ -15,6 +15,9 @@ so the quick suite lists the figures as not available):
 * **lockstep real-time factor with the live view on / off**: the lockstep graph with the live view
   and a client subscribed to every channel, and without, run alternately (off, on, off, on, ...)
   so both see the same machine load; the figure is the ratio of their real-time factors.
+* **share of a lockstep mission's wrench commands the client receives**: in those runs with the
+  view. The view is best effort on purpose (a leaf: it drops frames rather than slow the loop), so
+  the share depends on the machine's load; a benchmark figure, not a test bound.
 """
 
 from __future__ import annotations
@@ -50,7 +53,9 @@ LATENCY_S = 8.0
 CTL_CALLS = 3
 _GROUP_VIEW = "live view (auv-sync launch --foxglove)"
 _GROUP_CTL = "auv-sync ctl"
-IDS = ("liveview.latency_p50_ms", "liveview.latency_p99_ms", "liveview.lockstep_rtf_ratio", "ctl.rtt_p50_ms")
+IDS = ("liveview.latency_p50_ms", "liveview.latency_p99_ms", "liveview.lockstep_rtf_ratio", "ctl.rtt_p50_ms",
+       "liveview.lockstep_wrench_share")
+_SHARE = "lockstep wrench commands the client received (best effort)"
 
 
 def free_port() -> int:
@@ -164,7 +169,13 @@ def _na(reason: str) -> list[Figure]:
         not_available(IDS[2], _GROUP_VIEW, "lockstep real-time factor with the live view / without", "x",
                       reason),
         not_available(IDS[3], _GROUP_CTL, "service round trip (ctl state), p50", "ms", reason),
+        not_available(IDS[4], _GROUP_VIEW, _SHARE, "1", reason),
     ]  # fmt: skip
+
+
+def wrench_stamps(client: Client) -> list[int]:
+    """The header stamps (ns) of the controller's wrench commands the client received, in order."""
+    return [cdr.decode_wrench(p)[0] for _, topic, _, p in client.frames if topic == T.WRENCH_CMD]
 
 
 def _latency_and_ctl(domain_id: int | None, ready_timeout: float,
@@ -221,6 +232,7 @@ def liveview_figures(sc: Scenario, budget: Budget, domain_id: int | None,
         mission = min(budget.lockstep_mission_s, sc.duration)
         msc = replace(sc, duration=mission)
         rtf: dict[bool, list[float]] = {False: [], True: []}
+        share: list[float] = []
         for i in range(budget.lockstep_runs):
             for view in (False, True):  # alternately: the machine's load drifts
                 log(f"lockstep {mission:.0f}-s mission, live view {'on' if view else 'off'}, run "
@@ -233,6 +245,9 @@ def liveview_figures(sc: Scenario, budget: Budget, domain_id: int | None,
                     return _na(f"lockstep graph (live view {what}) did not run: exit codes {bad}, "
                                f"client {client.error if client else None!r}")
                 rtf[view].append(mission / wall)
+                if client is not None:
+                    sent = graph.stats["controller"]["published"][T.WRENCH_CMD]
+                    share.append(len(wrench_stamps(client)) / sent)
     except (AuvSyncError, OSError, RuntimeError, subprocess.TimeoutExpired) as exc:
         log(f"graph failed: {exc}")
         return _na(f"{type(exc).__name__}: {exc}")
@@ -256,6 +271,8 @@ def liveview_figures(sc: Scenario, budget: Budget, domain_id: int | None,
                statistics.median(ratios), spread_=spread(ratios), conditions=rtf_cond),
         figure(IDS[3], _GROUP_CTL, "service round trip (ctl state), p50", "ms", statistics.median(rtts),
                spread_=spread(rtts), conditions=ctl_cond),
+        figure(IDS[4], _GROUP_VIEW, _SHARE, "1", statistics.median(share), spread_=spread(share),
+               conditions={**rtf_cond, "shares": share}),
     ]  # fmt: skip
 
 
