@@ -317,9 +317,11 @@ class ControllerNode:
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         candidate = dict(self.values)
+        own = False
         for p in params:
             if p.name == "use_sim_time" or p.name.startswith(qos.OVERRIDES_PREFIX):
                 continue  # rclpy's own (the QoS ones are read-only, declared at startup)
+            own = True
             spec = self.specs.get(p.name)
             if spec is None:
                 return SetParametersResult(
@@ -331,6 +333,11 @@ class ControllerNode:
                 candidate[p.name] = spec.check(p.value)
             except AuvSyncError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
+        if not own:
+            # Nothing of the controller's changed: rebuilding its config would give the one it
+            # runs. rclpy calls this for each QoS override declared at startup (10 endpoints x
+            # 3-4 policies), where the rebuilds were a fifth of the node's start-up CPU.
+            return SetParametersResult(successful=True)
         try:
             sc = P.controller_config(candidate)
         except AuvSyncError as exc:
