@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter
 
 from auv_sync_ros import core
 from auv_sync_ros.core import Scenario
+from auv_sync_ros.ros import dds
 from auv_sync_ros.ros import params as P
 
 NODES = ("allocator", "clock", "controller", "estimator", "foxglove", "link", "markers", "monitor",
@@ -109,3 +110,9 @@ def test_controller_does_not_rebuild_its_config_for_rclpys_own_parameters(
     res = C.ControllerNode._on_set(fake, [*ros_own, Parameter("state_timeout", value=-1.0)])  # type: ignore[arg-type]
     assert not res.successful and res.reason.startswith("state_timeout: ")
 
+
+def test_graph_processes_run_openblas_single_threaded() -> None:
+    # OpenBLAS' worker threads cost each node process ~0.07 CPU-s at the numpy import (measured
+    # 0.18 -> 0.11 CPU-s) and the nodes' matrices are 10 x 10 at most; a user's setting is kept.
+    assert dds.graph_env(7, base={})["OPENBLAS_NUM_THREADS"] == "1"
+    assert dds.graph_env(7, base={"OPENBLAS_NUM_THREADS": "4"})["OPENBLAS_NUM_THREADS"] == "4"

@@ -84,6 +84,10 @@ def graph_env(domain_id: int, *, network: bool = False, base: dict[str, str] | N
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = LOOPBACK_RANGE
         env.pop("ROS_STATIC_PEERS", None)
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    # numpy's OpenBLAS starts a worker thread per core at import, and they spin: ~0.07 CPU-s per
+    # node process, a sixth of a short lockstep graph's CPU (issue 24). A node's matrices are
+    # 10 x 10 at most, below OpenBLAS' threading threshold, so one thread computes the same.
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     return env
 
 
