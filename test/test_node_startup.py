@@ -116,3 +116,9 @@ def test_graph_processes_run_openblas_single_threaded() -> None:
     # 0.18 -> 0.11 CPU-s) and the nodes' matrices are 10 x 10 at most; a user's setting is kept.
     assert dds.graph_env(7, base={})["OPENBLAS_NUM_THREADS"] == "1"
     assert dds.graph_env(7, base={"OPENBLAS_NUM_THREADS": "4"})["OPENBLAS_NUM_THREADS"] == "4"
+
+
+def test_the_roles_declared_first_are_the_specs_ones() -> None:
+    # Built at import without a scenario; the node's full declaration must agree with them.
+    assert P.PLANT_ROLE == P.plant_specs(Scenario(), "master")[0]
+    assert P.ESTIMATOR_ROLE == P.estimator_specs(Scenario(), "master")[0]

@@ -26,7 +26,7 @@ the refusal of ``osm_adp.k1 = -1`` would not be the schema's message.
 
 from __future__ import annotations
 
-import argparse
+import functools
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -604,11 +604,17 @@ def node_specs(sc: Scenario, node: str, role: str = "master") -> list[NodeParam]
     return tables[node](sc)
 
 
-PLANT_ROLE = plant_specs(Scenario(), "master")[0]
-"""The plant's ``role``, declared before the rest (whose defaults depend on it)."""
-ESTIMATOR_ROLE = estimator_specs(Scenario(), "master")[0]
+# Without a scenario's selections: this module is imported by every node process at start-up.
+PLANT_ROLE = _settings(PlantSettings)[0]
+"""The plant's ``role`` (``plant_specs(sc, "master")[0]``), declared before the rest (whose
+defaults depend on it)."""
+ESTIMATOR_ROLE = _settings(EstimatorSettings)[0]
+"""The estimator's ``role`` (``estimator_specs(sc, "master")[0]``), declared first as the plant's."""
 
-_CONTROLLER_SOURCES = {s.name: s.source for s in controller_specs(Scenario()) if s.source}
+
+@functools.cache
+def _controller_sources() -> dict[str, str]:
+    return {s.name: s.source for s in controller_specs(Scenario()) if s.source}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -668,19 +674,21 @@ def osm_adp(values: dict[str, Any]) -> OsmAdpParams:
 
 def controller_config(values: dict[str, Any]) -> ControllerConfig:
     """The ControllerConfig a controller node runs, from its declared values (its rules applied)."""
-    attrs = {
-        _SCENARIO[_CONTROLLER_SOURCES[k]].attrs: v for k, v in values.items() if k in _CONTROLLER_SOURCES
-    }
+    sources = _controller_sources()
+    attrs = {_SCENARIO[sources[k]].attrs: v for k, v in values.items() if k in sources}
     return _build(ControllerConfig, attrs, None)
 
 
-_LINK_SOURCES = {s.name: s.source for s in link_specs(Scenario()) if s.source}  # node-only ones aside
+@functools.cache
+def _link_sources() -> dict[str, str]:
+    return {s.name: s.source for s in link_specs(Scenario()) if s.source}  # node-only ones aside
 
 
 def link_config(values: dict[str, Any]) -> ControllerConfig:
     """The ControllerConfig whose link, estimator and knowledge a link node runs (its rules applied:
     a link faster than 1/dt is refused naming ``link.rate``)."""
-    attrs = {_SCENARIO[_LINK_SOURCES[k]].attrs: v for k, v in values.items() if k in _LINK_SOURCES}
+    sources = _link_sources()
+    attrs = {_SCENARIO[sources[k]].attrs: v for k, v in values.items() if k in sources}
     return _build(ControllerConfig, attrs, None)
 
 
@@ -842,6 +850,8 @@ def generated_files(root: Path) -> dict[Path, str]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m auv_sync_ros.ros.params [--check] [--root DIR]``: regenerate (or check) the files."""
+    import argparse
+
     ap = argparse.ArgumentParser(prog="python -m auv_sync_ros.ros.params", description=main.__doc__)
     ap.add_argument("--root", type=Path, default=Path.cwd(), help="repository root (default: .)")
     ap.add_argument("--check", action="store_true", help="exit 1 if a file is not current, write nothing")
