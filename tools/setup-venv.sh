@@ -17,6 +17,11 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   "$venv/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$root"
   echo "$want" > "$stamp"
 fi
+# Byte-compile the package, as pip does for what it installs (not for an editable source tree):
+# under PYTHONDONTWRITEBYTECODE every node process of every graph would otherwise compile the same
+# modules again, ~0.07 CPU-s each (issue 24). Only the changed files are rewritten (~0.07 CPU-s when
+# current); an error here is the tests' to report, not the setup's.
+"$venv/bin/python" -m compileall -qq "$root/auv_sync_ros" || true
 # The node executables are not on the venv's PATH (`auv-sync node NAME`; setup.py): an older
 # install's generic `link`, `clock`, ... (pip console scripts importing our nodes) are removed.
 for f in "$venv"/bin/*; do
