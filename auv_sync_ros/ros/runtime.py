@@ -267,8 +267,11 @@ def flush_publishers(node: Node, budget_s: float = FLUSH_BUDGET_S) -> bool:
     return True
 
 
-READY_POLL_S = 0.01
-"""Executor timeout while a node waits for its endpoints to match (s)."""
+READY_POLL_S = 0.025
+"""Executor timeout while a node waits for its endpoints to match (s). The launcher reads the
+readiness lines every 50 ms (``launch.graph.POLL_S``); each look costs ~0.5 ms of CPU, and the
+first nodes look for a second or more while the others start: at 10 ms that was ~0.2 CPU-s of a
+6-node lockstep graph, at 25 ms it is 0.1 less (issue 24)."""
 SPIN_TIMEOUT_S = 0.1
 """Longest a node waits in the executor before it looks at its stop flags (s)."""
 
