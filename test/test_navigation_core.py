@@ -334,6 +334,23 @@ def test_a_diverged_estimate_is_a_model_error() -> None:
         ekf_predict(s, np.eye(12), (0.0,) * 5, SC.master, 0.01, np.eye(12), True)
 
 
+def test_nees_is_the_linear_solve_of_a_positive_definite_covariance() -> None:
+    """The compiled Cholesky solve of nees() against numpy's LU solve, on random covariances of
+    condition numbers up to 1e10 (the filter's P spans metres to microradians)."""
+    from auv_sync_ros.core.navigation import Estimate, nees
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q, _ = np.linalg.qr(rng.normal(size=(12, 12)))
+        cov = q @ np.diag(10.0 ** rng.uniform(-10, 0, 12)) @ q.T
+        x = tuple(rng.normal(size=10))
+        e = Estimate(tuple(np.add(x, rng.normal(size=10) * 1e-3)), cov)
+        d = np.subtract(e.x, x)
+        d[4] = math.remainder(d[4], 2.0 * math.pi)
+        want = d @ np.linalg.solve(cov[:10, :10], d)
+        assert nees(x, e) == pytest.approx(want, rel=1e-6)
+
+
 def test_nees_of_a_singular_covariance_is_a_number_not_an_exception() -> None:
     """A filter with zero process noise comes to know some states exactly (P numerically singular):
     its NEES is the least-squares e^T P^+ e, and the mission goes on."""

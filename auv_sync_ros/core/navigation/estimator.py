@@ -362,6 +362,34 @@ def ekf_update(s: Array, p: Array, rows: Sequence[Scalar], gate: float) -> tuple
     return kernels().update(s, p, values, var, spec, float(gate))
 
 
+def nees_kernel(e: Array, p: Array) -> float:
+    """``e^T P^-1 e`` by the Cholesky factor of the leading ``len(e)`` block of ``p`` (compiled,
+    :func:`kernels`); -1.0 if that block is not numerically positive definite (a pivot <= 1e-300 or
+    not finite), for the caller's least-squares fallback."""
+    n = e.shape[0]
+    lo = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            acc = p[i, j]
+            for m in range(j):
+                acc -= lo[i, m] * lo[j, m]
+            if i == j:
+                if not acc > 1e-300:
+                    return -1.0
+                lo[i, i] = math.sqrt(acc)
+            else:
+                lo[i, j] = acc / lo[j, j]
+    total = 0.0
+    y = np.zeros(n)
+    for i in range(n):  # L y = e; then e^T P^-1 e = |y|^2
+        acc = e[i]
+        for m in range(i):
+            acc -= lo[i, m] * y[m]
+        y[i] = acc / lo[i, i]
+        total += y[i] * y[i]
+    return total if math.isfinite(total) else -1.0
+
+
 def _floats(v: Iterable[float]) -> tuple[float, ...]:
     return tuple([float(x) for x in v])
 
@@ -372,11 +400,12 @@ class Kernels(NamedTuple):
 
     predict: Callable[..., tuple[Array, Array, bool]]
     update: Callable[..., tuple[Array, Array, float, bool]]
+    nees: Callable[[Array, Array], float]
     consts: Callable[[VehicleParams], Any]
     dispatchers: tuple[Any, ...]
 
 
-_KERNELS = ("_kinematic_rhs", "process_jacobian", "predict_kernel", "update_kernel")
+_KERNELS = ("_kinematic_rhs", "process_jacobian", "predict_kernel", "update_kernel", "nees_kernel")
 _kernels: Kernels | None = None
 
 
@@ -392,6 +421,7 @@ def _warm(d: dict[str, Any]) -> None:
     spec = np.zeros((1, 4), dtype=np.int64)
     for n in (1, 3, 4):
         d["update_kernel"](s, p, (0.0,) * n, (1.0,) * n, spec, 1.0)
+    d["nees_kernel"](np.zeros(10), p)
 
 
 def kernels() -> Kernels:
@@ -408,7 +438,8 @@ def kernels() -> Kernels:
         d = jit.compiled_kernels("navigation", mods, ("rk4_step",), _warm)
         compiled = hasattr(d["predict_kernel"], "py_func")
         consts = jit.VehicleConsts.of if compiled else (lambda m: m)
-        _kernels = Kernels(d["predict_kernel"], d["update_kernel"], consts, tuple(d.values()))
+        _kernels = Kernels(d["predict_kernel"], d["update_kernel"], d["nees_kernel"], consts,
+                           tuple(d.values()))  # fmt: skip
     return _kernels
 
 
