@@ -37,22 +37,24 @@ def test_the_node_modules_list_is_complete() -> None:
     assert sorted(p.stem for p in here.glob("*.py") if p.stem != "__init__") == sorted(NODES)
 
 
-@pytest.mark.parametrize("node", NODES)
-def test_no_node_imports_the_offline_or_analysis_stack(node: str) -> None:
-    # A fresh interpreter per node: a module another node loaded would hide what this one loads.
+def test_no_node_imports_the_offline_or_analysis_stack() -> None:
+    # One interpreter for all: if none of the heavy modules is loaded once every node module is,
+    # no node loads one (each row: what is loaded once that node is, for the message).
     code = (
-        "import sys\n"
-        f"import auv_sync_ros.nodes.{node}\n"
+        "import importlib, sys\n"
         f"heavy = {HEAVY!r}\n"
-        "print(sorted(m for m in sys.modules if any(m == h or m.startswith(h + '.') for h in heavy)))\n"
-        "print('auv_sync_ros.interface.topics' in sys.modules)\n"
+        f"for name in {NODES!r}:\n"
+        "    importlib.import_module('auv_sync_ros.nodes.' + name)\n"
+        "    got = sorted(m for m in sys.modules if any(m == h or m.startswith(h + '.') for h in heavy))\n"
+        "    print(name, got)\n"
+        "print('auv_sync_ros.core.scenario' in sys.modules, 'mcap' in sys.modules)\n"
     )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                        check=False)  # fmt: skip
     assert p.returncode == 0, p.stderr[-2000:]
-    loaded, sanity = p.stdout.strip().splitlines()
-    assert loaded == "[]"
-    assert sanity == "True"  # the check sees the modules the node does load
+    *rows, sanity = p.stdout.strip().splitlines()
+    assert rows == [f"{name} []" for name in NODES]
+    assert sanity == "True True"  # the check sees the modules the nodes do load
 
 
 @pytest.mark.parametrize("name", core.__all__)
