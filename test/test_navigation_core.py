@@ -334,6 +334,23 @@ def test_a_diverged_estimate_is_a_model_error() -> None:
         ekf_predict(s, np.eye(12), (0.0,) * 5, SC.master, 0.01, np.eye(12), True)
 
 
+def test_nees_is_the_linear_solve_of_a_positive_definite_covariance() -> None:
+    """The compiled Cholesky solve of nees() against numpy's LU solve, on random covariances of
+    condition numbers up to 1e10 (the filter's P spans metres to microradians)."""
+    from auv_sync_ros.core.navigation import Estimate, nees
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q, _ = np.linalg.qr(rng.normal(size=(12, 12)))
+        cov = q @ np.diag(10.0 ** rng.uniform(-10, 0, 12)) @ q.T
+        x = tuple(rng.normal(size=10))
+        e = Estimate(tuple(np.add(x, rng.normal(size=10) * 1e-3)), cov)
+        d = np.subtract(e.x, x)
+        d[4] = math.remainder(d[4], 2.0 * math.pi)
+        want = d @ np.linalg.solve(cov[:10, :10], d)
+        assert nees(x, e) == pytest.approx(want, rel=1e-6)
+
+
 def test_nees_of_a_singular_covariance_is_a_number_not_an_exception() -> None:
     """A filter with zero process noise comes to know some states exactly (P numerically singular):
     its NEES is the least-squares e^T P^+ e, and the mission goes on."""
@@ -373,15 +390,30 @@ def test_navigation_loop_keeps_true_states_and_the_estimates(nav_run: tuple[Scen
     assert 1e-4 < np.sqrt(np.mean(err[:, 0] ** 2)) < 0.05  # an estimate, not the truth
 
 
-def test_navigation_estimator_is_not_overconfident(nav_run: tuple[Scenario, object]) -> None:
-    """NEES of the 10-state after 10 s: at most 5 % above the 97.5 % chi-square quantile (an
-    overconfident filter gates good data and diverges); the in-band share is in docs/navigation.md."""
+def test_navigation_estimator_is_consistent(nav_run: tuple[Scenario, object]) -> None:
+    """NEES of the 10-state after 10 s: >= 90 % of the samples inside the 95 % chi-square band
+    (issue 20's target) and at most 5 % above it (an overconfident filter gates good data and
+    diverges). The whole mission's figures: docs/navigation.md, "Consistency"."""
     _, tr = nav_run
-    _, hi = chi2_band(10)
+    lo, hi = chi2_band(10)
     after = tr.t >= 10.0
     for nees in (tr.nees_m[after], tr.nees_s[after]):
         assert np.all(np.isfinite(nees))
+        assert np.mean((nees >= lo) & (nees <= hi)) >= 0.90
         assert np.mean(nees > hi) <= 0.05
+
+
+def test_without_the_unmodelled_forcing_the_default_q_is_conservative() -> None:
+    """Why `navigation` has a white body wrench: against a truth with no process noise at all the
+    filter's Q > 0 has nothing to match, its covariance is too large (mean NEES well below the 10 of
+    a chi-square with 10 dof) and the band is missed from below."""
+    off = [f"waves.{v}.white_density=[0,0,0,0,0]" for v in ("master", "slave")]
+    sc = load_scenario(scenario="navigation", overrides=["duration=40.0", *off])
+    tr = simulate(sc, "osm_adp")
+    lo, _ = chi2_band(10)
+    after = tr.t >= 10.0
+    for nees in (tr.nees_m[after], tr.nees_s[after]):
+        assert np.mean(nees) < 5.0 and np.mean(nees < lo) > 0.3
 
 
 def test_compiled_core_refuses_navigation_and_campaigns_fall_back_loudly() -> None:
