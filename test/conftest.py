@@ -100,8 +100,8 @@ SERIAL = (
     "test_campaign.py::test_ctrl_c_stops_cleanly_and_the_same_command_completes",
     "test_campaign.py::test_a_killed_worker_has_its_chunk_rerun",
     "test_cli_engine.py::test_warm_up_marks_the_cache_warm",
-    # Its client's share of the best-effort frames is bound to wall time (177 of 501 < half under
-    # the 2-worker graph phase once, on a fresh clone; more than half alone).
+    # Best-effort frames to a WebSocket client: the mission's last ones must reach it before the
+    # graph stops, which a loaded machine delays (its share of them is a bench figure).
     "test_foxglove_graph.py::test_a_lockstep_mission_with_the_live_view_runs_to_the_end",
 )
 """Tests bound to wall time (realtime graphs, stop and watchdog deadlines, a bench run in a timeout,
