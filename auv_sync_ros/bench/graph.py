@@ -274,6 +274,11 @@ def _clock_wall_s(stats: dict[str, Any] | None) -> float | None:
         return None
 
 
+def _commands_sent(stats: dict[str, Any]) -> int:
+    """Wrench commands the controller published, from a stopped graph's stats (0 without its line)."""
+    return int((stats.get("controller") or {}).get("published", {}).get(topics.WRENCH_CMD, 0))
+
+
 def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: Callable[[str], None],
                      peaks: dict[str, list[float]], lockstep: LockstepRuns | None = None) -> list[Figure]:
     lockstep = lockstep or LockstepRuns(budget, domain_id)
@@ -295,8 +300,7 @@ def lockstep_section(sc: Scenario, budget: Budget, domain_id: int | None, log: C
             peaks.setdefault(k, []).append(v)
         stats = r.graph.stats
         wall = _clock_wall_s(stats.get("clock"))
-        ctrl = stats.get("controller") or {}
-        n = int(ctrl.get("published", {}).get(topics.WRENCH_CMD, 0))
+        n = _commands_sent(stats)
         if wall is None or n == 0:
             return _lockstep_na(f"the controller published {n} commands: the mission did not run")
         runs.append((mission, wall, startup, n))

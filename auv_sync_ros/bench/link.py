@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from auv_sync_ros.bench.graph import LockstepRuns, _clock_wall_s
+from auv_sync_ros.bench.graph import LockstepRuns, _clock_wall_s, _commands_sent
 from auv_sync_ros.bench.results import Figure, figure, not_available, spread
 from auv_sync_ros.core import CONTROLLERS, Scenario, compute_metrics, simulate
 from auv_sync_ros.core.link import LinkParams, MasterChannel
@@ -71,7 +71,7 @@ def link_figures(sc: Scenario, budget: Budget, domain_id: int | None, log: Calla
                 shared |= reused
                 stats = r.graph.stats
                 wall = _clock_wall_s(stats.get("clock"))
-                n = int((stats.get("controller") or {}).get("published", {}).get(topics.WRENCH_CMD, 0))
+                n = _commands_sent(stats)
                 if wall is None or n != round(mission / sc.dt) + 1:
                     return _na(f"{name} graph: the controller published {n} commands: the mission "
                                "did not run")

@@ -35,7 +35,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
-from auv_sync_ros.bench.graph import _clock_wall_s
+from auv_sync_ros.bench.graph import _clock_wall_s, _commands_sent
 from auv_sync_ros.bench.results import Figure, figure, not_available, spread
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.errors import AuvSyncError
@@ -245,8 +245,8 @@ def liveview_figures(sc: Scenario, budget: Budget, domain_id: int | None,
                     return _na(f"lockstep graph (live view {what}) did not run: exit codes {bad}, "
                                f"client {client.error if client else None!r}")
                 rtf[view].append(mission / wall)
-                if client is not None:
-                    sent = graph.stats["controller"]["published"][T.WRENCH_CMD]
+                sent = _commands_sent(graph.stats)
+                if client is not None and sent:
                     share.append(len(wrench_stamps(client)) / sent)
     except (AuvSyncError, OSError, RuntimeError, subprocess.TimeoutExpired) as exc:
         log(f"graph failed: {exc}")

@@ -24,7 +24,6 @@ from auv_sync_ros.core import Scenario, make_controller, simulate
 from auv_sync_ros.core.navigation.estimator import Estimator
 from auv_sync_ros.core.navigation.sensors import Readings, SensorSuite, initial_estimate
 from auv_sync_ros.errors import EXIT_USAGE, AuvSyncError
-from auv_sync_ros.interface import topics
 
 if TYPE_CHECKING:
     from auv_sync_ros.bench.budget import Budget
@@ -110,7 +109,7 @@ def navigation_figures(sc: Scenario, budget: Budget, domain_id: int | None, log:
 
 def _graph_figures(sc: Scenario, budget: Budget, lockstep: LockstepRuns,
                    log: Callable[[str], None]) -> list[Figure]:  # fmt: skip
-    from auv_sync_ros.bench.graph import _clock_wall_s
+    from auv_sync_ros.bench.graph import _clock_wall_s, _commands_sent
 
     mission = budget.lockstep_mission_s
     shared = False
@@ -124,7 +123,7 @@ def _graph_figures(sc: Scenario, budget: Budget, lockstep: LockstepRuns,
                 shared |= reused
                 stats = r.graph.stats
                 wall = _clock_wall_s(stats.get("clock"))
-                n = int((stats.get("controller") or {}).get("published", {}).get(topics.WRENCH_CMD, 0))
+                n = _commands_sent(stats)
                 if wall is None or n != round(mission / sc.dt) + 1:
                     return _na(
                         f"{name} graph: the controller published {n} commands: the mission did not run"
