@@ -55,11 +55,10 @@ def nees(x_true: Sequence[float], est: Estimate) -> float:
     lost for a statistic."""
     e = np.subtract(est.x, x_true)
     e[4] = math.remainder(e[4], 2.0 * math.pi)
-    p = est.cov[:10, :10]
     d2 = kernels().nees(e, est.cov)  # a compiled Cholesky solve: 1/10 of np.linalg.solve's call
     if d2 >= 0.0:
         return float(d2)
-    return float(e @ np.linalg.lstsq(p, e, rcond=None)[0])
+    return float(e @ np.linalg.lstsq(est.cov[:10, :10], e, rcond=None)[0])
 
 
 __all__ = ["Estimate", "EstimatorParams", "Navigation", "Sensors", "VehicleSensors", "check_navigation",
