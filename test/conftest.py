@@ -97,6 +97,9 @@ SERIAL = (
     "test_interop_namespaces.py",
     "test_thrusters_graph.py::test_realtime_graph_with_the_allocator",
     "test_navigation_realtime.py",
+    # Its kick is 0.3 s of wall time racing the controller's own 100 Hz commands on the same topic:
+    # beside the other graph worker it once pushed |s|/rho only to 0.91 (fresh clone, 2026-12-24).
+    "test_faults_envelope.py::test_disturbance_kick_beyond_the_envelope_stays_bounded_and_is_diagnosed",
     "test_campaign.py::test_ctrl_c_stops_cleanly_and_the_same_command_completes",
     "test_campaign.py::test_a_killed_worker_has_its_chunk_rerun",
     "test_cli_engine.py::test_warm_up_marks_the_cache_warm",
