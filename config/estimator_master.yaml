@@ -28,11 +28,14 @@
       0.0, 0.0]
     pose1_config: [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
       0.0, 0.0]
+    pose2_config: [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+      0.0, 0.0]
     imu0_pose_rejection_threshold: 1000000.0
     imu0_twist_rejection_threshold: 1000000.0
     twist0_rejection_threshold: 1000000.0
     pose0_rejection_threshold: 1000000.0
     pose1_rejection_threshold: 1000000.0
+    pose2_rejection_threshold: 1000000.0
     sensors:
       imu: {enabled: false, rate: 100.0, pitch_std: 0.0035, yaw_std: 0.0175, gyro_noise_density: 0.00012,
         gyro_bias_std: 0.0005, gyro_bias_walk: 2.0e-05}
@@ -52,6 +55,8 @@
         outlier: 0.02
         outlier_std: 3.0
         head: [0.0, 0.0, 0.0]
+      relative: {enabled: false, rate: 1.0, std: 0.01, range_std: 0.005, latency: 0.1,
+        outlier: 0.02, outlier_std: 1.0}
     vehicle:
       mass: 30.5
       inertia: [31.43, 66.0, 66.0, 8.33, 8.33]

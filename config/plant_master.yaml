@@ -61,4 +61,6 @@
         outlier: 0.02
         outlier_std: 3.0
         head: [0.0, 0.0, 0.0]
+      relative: {enabled: false, rate: 1.0, std: 0.01, range_std: 0.005, latency: 0.1,
+        outlier: 0.02, outlier_std: 1.0}
     use_sim_time: false

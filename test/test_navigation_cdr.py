@@ -20,7 +20,14 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import FluidPressure, Imu, TimeReference
 
-from auv_sync_ros.core.navigation.sensors import GRAVITY, DepthParams, DepthReading, DvlReading, ImuReading
+from auv_sync_ros.core.navigation.sensors import (
+    GRAVITY,
+    DepthParams,
+    DepthReading,
+    DvlReading,
+    ImuReading,
+    RelativeReading,
+)
 from auv_sync_ros.ros import navigation as N
 from auv_sync_ros.ros.conversions import attitude_to_quaternion, ns_to_stamp, swap_pose_twist
 
@@ -128,9 +135,40 @@ def test_estimator_odometry_carries_the_filter_covariance(enu: bool) -> None:
     m = deserialize_message(_OdometryOut(WORLD, BODY, enu).odometry(NS, x, cov), Odometry)
     assert (m.header.frame_id, m.child_frame_id) == (WORLD, BODY)
     # ROS order x y z roll pitch yaw / u v w p q r; roll and p are not in the model (variance 0);
-    # in ENU the earth axes x and y swap.
+    # in ENU the covariance is J C J^T with J the Jacobian of NED/FRD -> ENU/FLU: x and y swap,
+    # z, pitch and yaw (pi/2 - psi) change sign, and v, w, q, r in FLU.
     pose_idx = (1, 0, 2, None, 3, 4) if enu else (0, 1, 2, None, 3, 4)
     twist_idx = (5, 6, 7, None, 8, 9)
-    for got, idx in ((m.pose.covariance, pose_idx), (m.twist.covariance, twist_idx)):
-        want = [0.0 if i is None or j is None else cov[i, j] for i in idx for j in idx]
+    pose_sign = (1, 1, -1, 1, -1, -1) if enu else (1,) * 6
+    twist_sign = (1, -1, -1, 1, -1, -1) if enu else (1,) * 6
+    blocks = ((m.pose.covariance, pose_idx, pose_sign), (m.twist.covariance, twist_idx, twist_sign))
+    for got, idx, sg in blocks:
+        want = [0.0 if i is None or j is None else sg[a] * sg[b] * cov[i, j]
+                for a, i in enumerate(idx) for b, j in enumerate(idx)]
         assert list(got) == want
+
+
+@conventions
+def test_an_estimate_reads_back_as_its_state_and_position_covariance(enu: bool) -> None:
+    """What AUV-S's estimator reads of AUV-M's estimate (the relative fix's frame) is what AUV-M's
+    estimator wrote: the 10-state and the 3 x 3 position block, in either convention."""
+    from auv_sync_ros.nodes.estimator import _OdometryOut
+
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(12, 12))
+    cov = a @ a.T
+    x = (1.5, -2.0, 3.0, 0.2, 0.7, 0.9, -0.1, 0.05, 0.01, -0.02)
+    ns, got, c3 = N.odometry_estimate(_OdometryOut(WORLD, BODY, enu).odometry(NS, x, cov), enu)
+    assert ns == NS
+    np.testing.assert_allclose(got, x, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(np.reshape(c3, (3, 3)), cov[:3, :3])
+
+
+@conventions
+def test_relative_fix_round_trip(enu: bool) -> None:
+    """AUV-S's relative fix (a difference of positions, earth axes) reads back as written, stamped
+    at its instant (sample 77 at dt = 10 ms)."""
+    enc = N.SensorEncoder(WORLD, BODY, enu)
+    data = enc.position((0.25, -1.5, 0.75), (1e-4, 2e-4, 3e-4), 770_000_000)
+    assert N.relative_reading(data, enu, 10_000_000) == (770_000_000, RelativeReading(77, 0.25, -1.5, 0.75,
+                                                                                      (1e-4, 2e-4, 3e-4)))

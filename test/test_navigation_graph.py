@@ -1,10 +1,14 @@
 """Sensors and estimators in the lockstep graph: graph == offline to 1e-9 (issue 20).
 
-One launcher run (5 s of ``navigation``: every sensor on both vehicles, each vehicle's EKF feeding
-the controller, USBL fixes 0.5 s late; AUV-M over the acoustic link, which carries its estimate)
-against ``simulate()`` of the same scenario: both plants' true states, every wrench, both
-estimators' odometry (state and covariance) and what the link gave the controller, sample by
-sample; the sensor messages counted end to end.
+Two launcher runs, each against ``simulate()`` of the same scenario: both plants' true states,
+every wrench, both estimators' odometry (state and covariance), sample by sample; the sensor
+messages counted end to end.
+
+* ``nav_run``: 5 s of ``navigation`` with AUV-S's own USBL instead of its relative fix (every
+  sensor on both vehicles, USBL fixes 0.5 s late) and AUV-M over the acoustic link, which carries
+  its estimate: what the link gave the controller too.
+* ``rel_run``: 3 s of ``navigation`` as it is: AUV-S's relative fix (its plant reading AUV-M's
+  ground truth, its estimator AUV-M's estimate, the fix 0.1 s late).
 """
 
 from __future__ import annotations
@@ -27,7 +31,9 @@ pytestmark = pytest.mark.graph
 def nav_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
     link = ["link.enabled=true", "link.rate=2.0", "link.latency=0.3", "link.loss=0.2",
             "master_knowledge=measured"]
-    sc = load_scenario(scenario="navigation", overrides=["duration=5.0", *link])
+    own_usbl = ["sensors.slave.relative.enabled=false", "sensors.slave.usbl.enabled=true",
+                "sensors.slave.usbl.head=[0.0,0.0,2.0]", "navigation.slave.pose1_rejection_threshold=4.0"]
+    sc = load_scenario(scenario="navigation", overrides=["duration=5.0", *link, *own_usbl])
     capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.FILTERED["master"], T.FILTERED["slave"],
                T.MASTER_LINK)  # fmt: skip
     return run_lockstep(sc, capture, tmp_path_factory.mktemp("nav") / "bag")
@@ -90,3 +96,42 @@ def test_estimator_graph_equals_offline(nav_run: GraphRun) -> None:
         msgs = [deserialize_message(d, Odometry) for _, d in nav_run.captured[T.FILTERED[role]]]
         var_x = np.array([m.pose.covariance[0] for m in msgs])
         assert np.all(var_x > 0) and float(np.abs(var_x - std[:, 0] ** 2).max()) <= 1e-12
+
+
+@pytest.fixture(scope="module")
+def rel_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
+    sc = load_scenario(scenario="navigation", overrides=["duration=3.0"])
+    capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.FILTERED["master"], T.FILTERED["slave"])
+    return run_lockstep(sc, capture, tmp_path_factory.mktemp("rel") / "bag")
+
+
+def test_the_relative_fix_graph_equals_offline(rel_run: GraphRun) -> None:
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    assert rel_run.error is None, rel_run.error
+    assert_clean_exit(rel_run.graph)
+    st, n = rel_run.graph.stats, rel_run.scenario.steps + 1
+    # Fixes of 0, 1, 2 s, delivered 0.1 s later; AUV-S's plant read AUV-M's truth of every sample,
+    # its estimator AUV-M's estimate of every sample (it keeps its position in AUV-M's frame).
+    fixes = st["auv_s_plant"]["published"][T.USBL_RELATIVE]
+    assert fixes == st["auv_s_estimator"]["received"][T.USBL_RELATIVE] == 3
+    assert st["auv_s_plant"]["received"][T.ODOM_MASTER_TRUTH] == n
+    assert st["auv_s_estimator"]["received"][T.FILTERED["master"]] == n
+    assert T.USBL["slave"] not in st["auv_s_plant"]["published"]
+    traj = simulate(rel_run.scenario, "osm_adp")
+    for topic, eta, nu in ((T.ODOM_MASTER, traj.eta_m, traj.nu_m), (T.ODOM_SLAVE, traj.eta_s, traj.nu_s),
+                           (T.FILTERED["master"], traj.eta_m_meas, traj.nu_m_meas),
+                           (T.FILTERED["slave"], traj.eta_s_meas, traj.nu_s_meas)):  # fmt: skip
+        assert eta is not None and nu is not None
+        diff = float(np.abs(tapped_states(rel_run, topic) - np.hstack([eta, nu])).max())
+        print(f"{topic}: max |graph - offline| = {diff:.3g}")
+        assert diff <= 1e-9, f"{topic}: graph differs from simulate() by {diff:.3g}"
+    w = np.array([force_torque_to_wrench(cdr.decode_wrench(d)[1]) for _, d in rel_run.captured[T.WRENCH_CMD]])
+    assert float(np.abs(w - traj.wrench_s).max()) <= 1e-9 * max(1.0, float(np.abs(traj.wrench_s).max()))
+    # AUV-S's covariance carries AUV-M's frame once the first fix is in (x: the offline std squared,
+    # above the filter's own after 0.1 s).
+    assert traj.nav_std_s is not None
+    msgs = [deserialize_message(d, Odometry) for _, d in rel_run.captured[T.FILTERED["slave"]]]
+    var_x = np.array([m.pose.covariance[0] for m in msgs])
+    assert float(np.abs(var_x - traj.nav_std_s[:, 0] ** 2).max()) <= 1e-12

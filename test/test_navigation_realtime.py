@@ -1,7 +1,7 @@
 """Sensors and estimators in the realtime graph (issue 20): each vehicle's EKF publishes one estimate
 per controller sample, keeping pace with its plant on the wall clock (each within a few ms of its
-truth), tracks its vehicle's ground truth, and every node exits 0. Wall-time bound: in
-``conftest.SERIAL``."""
+truth), tracks its vehicle's ground truth, AUV-S fuses its relative fixes, and every node exits 0.
+Wall-time bound: in ``conftest.SERIAL``."""
 
 from __future__ import annotations
 
@@ -61,6 +61,11 @@ def test_the_estimator_graph_runs_in_realtime(domain: int, tmp_path) -> None:
         assert 1e-4 < rms < 0.3, f"{role}: RMS position error {rms:.3g} m"  # P0: 0.1 m per axis
         stats = g.stats[T.ESTIMATORS[role]]
         assert stats["published"][T.FILTERED[role]] == n
+    # AUV-S's relative fixes (of 0, 1, 2, 3 s) reach its filter on the wall clock too: a fix whose
+    # AUV-M truth is late would not be delivered (the plant's relative_missed), here none is.
+    rel = g.stats["auv_s_plant"]["published"][T.USBL_RELATIVE]
+    assert rel == g.stats["auv_s_estimator"]["received"][T.USBL_RELATIVE] == 4, rel
+    assert g.stats["auv_s_estimator"]["received"][T.FILTERED["master"]] >= n - 2
     # One command per 10 ms of ROS time (as test_graph_realtime counts them: the stamps on the grid).
     cmd = sorted(
         {ns for ns in (cdr.stamp_ns(d) for _, d in tap.captured[T.WRENCH_CMD]) if ns % 10_000_000 == 0}

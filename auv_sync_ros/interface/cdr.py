@@ -119,6 +119,19 @@ def decode_odometry(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, .
     return stamp_ns(data), pose, twist
 
 
+def decode_odometry_pose_covariance(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...],
+                                                           tuple[float, ...]]:  # fmt: skip
+    """``(stamp ns, pose 7 values, pose covariance 36 values, twist 6 values)`` of a nav_msgs/Odometry."""
+    body = memoryview(data)[4:]
+    off = _skip_string(body, 8)
+    off = _skip_string(body, off)
+    off += _pad(off, 8)
+    pose = _ODOM_VALUES.unpack_from(body, off)
+    cov = _COV36.unpack_from(body, off + 7 * 8)
+    twist = _TWIST_VALUES.unpack_from(body, off + 7 * 8 + 36 * 8)
+    return stamp_ns(data), pose, cov, twist
+
+
 class _FrameEncoder:
     """Bytes of a message that is a std_msgs/Header with a fixed ``frame_id``, then doubles only:
     the bytes after the stamp precomputed; each subclass packs its own fields."""

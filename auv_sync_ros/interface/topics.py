@@ -61,11 +61,16 @@ DEPTH = {r: f"{p}/depth/pose" for r, p in _NAV.items()}
 PRESSURE = {r: f"{p}/depth/pressure" for r, p in _NAV.items()}
 USBL = {r: f"{p}/usbl/pose" for r, p in _NAV.items()}
 SENSOR_SAMPLE = {r: f"{p}/sensors/sample" for r, p in _NAV.items()}
+USBL_RELATIVE = "/auv_s/usbl/relative"
+"""AUV-S's relative fix: its position less AUV-M's (``sensors.slave.relative``)."""
+RELATIVE_FIX = "relative_fix"
+"""Not a node: in a graph's composition when AUV-S has the relative fix. Its plant then reads AUV-M's
+ground truth (the fix is of both vehicles' truths) and its estimator AUV-M's estimate (the fix's frame)."""
 FILTERED = {r: f"{p}/odometry/filtered" for r, p in _NAV.items()}
 """The estimator's odometry (robot_localization's output name); the controller's odometry inputs are
 remapped to it in an estimator graph."""
-NAV_TOPICS = frozenset(t for d in (IMU, DVL, DEPTH, PRESSURE, USBL, SENSOR_SAMPLE, FILTERED)
-                       for t in d.values())  # fmt: skip
+NAV_TOPICS = frozenset([*(t for d in (IMU, DVL, DEPTH, PRESSURE, USBL, SENSOR_SAMPLE, FILTERED)
+                          for t in d.values()), USBL_RELATIVE])  # fmt: skip
 """Topics that exist only when the sensors or the estimators are on (the recorder records them then)."""
 
 THRUSTERS_CMD = "/auv_s/thrusters/cmd"
@@ -217,9 +222,14 @@ def _navigation_topics() -> list[Topic]:
                   doc="per sample, after its readings: stamp t_k, source = the readings published "
                       "(imu,dvl,depth,usbl), time_ref = the USBL fix's stamp (lockstep pacing)"),
             Topic(FILTERED[role], "nav_msgs/msg/Odometry", "STATE_QOS", (est,),
-                  ("controller", *((LINK,) if role == "master" else ())),
-                  doc="the estimator's odometry with covariance, every sample (the controller's input)"),
+                  ("controller", *((LINK, ESTIMATORS["slave"]) if role == "master" else ())),
+                  doc="the estimator's odometry with covariance, every sample (the controller's input; "
+                      "AUV-M's also AUV-S's estimator's with the relative fix)"),
         ]
+    out.append(Topic(USBL_RELATIVE, "geometry_msgs/msg/PoseWithCovarianceStamped", "STATE_QOS",
+                     ("auv_s_plant",), (ESTIMATORS["slave"],),
+                     doc="AUV-S's relative fix: its position minus AUV-M's (earth axes), with covariance, "
+                         "stamped at the fix's instant (delivered later)"))  # fmt: skip
     return out
 
 TOPICS: dict[str, Topic] = {
@@ -232,8 +242,9 @@ TOPICS: dict[str, Topic] = {
         Topic(ODOM_SLAVE, "nav_msgs/msg/Odometry", "STATE_QOS", ("auv_s_plant",), _STATE_READERS,
               doc=f"AUV-S state: pose in {FRAME_WORLD}, twist in {FRAME_SLAVE}"),
         # Published only while sensor noise makes the odometry differ from the true state.
-        Topic(ODOM_MASTER_TRUTH, "nav_msgs/msg/Odometry", "STATE_QOS", ("auv_m_plant",), (),
-              doc="AUV-M true state when /auv_m/odom is noisy (analysis and metrics use it)"),
+        Topic(ODOM_MASTER_TRUTH, "nav_msgs/msg/Odometry", "STATE_QOS", ("auv_m_plant",), ("auv_s_plant",),
+              doc="AUV-M true state when /auv_m/odom is noisy or the sensors are on (analysis and metrics "
+                  "use it; AUV-S's plant for the relative fix)"),
         Topic(ODOM_SLAVE_TRUTH, "nav_msgs/msg/Odometry", "STATE_QOS", ("auv_s_plant",), (),
               doc="AUV-S true state when /auv_s/odom is noisy (analysis and metrics use it)"),
         Topic(MASTER_LINK, "std_msgs/msg/Float64MultiArray", "STATE_QOS", (LINK,), ("controller",),
@@ -301,6 +312,8 @@ def graph_readers(t: Topic, graph: Iterable[str], lockstep: bool) -> set[str]:
     readers = set(t.readers(lockstep)) | ({RECORDER} if RECORDER in members else set())
     # With the estimators, the controller (and the link) read them in place of the plants' odometry.
     nav = ESTIMATORS["master"] in members
+    if RELATIVE_FIX not in members and t.name in (ODOM_MASTER_TRUTH, FILTERED["master"]):
+        readers -= {"auv_s_plant", ESTIMATORS["slave"]}
     if nav and t.name in (ODOM_MASTER, ODOM_SLAVE):
         readers -= {"controller", LINK}
     if not nav and t.name in FILTERED.values():

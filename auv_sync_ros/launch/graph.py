@@ -80,6 +80,8 @@ def navigation_topics(sc: Scenario) -> set[str]:
             out.update(t[role] for t in topics if on)
         if sc.navigation.on:
             out.add(T.FILTERED[role])
+    if sc.sensors.slave.relative.enabled:
+        out.add(T.USBL_RELATIVE)
     return out
 
 
@@ -216,6 +218,11 @@ class Graph:
             raise ConfigError("--controller", f"must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
         if mode not in MODES:
             raise ConfigError("--mode", f"must be lockstep or realtime, got {mode!r}")
+        if sc.sensors.slave.relative.enabled and not sc.sensors.master.on:
+            # AUV-M's plant publishes its ground truth (what the fix is of) only with a sensor on.
+            raise ConfigError("sensors.slave.relative.enabled", "needs a sensor of AUV-M enabled in the "
+                              "graph (sensors.master.*): AUV-M's plant then publishes the ground truth the "
+                              "fix is of")
         if not (math.isfinite(rtf) and 0.01 <= rtf <= 1000.0):
             raise ConfigError("--rtf", f"must be in [0.01, 1000], got {rtf}")
         if rt_priority is None:
@@ -319,7 +326,8 @@ class Graph:
                          *((T.ALLOCATOR,) if sc.thrusters.on else ()),
                          *((T.RECORDER,) if self.record_dir is not None else ()),
                          *(("foxglove",) if self.foxglove is not None else ()),
-                         *(T.ESTIMATORS.values() if sc.navigation.on else ())}  # fmt: skip
+                         *(T.ESTIMATORS.values() if sc.navigation.on else ()),
+                         *((T.RELATIVE_FIX,) if sc.sensors.slave.relative.enabled else ())}  # fmt: skip
 
         def add(name: str, module: str, values: dict[str, Any], **kw: Any) -> None:
             sim_time = kw.pop("sim_time", True)
@@ -374,7 +382,8 @@ class Graph:
         if self.foxglove is not None:  # the live view: a leaf reader of every topic
             host = "0.0.0.0" if self.network else "127.0.0.1"  # --network: the opt-in beyond loopback
             add("foxglove", "foxglove", {"port": self.foxglove, "host": host})
-        assert set(self.nodes) == self._members, (sorted(self.nodes), sorted(self._members))
+        nodes = self._members - {T.RELATIVE_FIX}
+        assert set(self.nodes) == nodes, (sorted(self.nodes), sorted(nodes))
 
     # -- lifecycle -----------------------------------------------------------------------------
 
@@ -385,7 +394,8 @@ class Graph:
         self.env["ROS_LOG_DIR"] = str(self.work_dir / "ros_log")
         self._plan()
         # What each node's readiness check needs: who else is in the graph, and the mode.
-        self.env[protocol.GRAPH_NODES_VAR] = " ".join(self.nodes)
+        # (and its features that are not nodes: the relative fix, topics.RELATIVE_FIX)
+        self.env[protocol.GRAPH_NODES_VAR] = " ".join(sorted(self._members))
         self.env[protocol.GRAPH_MODE_VAR] = self.mode
         if self.observers:
             self.env[protocol.GRAPH_OBSERVERS_VAR] = protocol.observers_text(self.observers)

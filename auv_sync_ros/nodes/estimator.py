@@ -15,6 +15,12 @@ command stamped t_k-1 — exactly the inputs ``simulate()`` gives it at k, whate
 them in. In realtime (``time_mode``) a command that never comes is not waited for beyond two
 samples: the last one is held, as the plant holds it, and counted (``held_commands``).
 
+AUV-S with the relative fix (``sensors.relative``, ``pose2``; docs/navigation.md) also reads
+``/auv_s/usbl/relative`` and AUV-M's estimate ``/auv_m/odometry/filtered``: the fix is fused in
+AUV-M's frame and AUV-S's position kept in it, so the filter steps to t_k once it also holds AUV-M's
+estimate of t_k (in realtime not beyond two samples: that sample's frame move is then lost, counted
+``late_references``).
+
 Bad input: NaN/Inf or absurd readings are refused and counted (the core's checks), a reading in
 another frame convention is the user's choice (``sensor_convention``); counts, gate rejections
 and inputs silent longer than ``sensor_timeout`` are reported on ``/diagnostics`` (WARN; ERROR when
@@ -23,6 +29,7 @@ every input is silent). A bad parameter exits 2 with one line.
 
 from __future__ import annotations
 
+import math
 import struct
 import sys
 from collections.abc import Sequence
@@ -37,7 +44,7 @@ from sensor_msgs.msg import Imu, TimeReference
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.core.navigation import make_estimator
 from auv_sync_ros.core.navigation.estimator import SENSORS
-from auv_sync_ros.core.navigation.sensors import Readings, initial_estimate
+from auv_sync_ros.core.navigation.sensors import Readings, delay_samples, initial_estimate
 from auv_sync_ros.errors import ConfigError, ModelError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
@@ -55,7 +62,7 @@ from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = "estimator"
 DIAG_PERIOD_NS = 1_000_000_000
-_SOURCE = {"imu": "imu0", "dvl": "twist0", "depth": "pose0", "usbl": "pose1"}
+_SOURCE = {"imu": "imu0", "dvl": "twist0", "depth": "pose0", "usbl": "pose1", "relative": "pose2"}
 _MALFORMED = (struct.error, ValueError, IndexError)  # what the CDR codecs raise on bytes that do not fit
 
 
@@ -105,15 +112,22 @@ class EstimatorNode:
         self.finished: int | None = None
         subs = ((T.IMU, Imu, "imu"), (T.DVL, TwistWithCovarianceStamped, "dvl"),
                 (T.DEPTH, PoseWithCovarianceStamped, "depth"),
-                (T.USBL, PoseWithCovarianceStamped, "usbl"))  # fmt: skip
+                (T.USBL, PoseWithCovarianceStamped, "usbl"),
+                ({role: T.USBL_RELATIVE}, PoseWithCovarianceStamped, "relative"))  # fmt: skip
         enabled = {"imu": sensors.imu.enabled, "dvl": sensors.dvl.enabled, "depth": sensors.depth.enabled,
-                   "usbl": sensors.usbl.enabled}  # fmt: skip
+                   "usbl": sensors.usbl.enabled, "relative": sensors.relative.enabled}  # fmt: skip
+        # The relative fix of instant t_j is delivered at t_j + its latency: the marker's sample less this.
+        self.rel_lag_ns = delay_samples(sensors.relative.latency, self.dt) * self.dt_ns
+        self.framed = sensors.relative.enabled and self.est.relative
+        self.late_refs = 0
         # Raw CDR in and out (interface.cdr): as message objects the ~100 readings and markers a
         # second and the odometry cost the node more than its filter (docs/performance.md).
         for table, mtype, key in subs:
             if enabled[key]:  # the plant publishes only the sensors it has
                 qos.create_subscription(self.node, mtype, table[role], self._reader(key, table[role]))
         qos.create_subscription(self.node, TimeReference, T.SENSOR_SAMPLE[role], self._on_sample)
+        if self.framed:
+            qos.create_subscription(self.node, Odometry, T.FILTERED["master"], self._on_reference)
         if not self.master:
             qos.create_subscription(self.node, WrenchStamped, T.WRENCH_CMD, self._on_wrench)
 
@@ -124,6 +138,9 @@ class EstimatorNode:
         if key == "usbl":  # keyed by its stamp: the marker of its delivery names it
             def decode(data: bytes) -> tuple[int, Any]:
                 return N.usbl_reading(data, enu, dt_ns)
+        elif key == "relative":  # keyed by its stamp too: the delivery's sample less the latency
+            def decode(data: bytes) -> tuple[int, Any]:
+                return N.relative_reading(data, enu, dt_ns)
         else:
             read = {"imu": N.imu_reading, "dvl": N.dvl_reading, "depth": N.depth_reading}[key]
 
@@ -153,6 +170,21 @@ class EstimatorNode:
         self.markers[ns] = (sources, usbl_ns)
         self._progress()
 
+    def _on_reference(self, data: bytes) -> None:
+        """AUV-M's estimate (its odometry, the convention this node publishes in) -> the filter's frame."""
+        topic = T.FILTERED["master"]
+        self.stats.received[topic] += 1
+        try:
+            ns, x, c3 = N.odometry_estimate(data, self.enu_out)
+        except _MALFORMED as exc:
+            self._malformed(topic, exc)
+            return
+        if not all(map(math.isfinite, (*x, *c3))):
+            self.stats.refuse(self.node, topic, ns, "non-finite estimate of AUV-M")
+            return
+        self.est.reference(round(ns / self.dt_ns), x, c3)
+        self._progress()
+
     def _malformed(self, topic: str, exc: Exception) -> None:
         """A message whose bytes are not its type's (too short, a bad string): refused, counted, WARN."""
         self.stats.refuse(self.node, topic, 0, f"malformed message ({type(exc).__name__}: {exc})")
@@ -172,9 +204,15 @@ class EstimatorNode:
             if mark is None:
                 return
             sources, usbl_ns = mark
-            keys = {s: (s, usbl_ns if s == "usbl" else t_k) for s in sources}
+            stamp = {"usbl": usbl_ns, "relative": t_k - self.rel_lag_ns}
+            keys = {s: (s, stamp.get(s, t_k)) for s in sources}
             if any(key not in self.readings for key in keys.values()):
                 return
+            if self.framed and not self.est.has_reference(self.k):
+                # AUV-M's estimate of t_k: the frame's move over the sample (lockstep always waits).
+                if self.lockstep or not any(ns > t_k + self.dt_ns for ns in self.markers):
+                    return
+                self.late_refs += 1
             u = self.u
             if self.aided and self.k > 0:
                 w = self.wrench.get(t_k - self.dt_ns)
@@ -189,7 +227,8 @@ class EstimatorNode:
             got = {s: self.readings.pop(key) for s, key in keys.items()}
             del self.markers[t_k]
             self.wrench.pop(t_k - self.dt_ns, None)
-            readings = Readings(got.get("imu"), got.get("dvl"), got.get("depth"), got.get("usbl"))
+            readings = Readings(got.get("imu"), got.get("dvl"), got.get("depth"), got.get("usbl"),
+                                got.get("relative"))
             try:
                 e = self.est.step(self.k, readings, u)
             except ModelError as exc:
@@ -227,6 +266,8 @@ class EstimatorNode:
         else:
             level, message = D.OK, "fusing"
         values: dict[str, Any] = {"t": t_ns * 1e-9, "held_commands": self.held}
+        if self.framed:
+            values["late_references"] = self.late_refs
         for s in SENSORS:
             values.update(
                 {f"{s}.fused": c[s].fused, f"{s}.rejected": c[s].rejected, f"{s}.refused": c[s].refused}
@@ -240,16 +281,22 @@ class _OdometryOut:
     roll pitch yaw, u v w p q r; roll and p, not in the model, variance 0)."""
 
     _POSE, _TWIST = (0, 1, 2, -1, 3, 4), (5, 6, 7, -1, 8, 9)
+    # NED/FRD -> ENU/FLU: x and y swap; z, pitch and yaw change sign (yaw_enu = pi/2 - psi), as do
+    # v, w, q and r in FLU. A covariance entry takes the product of its two signs.
+    _ENU_POSE, _ENU_POSE_SIGN = (1, 0, 2, -1, 3, 4), (1.0, 1.0, -1.0, 1.0, -1.0, -1.0)
+    _FLU_SIGN = (1.0, -1.0, -1.0, 1.0, -1.0, -1.0)
 
     def __init__(self, frame: str, child: str, enu: bool) -> None:
         self.enu = enu
         self.encoder = cdr.OdometryEncoder(frame, child)
-        pidx = (1, 0, 2, -1, 3, 4) if enu else self._POSE
+        pidx = self._ENU_POSE if enu else self._POSE
         # Each 6x6 block as one gather from the 10x10 covariance bordered by a zero row and column
         # (index 10): row-major flat indices, -1 (roll, p) -> the zero border.
         self._pose_at, self._twist_at = (
             np.array([11 * (i % 11) + (j % 11) for i in idx for j in idx]) for idx in (pidx, self._TWIST)
         )
+        ps, ts = (self._ENU_POSE_SIGN, self._FLU_SIGN) if enu else ((1.0,) * 6, (1.0,) * 6)
+        self._pose_sign, self._twist_sign = (np.outer(sg, sg).ravel() for sg in (ps, ts))
 
     def odometry(self, t_ns: int, x: Sequence[float], cov: Any) -> bytes:
         pose, twist = state_to_pose_twist(x)
@@ -258,9 +305,8 @@ class _OdometryOut:
         bordered = np.zeros((11, 11))
         bordered[:10, :10] = cov[:10, :10]  # the state's block (a filter may carry more, e.g. gyro biases)
         flat = bordered.ravel()
-        return self.encoder.encode(
-            t_ns, pose, twist, flat[self._pose_at].tolist(), flat[self._twist_at].tolist()
-        )
+        return self.encoder.encode(t_ns, pose, twist, (flat[self._pose_at] * self._pose_sign).tolist(),
+                                   (flat[self._twist_at] * self._twist_sign).tolist())  # fmt: skip
 
 
 def _given_role() -> str:

@@ -28,8 +28,12 @@ When it publishes (``time_mode``):
 
 Sea conditions (``seed``, ``current.*``, ``waves.*``, ``noise.*``, slave ``thruster_lag.*``; all off
 by default) are the scenario's, stepped by ``core.conditions.Sea`` exactly as ``simulate()`` steps
-them. With odometry noise the odometry is the measured state (covariances filled) and the true
-state goes to ``<vehicle>/odom/ground_truth``, which is published on only then.
+them. With odometry noise or the sensors on the odometry is the measured state (covariances filled)
+and the true state goes to ``<vehicle>/odom/ground_truth``, which is published on only then. With
+AUV-S's relative fix (``sensors.slave.relative``) the slave reads AUV-M's ground truth: the fix of
+instant t_j, delivered at t_j + latency, is of both truths at t_j, and in lockstep the slave holds
+that sample back until AUV-M's truth of t_j is in (in realtime a fix whose truth is late is not
+delivered, and counted).
 
 Commands with NaN/Inf or beyond ``wrench_limit`` are refused: the last valid one is held, the
 refusal counted and reported on ``/diagnostics`` (in lockstep a refused command still advances the
@@ -40,6 +44,7 @@ plant cannot continue: it prints one error line and exits 1.
 from __future__ import annotations
 
 import math
+import struct
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -134,6 +139,11 @@ class PlantNode:
         suite = make_sensors(P.plant_sensors(v, role), role, v["seed"], self.dt)
         self.sensors = None if suite is None else SensorPublisher(
             self.node, role, suite, v["frame_id"], v["child_frame_id"], self.odom_enu, self.stats)
+        # AUV-S's relative fix: AUV-M's true positions by sample, from its ground truth.
+        self.peer: dict[int, tuple[float, float, float]] | None = None
+        if suite is not None and suite.m_rel:
+            self.peer = {}
+            qos.create_subscription(self.node, Odometry, T.ODOM_MASTER_TRUTH, self._on_peer)
         # Raw subscriptions and publications (interface.cdr): message objects cost more than the physics.
         qos.create_subscription(self.node, Clock, T.CLOCK, self._on_clock)
         # AUV-S with a thruster layout (core/actuation): the allocator's thrusts through the
@@ -156,6 +166,29 @@ class PlantNode:
         ns = cdr.stamp_ns(data)
         self.clock_ns = max(self.clock_ns, ns)
         self._progress()
+
+    def _on_peer(self, data: bytes) -> None:
+        self.stats.received[T.ODOM_MASTER_TRUTH] += 1
+        assert self.peer is not None
+        try:
+            ns, pose, twist = cdr.decode_odometry(data)
+        except (struct.error, ValueError, IndexError) as exc:
+            self.stats.refuse(self.node, T.ODOM_MASTER_TRUTH, 0, f"malformed message ({type(exc).__name__})")
+            return
+        if self.odom_enu:
+            pose, twist = swap_pose_twist(pose, twist)
+        self.peer[round(ns / self.dt_ns)] = (pose[0], pose[1], pose[2])
+        if len(self.peer) > 4096:  # a fix is at most its latency old: keep the recent ones
+            for j in [j for j in self.peer if j < self.k - 2048]:
+                del self.peer[j]
+        self._progress()
+
+    def _peer_missing(self) -> bool:
+        """Lockstep: the relative fix delivered at k needs AUV-M's truth of its instant first."""
+        if self.peer is None or self.sensors is None:
+            return False
+        j = self.sensors.suite.relative_due(self.k)
+        return j is not None and j not in self.peer
 
     def _on_wrench(self, data: bytes) -> None:
         self.stats.received[T.WRENCH_CMD] += 1
@@ -234,7 +267,7 @@ class PlantNode:
                 if self.last_k is not None and self.k > self.last_k:
                     return
                 # max(0, ...): nothing before the clock has started (the launcher's paused start).
-                if self.clock_ns < max(0, t_k - self.window_ns):
+                if self.clock_ns < max(0, t_k - self.window_ns) or self._peer_missing():
                     return
                 self._publish(t_k)
             # The master's input is fixed, so only the window holds it back: it wakes once per
@@ -264,7 +297,7 @@ class PlantNode:
             if not self.noisy:
                 self.truth_pub.publish(self.truth_encoder.encode(t_k, *self._pose_twist(self.x)))
                 self.stats.published[self.truth_topic] += 1
-            self.sensors.publish(self.k, t_k, self.x)
+            self.sensors.publish(self.k, t_k, self.x, None if self.peer is None else self.peer.get)
         self.published_k = self.k
         if t_k >= self._next_diag_ns:
             self._diagnose()
@@ -298,6 +331,8 @@ class PlantNode:
         else:
             level, message = D.OK, "commands valid"
         values: dict[str, Any] = {"t": t_ns * 1e-9, "rejected": self.rejected, "theta": self.x[3]}
+        if self.peer is not None and self.sensors is not None:  # realtime: fixes whose AUV-M truth was late
+            values["relative_missed"] = self.sensors.suite.relative_missed
         self.diagnostics.publish(t_ns, [D.status(self.node, "command", self.role, level, message, values)])
 
 

@@ -6,8 +6,11 @@
 * depth: ``sensor_msgs/FluidPressure`` (``p_atm + rho g z``) and ``geometry_msgs/PoseWithCovarianceStamped``
   carrying z (the unmeasured x, y and attitude with variance :data:`UNKNOWN`);
 * USBL: ``geometry_msgs/PoseWithCovarianceStamped``, stamped at the fix's instant;
+* AUV-S's relative fix: ``geometry_msgs/PoseWithCovarianceStamped`` in the earth frame's axes,
+  position = AUV-S's minus AUV-M's, stamped at the fix's instant;
 * the per-sample marker ``sensor_msgs/TimeReference``: stamp t_k, ``source`` = the readings of the
-  sample (``imu,dvl,depth,usbl``), ``time_ref`` = the USBL fix's stamp.
+  sample (``imu,dvl,depth,usbl,relative``), ``time_ref`` = the USBL fix's stamp (the relative
+  fix's is ``t_k`` less its latency: fixed, the sensor's ``latency``).
 
 Frames: ``ned_frd`` (the paper's) or ``enu_flu`` (REP-103), converted with the odometry's own
 :func:`~auv_sync_ros.ros.conversions.swap_pose_twist`; variances are unchanged by the swap but for
@@ -22,7 +25,7 @@ path: tests, a user's tool) are rclpy's reading of the same bytes.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
@@ -35,12 +38,14 @@ from auv_sync_ros.core.navigation.sensors import (
     DepthReading,
     DvlReading,
     ImuReading,
+    RelativeReading,
     SensorSuite,
     UsblReading,
 )
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.ros.conversions import (
     attitude_to_quaternion,
+    pose_twist_to_state,
     quaternion_to_attitude,
     swap_pose_twist,
 )
@@ -154,6 +159,25 @@ def usbl_reading(data: bytes, enu: bool, dt_ns: int) -> tuple[int, UsblReading]:
     return m.stamp_ns, UsblReading(round(m.stamp_ns / dt_ns), *xyz, (var[0], var[1], var[2]))
 
 
+def relative_reading(data: bytes, enu: bool, dt_ns: int) -> tuple[int, RelativeReading]:
+    m = cdr.decode_pose_with_covariance(data)
+    xyz, var = position(m, enu)
+    return m.stamp_ns, RelativeReading(round(m.stamp_ns / dt_ns), *xyz, (var[0], var[1], var[2]))
+
+
+def odometry_estimate(data: bytes, enu: bool) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
+    """``(stamp ns, 10-state (NED/FRD), 3 x 3 position covariance (NED, row-major))`` of an estimate's
+    nav_msgs/Odometry published in ``enu`` or NED (the estimator's own output: AUV-M's, the frame of
+    AUV-S's relative fix)."""
+    ns, pose, cov, twist = cdr.decode_odometry_pose_covariance(data)
+    if enu:  # x and y swap, z changes sign: C_ned = P C_enu P with P the same map
+        pose, twist = swap_pose_twist(pose, twist)
+        c3 = (cov[7], cov[6], -cov[8], cov[1], cov[0], -cov[2], -cov[13], -cov[12], cov[14])
+    else:
+        c3 = (cov[0], cov[1], cov[2], cov[6], cov[7], cov[8], cov[12], cov[13], cov[14])
+    return ns, pose_twist_to_state(pose, twist), c3
+
+
 def sample_marker(data: bytes) -> tuple[int, set[str], int]:
     """``(stamp ns, the readings of the sample, the USBL fix's stamp ns)`` of a marker."""
     m = cdr.decode_time_reference(data)
@@ -202,8 +226,10 @@ __all__ = [
     "dvl_reading",
     "imu_msg",
     "imu_reading",
+    "odometry_estimate",
     "pose_msg",
     "position",
+    "relative_reading",
     "sample_marker",
     "sample_msg",
     "usbl_reading",
@@ -228,22 +254,24 @@ class SensorPublisher:
         self.depth_params = suite.p.depth
         self.dt_ns = round(suite.dt * 1e9)
         self.topics = {"imu": T.IMU[role], "dvl": T.DVL[role], "depth": T.DEPTH[role],
-                       "pressure": T.PRESSURE[role], "usbl": T.USBL[role],
+                       "pressure": T.PRESSURE[role], "usbl": T.USBL[role], "relative": T.USBL_RELATIVE,
                        "sample": T.SENSOR_SAMPLE[role]}  # fmt: skip
         types = {"imu": Imu, "dvl": TwistWithCovarianceStamped, "depth": PoseWithCovarianceStamped,
                  "pressure": FluidPressure, "usbl": PoseWithCovarianceStamped,
-                 "sample": TimeReference}  # fmt: skip
+                 "relative": PoseWithCovarianceStamped, "sample": TimeReference}  # fmt: skip
         on = {"imu": suite.m_imu, "dvl": suite.m_dvl, "depth": suite.m_depth, "pressure": suite.m_depth,
-              "usbl": suite.m_usbl, "sample": 1}  # fmt: skip
+              "usbl": suite.m_usbl, "relative": suite.m_rel, "sample": 1}  # fmt: skip
         self.pubs = {k: qos.create_publisher(node, types[k], self.topics[k]) for k in types if on[k]}
 
     def _send(self, key: str, data: bytes) -> None:
         self.pubs[key].publish(data)
         self.stats.published[self.topics[key]] += 1
 
-    def publish(self, k: int, t_ns: int, x: Sequence[float]) -> None:
-        """Sample the sensors at k (true state ``x`` at ``t_ns``) and publish what they deliver."""
-        r = self.suite.sample(k, x)
+    def publish(self, k: int, t_ns: int, x: Sequence[float],
+                peer: Callable[[int], Sequence[float] | None] | None = None) -> None:  # fmt: skip
+        """Sample the sensors at k (true state ``x`` at ``t_ns``; ``peer``: AUV-M's true state by
+        sample, for the relative fix) and publish what they deliver."""
+        r = self.suite.sample(k, x, peer)
         enc = self.encoder
         sources = []
         if r.imu is not None:
@@ -261,4 +289,8 @@ class SensorPublisher:
             usbl_ns = r.usbl.k * self.dt_ns
             self._send("usbl", enc.position((r.usbl.x, r.usbl.y, r.usbl.z), r.usbl.var, usbl_ns))
             sources.append("usbl")
+        if r.relative is not None:
+            rel = r.relative
+            self._send("relative", enc.position((rel.x, rel.y, rel.z), rel.var, rel.k * self.dt_ns))
+            sources.append("relative")
         self._send("sample", enc.sample(t_ns, sources, usbl_ns))

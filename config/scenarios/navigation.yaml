@@ -2,7 +2,8 @@
 # EKF of realistic sensors instead of the plants' odometry. Sensor levels are the datasheet defaults
 # of sensors.* (Xsens MTi-630-class AHRS at 100 Hz, Nortek DVL1000 / Teledyne Pathfinder-class DVL at
 # 5 Hz with 2 % dropouts, Bar30-class depth at 10 Hz, Micro-Ranger 2 / S2C-class USBL at 1 Hz, 1 % of
-# slant range, 0.5 s latency, 2 % outliers); the USBL transceiver hangs 2 m under a surface vessel.
+# slant range, 0.5 s latency, 2 % outliers, on AUV-M; its transceiver hangs 2 m under a surface
+# vessel); AUV-S has a relative fix to AUV-M instead of its own USBL.
 seed: 5
 # The sea is calm, but not free of the forcing no model has (turbulence, unmodelled hydrodynamics): a
 # white body wrench whose density S per DOF is the one the filters' default process noise assumes,
@@ -20,14 +21,20 @@ sensors:
     dvl: {enabled: true}
     depth: {enabled: true}
     usbl: {enabled: true, head: [0.0, 0.0, 2.0]}
+  # AUV-S fixes itself against AUV-M, as a recovery does: an inverted USBL on AUV-S ranging AUV-M's
+  # transponder at docking range (1 cm + 0.5 % of the range, 1 Hz, 0.1 s, 2 % outliers). Its filter
+  # fuses the fix in AUV-M's frame (its estimate of the fix's instant added) and keeps its position
+  # in that frame, so the difference the controller regulates carries the relative fix's error, not
+  # the two absolute USBL errors (docs/navigation.md, "Relative navigation").
   slave:
     imu: {enabled: true}
     dvl: {enabled: true}
     depth: {enabled: true}
-    usbl: {enabled: true, head: [0.0, 0.0, 2.0]}
+    relative: {enabled: true}
 navigation:
   mode: estimator
   master:
     pose1_rejection_threshold: 4.0   # USBL outliers: sqrt(chi2_3(0.999)) = 4.0
   slave:
-    pose1_rejection_threshold: 4.0
+    pose2_rejection_threshold: 4.0   # relative-fix outliers: sqrt(chi2_3(0.999)) = 4.0 (x y fused: chi2_2
+                                     # at 4.0^2 = 16 is 0.9997)

@@ -13,10 +13,17 @@ Derivation, and why an EKF rather than a UKF: ``docs/navigation.md``.
   ``u v w``, depth ``z``, USBL ``x y z``): ``z = H s + v``; yaw innovations are wrapped to
   (-pi, pi]. Each sensor's rows are fused jointly (:func:`ekf_update`, row by row), gated by its
   squared Mahalanobis distance ``y^T S^-1 y >= threshold^2`` (robot_localization's rule).
-* **Delayed USBL fixes** (stamped ``t_j``, arriving at ``t_k``): the filter keeps its history
-  (posterior, input and readings of each sample, ``history_length`` seconds), goes back to the
-  posterior at ``t_j``, fuses the fix there and re-runs ``j+1 .. k`` (robot_localization's
+* **Delayed fixes** (USBL and relative, stamped ``t_j``, arriving at ``t_k``): the filter keeps its
+  history (posterior, input and readings of each sample, ``history_length`` seconds), goes back to
+  the posterior at ``t_j``, fuses the fix there and re-runs ``j+1 .. k`` (robot_localization's
   ``smooth_lagged_data``). The result is exactly the filter that had the fix at ``t_j``.
+* **Relative fixes** (AUV-S, ``pose2``): AUV-S's position relative to AUV-M at ``t_j`` plus AUV-M's
+  estimate of ``t_j`` (:meth:`Estimator.reference`) is a fix of AUV-S in AUV-M's navigation frame,
+  fused with the relative fix's own variance: AUV-S navigates relative to AUV-M, so the error of
+  the difference the controller regulates is the relative fix's, not the sum of two absolute
+  errors. The covariance it outputs adds AUV-M's position covariance of the last fix's instant on
+  the axes the fix is fused on (``pose2_config``), the uncertainty of that frame, so it stays a
+  covariance of the error against the truth.
 * **Bad readings**: NaN/Inf, a negative variance or an absurd value (:data:`MAX_SPEED` and its
   neighbours) is refused
   and counted, never fused.
@@ -42,6 +49,7 @@ from numpy.typing import NDArray
 
 from auv_sync_ros.core.navigation.sensors import (
     Readings,
+    RelativeReading,
     UsblReading,
     VehicleSensors,
     wrap,
@@ -55,8 +63,9 @@ Spec = NDArray[np.int64]
 N = 12
 """State dimension."""
 
-SENSORS = ("imu0", "twist0", "pose0", "pose1")
-"""robot_localization names of the inputs: AHRS/IMU, DVL (twist), depth (pose z), USBL (pose x y z)."""
+SENSORS = ("imu0", "twist0", "pose0", "pose1", "pose2")
+"""robot_localization names of the inputs: AHRS/IMU, DVL (twist), depth (pose z), USBL (pose x y z),
+relative fix in AUV-M's frame (pose x y z; AUV-S)."""
 
 RL_LAYOUT = (
     "x",
@@ -82,6 +91,7 @@ _SUPPORTED = {
     "twist0": ("vx", "vy", "vz"),
     "pose0": ("z",),
     "pose1": ("x", "y", "z"),
+    "pose2": ("x", "y", "z"),
 }
 """What each input can fuse in this 5-DOF model (no roll, no accelerations)."""
 
@@ -142,6 +152,11 @@ class EstimatorParams:
         length=15,
         lo=0.0, hi=1.0, read_only=True,
     )  # fmt: skip
+    pose2_config: tuple[float, ...] = param(
+        _mask("x", "y"), "relative fix to AUV-M (AUV-S): which of the 15 variables to fuse (x y z supported; "
+        "z off by default: both depths are absolute and 10x as frequent)", unit="1", length=15, lo=0.0,
+        hi=1.0, read_only=True,
+    )  # fmt: skip
     imu0_pose_rejection_threshold: float = param(
         1e6, "Mahalanobis gate of the AHRS attitude (reject if d^2 >= threshold^2)", unit="1", lo=0.0,
         lo_open=True, read_only=True,
@@ -153,6 +168,8 @@ class EstimatorParams:
     pose0_rejection_threshold: float = param(1e6, "Mahalanobis gate of the depth", unit="1", lo=0.0,
                                              lo_open=True, read_only=True)  # fmt: skip
     pose1_rejection_threshold: float = param(1e6, "Mahalanobis gate of the USBL fix", unit="1", lo=0.0,
+                                             lo_open=True, read_only=True)  # fmt: skip
+    pose2_rejection_threshold: float = param(1e6, "Mahalanobis gate of the relative fix", unit="1", lo=0.0,
                                              lo_open=True, read_only=True)  # fmt: skip
 
     def __post_init__(self) -> None:
@@ -468,14 +485,19 @@ class Counts:
     """Sample of the last reading received (valid or not), -1 before the first."""
 
 
+Fix = UsblReading | RelativeReading
+
+
 @dataclass
 class _Record:
     k: int
     u: tuple[float, ...]
     readings: Readings
-    delayed: list[UsblReading]
+    delayed: list[tuple[str, Fix]]
     s: Array
     p: Array
+    shift: tuple[float, float, float] | None = None
+    """AUV-M's frame's own move over the sample (relative navigation), added to the predicted position."""
 
 
 class Estimator:
@@ -491,11 +513,12 @@ class Estimator:
     x0 : 10 floats
         Initial estimate (the vehicle's start state).
     inputs : sequence of str
-        The inputs (:data:`SENSORS`) the vehicle has: only those are expected (``silent``).
+        The inputs (:data:`SENSORS`) the vehicle has: only those are expected (``silent``); by
+        default its own sensors' (the relative fix, ``pose2``, needs :meth:`reference` too).
     """
 
     def __init__(self, params: EstimatorParams, model: VehicleParams, dt: float, x0: Sequence[float],
-                 inputs: Sequence[str] = SENSORS) -> None:  # fmt: skip
+                 inputs: Sequence[str] = SENSORS[:4]) -> None:  # fmt: skip
         self.params = params
         self.model = model
         self.dt = dt
@@ -511,7 +534,7 @@ class Estimator:
             "imu0_pose": params.imu0_pose_rejection_threshold,
             "imu0_twist": params.imu0_twist_rejection_threshold,
             "twist0": params.twist0_rejection_threshold, "pose0": params.pose0_rejection_threshold,
-            "pose1": params.pose1_rejection_threshold,
+            "pose1": params.pose1_rejection_threshold, "pose2": params.pose2_rejection_threshold,
         }  # fmt: skip
         self.fused = {s: params.fused(s) if s in inputs else () for s in SENSORS}
         self._blocks = {
@@ -524,6 +547,14 @@ class Estimator:
         self._kpredict, self._kupdate = k.predict, k.update
         self._consts = k.consts(model)
         self._dt = float(dt)
+        self._refs: dict[int, tuple[tuple[float, float, float], tuple[float, float, float], Array]] = {}
+        self._keep: int = self.history.maxlen or 1
+        # Only the axes the relative fix is fused on are in AUV-M's frame (the others stay absolute).
+        axes = np.array([n in self.fused["pose2"] for n in ("x", "y", "z")], dtype=float)
+        self._axes = tuple(axes.tolist())
+        self._frame_mask = np.outer(axes, axes)
+        self._framed = False  # a relative fix was fused: the position is in AUV-M's frame from then on
+        self._frame = np.zeros((3, 3))  # AUV-M's position covariance (the frame's uncertainty)
 
     # -- per sample ---------------------------------------------------------------------------
 
@@ -536,18 +567,44 @@ class Estimator:
         if k != self.k + 1:
             raise ValueError(f"estimator stepped at k = {k}, expected {self.k + 1}")
         u = _floats(u)
-        delayed: list[UsblReading] = []
+        late: list[tuple[str, Fix]] = []
         usbl = readings.usbl
         if usbl is not None and usbl.k != k:
             readings = readings._replace(usbl=None)
+            late.append(("pose1", usbl))
+        if readings.relative is not None:  # fused as a delayed fix, even of stamp k (the last record)
+            fix = self._referenced(readings.relative, k)
+            readings = readings._replace(relative=None)
+            if fix is not None:
+                late.append(("pose2", fix))
+        shift = self._shift(k) if self._framed else None
         if k > 0:
-            self.s, self.p = self._predict(self.s, self.p, u)
+            self.s, self.p = self._predict(self.s, self.p, u, shift)
         self.k = k
         self._fuse(readings, k, count=True)
-        self.history.append(_Record(k, u, readings, delayed, self.s, self.p))
-        if usbl is not None and usbl.k != k:
-            self._delayed(usbl, k)
-        return Estimate(tuple(self.s[:10].tolist()), self.p)
+        self.history.append(_Record(k, u, readings, [], self.s, self.p, shift))
+        for sensor, f in late:
+            self._delayed(sensor, f, k)
+        if not self._framed:
+            return Estimate(tuple(self.s[:10].tolist()), self.p)
+        ref = self._refs.get(k)
+        if ref is not None:
+            self._frame = ref[2] * self._frame_mask
+        cov = self.p.copy()
+        cov[:3, :3] += self._frame
+        return Estimate(tuple(self.s[:10].tolist()), cov)
+
+    def reference(self, k: int, estimate: Sequence[float], cov: Any) -> None:
+        """AUV-M's estimate at sample k (its 10-state, the 3 x 3 covariance of its position): the
+        frame AUV-S's relative fixes of instant k are fused in and its position is kept in. Give
+        it before stepping to k (any order)."""
+        e = _floats(estimate[:10])
+        v = _kinematic_rhs(0.0, e, (), self.model)
+        self._refs[k] = ((e[0], e[1], e[2]), (v[0], v[1], v[2]), np.array(cov, dtype=float).reshape(3, 3))
+        keep = self._keep
+        if len(self._refs) > 2 * keep:  # older than the history: a fix of then is refused anyway
+            for j in [j for j in self._refs if j < self.k - keep]:
+                del self._refs[j]
 
     def silent(self, k: int) -> list[str]:
         """The inputs configured to fuse something, silent longer than ``sensor_timeout`` at k."""
@@ -556,15 +613,62 @@ class Estimator:
 
     # -- internals ----------------------------------------------------------------------------
 
-    def _predict(self, s: Array, p: Array, u: tuple[float, ...]) -> tuple[Array, Array]:
+    def _predict(
+        self, s: Array, p: Array, u: tuple[float, ...], shift: tuple[float, float, float] | None = None
+    ) -> tuple[Array, Array]:
         sn, pn, ok = self._kpredict(s, p, u, self._consts, self._dt, self.q, self.aided)
         if not ok:
             raise ModelError(f"{self.model.name} estimator: the predicted state left the model's domain "
                              "(diverged)")  # fmt: skip
+        if shift is not None:
+            sn[0] += shift[0]
+            sn[1] += shift[1]
+            sn[2] += shift[2]
         return sn, pn
 
-    def _delayed(self, fix: UsblReading, k: int) -> None:
-        c = self.counts["pose1"]
+    def has_reference(self, k: int) -> bool:
+        """Whether AUV-M's estimate of sample k was given (:meth:`reference`)."""
+        return k in self._refs
+
+    @property
+    def relative(self) -> bool:
+        """Whether the filter fuses a relative fix (``pose2``): it then wants AUV-M's estimates."""
+        return bool(self.fused["pose2"])
+
+    def _referenced(self, rel: RelativeReading, k: int) -> RelativeReading | None:
+        """The relative fix as a fix of AUV-S in AUV-M's frame (AUV-M's estimate of its instant
+        added), or None, counted as refused, when that estimate was not given."""
+        ref = self._refs.get(rel.k)
+        if ref is None:
+            c = self.counts["pose2"]
+            c.received += 1
+            c.last_k = k
+            c.refused += 1
+            return None
+        (mx, my, mz), _, _ = ref
+        self._framed = True
+        return RelativeReading(rel.k, mx + rel.x, my + rel.y, mz + rel.z, rel.var)
+
+    def _shift(self, k: int) -> tuple[float, float, float] | None:
+        """How far AUV-M's frame moved over ``[t_k-1, t_k]`` beyond AUV-M's own motion: its estimate's
+        step less the trapezoid of its estimated velocity, ``p_M(k) - p_M(k-1) - (v_M(k-1) + v_M(k)) dt / 2``
+        (AUV-M's corrections: its fixes, their re-fusion), or None without both estimates.
+
+        AUV-S's position is kept in that frame: shifted with it, so a correction of AUV-M's estimate
+        moves AUV-S's at the same sample and the difference the controller regulates does not jump
+        (measured on ``navigation``: without it, OSM-ADP's TV(tau_x) 411 and AUV-S gating out the fixes
+        of a frame that converged away from it, |E1| 0.08 m on seed 1). What the shift leaves out is
+        AUV-M's velocity error integrated over a sample, ~1e-6 m."""
+        a, b = self._refs.get(k - 1), self._refs.get(k)
+        if a is None or b is None:
+            return None
+        h = 0.5 * self.dt
+        (p0, v0, _), (p1, v1, _) = a, b
+        m = self._axes
+        return tuple(m[i] * (p1[i] - p0[i] - h * (v0[i] + v1[i])) for i in range(3))
+
+    def _delayed(self, sensor: str, fix: Fix, k: int) -> None:
+        c = self.counts[sensor]
         first = self.history[0].k
         if fix.k < first or fix.k > k:
             c.received += 1
@@ -573,16 +677,16 @@ class Estimator:
             return
         i = fix.k - first
         rec = self.history[i]
-        rec.delayed.append(fix)
+        rec.delayed.append((sensor, fix))
         s, p = rec.s, rec.p
-        s, p = self._fuse_usbl(fix, s, p, count=True, at=k)
+        s, p = self._fuse_fix(sensor, fix, s, p, count=True, at=k)
         rec.s, rec.p = s, p
         for j in range(i + 1, len(self.history)):
             r = self.history[j]
-            s, p = self._predict(s, p, r.u)
+            s, p = self._predict(s, p, r.u, r.shift)
             s, p = self._apply(r.readings, s, p, count=False)
-            for d in r.delayed:
-                s, p = self._fuse_usbl(d, s, p, count=False, at=k)
+            for name, d in r.delayed:
+                s, p = self._fuse_fix(name, d, s, p, count=False, at=k)
             r.s, r.p = s, p
         self.s, self.p = s, p
 
@@ -604,12 +708,12 @@ class Estimator:
             z = rd.depth.z
             s, p = self._reading("pose0", (z,), (rd.depth.var,), lo <= z <= hi, s, p, count, k)
         if rd.usbl is not None:
-            s, p = self._fuse_usbl(rd.usbl, s, p, count, k)
+            s, p = self._fuse_fix("pose1", rd.usbl, s, p, count, k)
         return s, p
 
-    def _fuse_usbl(self, m: UsblReading, s: Array, p: Array, count: bool, at: int) -> tuple[Array, Array]:
+    def _fuse_fix(self, sensor: str, m: Fix, s: Array, p: Array, count: bool, at: int) -> tuple[Array, Array]:
         ok = max(abs(m.x), abs(m.y), abs(m.z)) <= MAX_POSITION
-        return self._reading("pose1", (m.x, m.y, m.z), m.var, ok, s, p, count, at)
+        return self._reading(sensor, (m.x, m.y, m.z), m.var, ok, s, p, count, at)
 
     def _reading(self, sensor: str, values: Sequence[float], var: Sequence[float], plausible: bool, s: Array,
                  p: Array, count: bool, k: int) -> tuple[Array, Array]:  # fmt: skip
@@ -643,6 +747,7 @@ _READING = {
     "twist0": (("vx", 0, 5, -1, False), ("vy", 1, 6, -1, False), ("vz", 2, 7, -1, False)),
     "pose0": (("z", 0, 2, -1, False),),
     "pose1": (("x", 0, 0, -1, False), ("y", 1, 1, -1, False), ("z", 2, 2, -1, False)),
+    "pose2": (("x", 0, 0, -1, False), ("y", 1, 1, -1, False), ("z", 2, 2, -1, False)),
 }  # fmt: skip
 """Per input: variable, its index in the reading's values, the state index (and the gyro bias's), angle."""
 
@@ -669,9 +774,10 @@ def check_estimator(params: EstimatorParams, sensors: VehicleSensors, dt: float)
     if abs(params.frequency * dt - 1.0) > 1e-9:
         raise ConfigError(f"{key}frequency", f"must be the controller rate 1/dt = {1.0 / dt:g} Hz, got "
                           f"{params.frequency:g}")  # fmt: skip
-    if sensors.usbl.enabled and params.history_length + 1e-12 < sensors.usbl.latency:
-        raise ConfigError(f"{key}history_length", f"must be >= the USBL latency ({sensors.usbl.latency:g} s) "
-                          f"so delayed fixes can be re-fused, got {params.history_length:g}")  # fmt: skip
+    for name, fix in (("USBL", sensors.usbl), ("relative fix", sensors.relative)):
+        if fix.enabled and params.history_length + 1e-12 < fix.latency:
+            raise ConfigError(f"{key}history_length", f"must be >= the {name} latency ({fix.latency:g} s) "
+                              f"so delayed fixes can be re-fused, got {params.history_length:g}")  # fmt: skip
     if not sensors.on:
         raise ConfigError("navigation.mode", "estimator needs a sensor of each vehicle enabled "
                           "(sensors.<vehicle>.<sensor>.enabled)")  # fmt: skip
@@ -682,5 +788,6 @@ def make_estimator(
 ) -> Estimator:
     """The :class:`Estimator` of one vehicle, after :func:`check_estimator`."""
     check_estimator(params, sensors, dt)
-    on = (sensors.imu.enabled, sensors.dvl.enabled, sensors.depth.enabled, sensors.usbl.enabled)
+    on = (sensors.imu.enabled, sensors.dvl.enabled, sensors.depth.enabled, sensors.usbl.enabled,
+          sensors.relative.enabled)  # fmt: skip
     return Estimator(params, model, dt, x0, [s for s, e in zip(SENSORS, on, strict=True) if e])

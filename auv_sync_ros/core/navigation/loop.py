@@ -32,7 +32,8 @@ class NavigationLoop:
     mismatch applied), start from the scenario's initial states and are fed each vehicle's own
     command over the previous sample (AUV-M: its fixed input; AUV-S: its controller's wrench).
     Each starts from the true initial state plus an error drawn from its initial covariance
-    (:func:`~.sensors.initial_estimate`).
+    (:func:`~.sensors.initial_estimate`). With AUV-S's relative fix on, AUV-S's sensors are given
+    AUV-M's true states and its filter AUV-M's estimates (:meth:`~.estimator.Estimator.reference`).
     """
 
     def __init__(self, scenario: Scenario) -> None:
@@ -47,6 +48,7 @@ class NavigationLoop:
             make_estimator(nav.slave, sc.sensors.slave, model.slave, dt, x0s),
         )
         self.rows = array("d")
+        self._truth_m: dict[int, Sequence[float]] = {}
 
     def feed(
         self, k: int, xm: Sequence[float], xs: Sequence[float], um: Sequence[float], us: Sequence[float]
@@ -54,8 +56,15 @@ class NavigationLoop:
         """The estimates of AUV-M and AUV-S at sample k from their true states at ``t_k``; ``um``,
         ``us``: their commands over ``[t_k-1, t_k)``."""
         out = []
+        relative = self.suites[1].m_rel > 0
+        if relative:  # AUV-S's relative fixes need AUV-M's truth of their instant
+            self._truth_m[k] = xm
+            self._truth_m.pop(k - self.suites[1].d_rel - 1, None)
         for suite, est, x, u in zip(self.suites, self.estimators, (xm, xs), (um, us), strict=True):
-            e = est.step(k, suite.sample(k, x), u)
+            master = suite is self.suites[0]
+            e = est.step(k, suite.sample(k, x, None if master else self._truth_m.get), u)
+            if master and relative:  # ... and AUV-S's filter AUV-M's estimate of it
+                self.estimators[1].reference(k, e.x, e.cov[:3, :3])
             self.rows.append(nees(x, e))
             self.rows.extend(np.sqrt(np.diag(e.cov)[:10]).tolist())
             out.append(e.x)

@@ -1,10 +1,12 @@
-"""Navigation sensors of one vehicle: AHRS/IMU, DVL, pressure (depth) and a USBL-class fix.
+"""Navigation sensors of one vehicle: AHRS/IMU, DVL, pressure (depth), a USBL-class fix and (AUV-S)
+a relative fix of itself against AUV-M.
 
 Each sensor is a value object whose fields are scenario keys (``sensors.<vehicle>.<sensor>.*``,
 ``param(...)``); all are off by default, so every existing scenario is unchanged. Defaults are
 the datasheet levels of ``docs/navigation.md`` (Xsens MTi-630-class AHRS, Nortek DVL1000 /
 Teledyne Pathfinder-class DVL, Blue Robotics Bar30-class pressure sensor, Sonardyne
-Micro-Ranger 2 / Evologics S2C-class USBL).
+Micro-Ranger 2 / Evologics S2C-class USBL; for the relative fix an inverted USBL at docking range of
+the same class).
 
 Sampling: every sensor samples on the controller's grid ``t_k = k dt``, at every ``m``-th sample,
 ``m = max(1, round(1 / (rate dt)))`` (:func:`period_samples`), starting at k = 0; the USBL fix
@@ -17,14 +19,19 @@ Randomness is a pure function of ``(seed, stream, k)`` exactly as the sea condit
 ``PCG64(SeedSequence([seed, stream, block]))``; Bernoulli events (a DVL dropout, a USBL outlier)
 are a normal beyond its quantile, so one generator kind serves all. The gyro bias random walk is
 a cumulative sum tabulated a block at a time (:class:`_BiasWalk`), recomputed from block 0 if an
-earlier sample is asked for. The one stateful piece is the USBL's queue of fixes in flight: call
-:meth:`SensorSuite.sample` once per sample, in order (the plant node does, like ``Sea.step``).
+earlier sample is asked for. The stateful pieces are the queues of fixes in flight (USBL, relative):
+call :meth:`SensorSuite.sample` once per sample, in order (the plant node does, like ``Sea.step``).
+
+The relative fix is the one reading that needs another vehicle's truth: AUV-S's position relative
+to AUV-M's at the fix's instant ``t_j``, computed when it is delivered (``t_j + latency``) from
+AUV-S's state kept since ``t_j`` and AUV-M's true state of ``t_j`` (the ``peer`` argument of
+:meth:`SensorSuite.sample`; the plant node's is AUV-M's ``odom/ground_truth``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from statistics import NormalDist
 from typing import NamedTuple
@@ -39,6 +46,7 @@ STREAM_SENSORS = 100
 
 _ROLE = {"master": 0, "slave": 1}
 _I_IMU, _I_BIAS, _I_DVL, _I_DEPTH, _I_USBL = range(5)
+_I_RELATIVE = 6  # 5 is the initial estimate's (initial_estimate)
 _TWO_PI = 2.0 * math.pi
 GRAVITY = 9.80665
 """Standard gravity (m/s^2), for the pressure <-> depth conversion."""
@@ -141,23 +149,55 @@ class UsblParams:
 
 
 @dataclass(frozen=True)
+class RelativeParams:
+    """Relative fix (AUV-S only): AUV-S's position relative to AUV-M, ``p_S - p_M`` (NED axes), from an
+    inverted USBL on AUV-S ranging AUV-M's transponder (or an optical docking sensor): noise growing
+    with the range between the vehicles, latency, outliers."""
+
+    name: str = field(default="", compare=False)
+    enabled: bool = param(False, "publish and fuse the relative fix to AUV-M (AUV-S only)", read_only=True)
+    rate: float = param(1.0, "fix rate (ranging cycle)", unit="Hz", lo=0.0, lo_open=True, hi=100.0,
+                        read_only=True)  # fmt: skip
+    std: float = param(0.01, "noise std per axis at zero range (S2C-class USBL: 1 cm range accuracy)",
+                       unit="m", lo=0.0, hi=100.0, read_only=True)  # fmt: skip
+    range_std: float = param(
+        0.005, "noise std per axis per metre of range between the vehicles (0.1-0.3 deg bearing: 0.2-0.5 %)",
+        unit="1", lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
+    latency: float = param(0.1, "delay from the fix's instant to its delivery (ranging at a few metres and "
+                           "processing; rounded up to a sample)", unit="s", lo=0.0, hi=10.0,
+                           read_only=True)  # fmt: skip
+    outlier: float = param(0.02, "probability that a fix is an outlier (multipath off the hulls)", unit="1",
+                           lo=0.0, hi=1.0, hi_open=True, read_only=True)  # fmt: skip
+    outlier_std: float = param(1.0, "std per axis of an outlier's extra error", unit="m", lo=0.0, hi=1000.0,
+                               read_only=True)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        validate(self, f"{self.name}." if self.name else "")
+
+
+@dataclass(frozen=True)
 class VehicleSensors:
-    """The sensors of one vehicle (``sensors.<vehicle>.imu.*``, ``.dvl.*``, ``.depth.*``, ``.usbl.*``)."""
+    """The sensors of one vehicle (``sensors.<vehicle>.imu.*``, ``.dvl.*``, ``.depth.*``, ``.usbl.*``,
+    ``.relative.*``)."""
 
     imu: ImuParams = field(default_factory=ImuParams)
     dvl: DvlParams = field(default_factory=DvlParams)
     depth: DepthParams = field(default_factory=DepthParams)
     usbl: UsblParams = field(default_factory=UsblParams)
+    relative: RelativeParams = field(default_factory=RelativeParams)
 
     @property
     def on(self) -> bool:
-        return self.imu.enabled or self.dvl.enabled or self.depth.enabled or self.usbl.enabled
+        return (self.imu.enabled or self.dvl.enabled or self.depth.enabled or self.usbl.enabled
+                or self.relative.enabled)  # fmt: skip
 
 
 def _vehicle_sensors(v: str) -> VehicleSensors:
     p = f"sensors.{v}"
     return VehicleSensors(ImuParams(name=f"{p}.imu"), DvlParams(name=f"{p}.dvl"),
-                          DepthParams(name=f"{p}.depth"), UsblParams(name=f"{p}.usbl"))  # fmt: skip
+                          DepthParams(name=f"{p}.depth"), UsblParams(name=f"{p}.usbl"),
+                          RelativeParams(name=f"{p}.relative"))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -208,6 +248,17 @@ class UsblReading(NamedTuple):
     var: tuple[float, float, float]
 
 
+class RelativeReading(NamedTuple):
+    """A relative fix of sample ``k`` (its stamp; delivered later): AUV-S's position minus AUV-M's
+    (NED axes, m), with variances."""
+
+    k: int
+    x: float
+    y: float
+    z: float
+    var: tuple[float, float, float]
+
+
 class Readings(NamedTuple):
     """Everything one vehicle's sensors deliver at one sample (None: nothing from that sensor)."""
 
@@ -215,6 +266,7 @@ class Readings(NamedTuple):
     dvl: DvlReading | None = None
     depth: DepthReading | None = None
     usbl: UsblReading | None = None
+    relative: RelativeReading | None = None
 
 
 NO_READINGS = Readings()
@@ -288,6 +340,14 @@ class SensorSuite:
         self.m_depth = period_samples(dep.rate, dt) if dep.enabled else 0
         self.m_usbl = period_samples(usbl.rate, dt) if usbl.enabled else 0
         self.d_usbl = delay_samples(usbl.latency, dt)
+        rel = sensors.relative
+        self.m_rel = period_samples(rel.rate, dt) if rel.enabled else 0
+        self.d_rel = delay_samples(rel.latency, dt)
+        self._n_rel = _Normals(seed, base + _I_RELATIVE, 7)
+        self._rel_out = NormalDist().inv_cdf(1.0 - rel.outlier) if rel.outlier > 0.0 else math.inf
+        self._rel_queue: list[tuple[int, tuple[float, float, float]]] = []
+        self.relative_missed = 0
+        """Relative fixes not delivered: AUV-M's truth of their instant was not there (realtime graph)."""
         self._n_imu = _Normals(seed, base + _I_IMU, 4)
         self._bias = _BiasWalk(imu, seed, base + _I_BIAS, dt)
         self._n_dvl = _Normals(seed, base + _I_DVL, 4)
@@ -311,12 +371,25 @@ class SensorSuite:
         b = self._bias.at(k)
         return b[0], b[1]
 
-    def sample(self, k: int, x: Sequence[float]) -> Readings:
+    def relative_due(self, k: int) -> int | None:
+        """The instant (sample) of the relative fix delivered at k, or None: the sample of AUV-M's
+        truth that :meth:`sample` at k will ask ``peer`` for (the plant's lockstep waits for it)."""
+        q = self._rel_queue
+        if q and q[0][0] + self.d_rel <= k:
+            return q[0][0]
+        if self.m_rel and self.d_rel == 0 and k % self.m_rel == 0:
+            return k
+        return None
+
+    def sample(self, k: int, x: Sequence[float],
+               peer: Callable[[int], Sequence[float] | None] | None = None) -> Readings:  # fmt: skip
         """What the sensors deliver at sample k of the vehicle whose true state at ``t_k`` is ``x``.
 
-        Call once per sample, in order (the USBL's fixes in flight are queued here).
+        ``peer(j)``: AUV-M's true state at sample j (or None if unknown), for the relative fix of
+        instant j delivered at k; without it no relative fix is delivered. Call once per sample, in
+        order (the fixes in flight are queued here).
         """
-        imu = dvl = depth = usbl = None
+        imu = dvl = depth = usbl = rel = None
         p = self.p
         if self.m_imu and k % self.m_imu == 0:
             n = self._n_imu.row(k)
@@ -338,7 +411,30 @@ class SensorSuite:
                 self._queue.append(self._fix(k, x))
             if self._queue and self._queue[0].k + self.d_usbl <= k:
                 usbl = self._queue.pop(0)
-        return Readings(imu, dvl, depth, usbl)
+        if self.m_rel:
+            if k % self.m_rel == 0:
+                self._rel_queue.append((k, (x[0], x[1], x[2])))
+            q = self._rel_queue
+            if q and q[0][0] + self.d_rel <= k:
+                j, ps = q.pop(0)
+                xm = None if peer is None else peer(j)
+                if xm is None:
+                    self.relative_missed += 1
+                else:
+                    rel = self._relative(j, ps, xm)
+        return Readings(imu, dvl, depth, usbl, rel)
+
+    def _relative(self, j: int, ps: Sequence[float], xm: Sequence[float]) -> RelativeReading:
+        r = self.p.relative
+        n = self._n_rel.row(j)
+        d = (ps[0] - xm[0], ps[1] - xm[1], ps[2] - xm[2])
+        s = r.std + r.range_std * math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        o = r.outlier_std if n[6] > self._rel_out else 0.0
+        m = (d[0] + s * n[0] + o * n[3], d[1] + s * n[1] + o * n[4], d[2] + s * n[2] + o * n[5])
+        # The device reports the std of the range it measured, as the USBL does.
+        sm = r.std + r.range_std * math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
+        v = sm * sm
+        return RelativeReading(j, m[0], m[1], m[2], (v, v, v))
 
     def _fix(self, k: int, x: Sequence[float]) -> UsblReading:
         u = self.p.usbl
@@ -381,6 +477,8 @@ __all__ = [
     "ImuParams",
     "ImuReading",
     "Readings",
+    "RelativeParams",
+    "RelativeReading",
     "SensorSuite",
     "Sensors",
     "UsblParams",

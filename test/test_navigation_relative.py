@@ -1,0 +1,158 @@
+"""AUV-S's relative fix to AUV-M (issue 20): the sensor, the filter that navigates in AUV-M's frame,
+its one-line errors, and what it does to the closed loop on `navigation` against AUV-S's own USBL."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from auv_sync_ros.config import load_scenario
+from auv_sync_ros.core import Scenario, simulate
+from auv_sync_ros.core.metrics import compute_metrics
+from auv_sync_ros.core.navigation.estimator import Estimator, EstimatorParams
+from auv_sync_ros.core.navigation.sensors import (
+    DepthParams,
+    Readings,
+    RelativeParams,
+    RelativeReading,
+    SensorSuite,
+    UsblReading,
+    VehicleSensors,
+)
+from auv_sync_ros.errors import ConfigError
+
+SC = Scenario()
+REL = VehicleSensors(depth=DepthParams(enabled=True), relative=RelativeParams(enabled=True))
+XS = (1.0, -2.0, 3.0, 0.0, 0.3, 0.5, 0.0, 0.0, 0.0, 0.0)
+
+
+def _master(k: int) -> tuple[float, ...]:
+    return (4.0 + 0.01 * k, 2.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+
+
+# -- the sensor -----------------------------------------------------------------------------------
+
+
+def test_the_relative_fix_is_of_both_truths_at_its_instant() -> None:
+    """Fixes every 100 samples, delivered 10 later (0.1 s) with the stamp of their instant; the
+    value is AUV-S's position less AUV-M's *at that instant* plus noise of 1 cm + 0.5 % of the range;
+    without AUV-M's truth nothing is delivered (counted)."""
+    suite = SensorSuite(REL, "slave", 3, SC.dt)
+    got = {}
+    for k in range(20_000):
+        # What the plant's lockstep waits for: AUV-M's truth of the instant of the fix due at k.
+        assert suite.relative_due(k) == (k - 10 if k % 100 == 10 else None)
+        r = suite.sample(k, XS, _master if k < 19_000 else None)
+        if r.relative is not None:
+            got[k] = r.relative
+    assert sorted(got)[:3] == [10, 110, 210] and all(f.k == k - 10 for k, f in got.items())
+    assert len(got) == 190 and suite.relative_missed == 10  # the last 10 fixes: no truth of AUV-M
+    d = np.array([[f.x, f.y, f.z] for f in got.values()])
+    want = np.array([np.subtract(XS[:3], _master(f.k)[:3]) for f in got.values()])
+    err = d - want
+    rng = np.linalg.norm(want, axis=1)
+    std = 0.01 + 0.005 * rng
+    inlier = np.all(np.abs(err) < 5 * std[:, None], axis=1)
+    assert 0.9 < inlier.mean() < 1.0  # 2 % outliers of 1 m
+    z = err[inlier] / std[inlier, None]
+    assert abs(float(np.std(z)) - 1.0) < 0.1
+    # The fix reports the variance of the range it measured, as the USBL does.
+    f = next(iter(got.values()))
+    assert f.var[0] == pytest.approx((0.01 + 0.005 * math.sqrt(f.x**2 + f.y**2 + f.z**2)) ** 2)
+
+
+def test_relative_fix_errors_are_one_line() -> None:
+    with pytest.raises(ConfigError, match=r"sensors\.master\.relative\.enabled: the relative fix is AUV-S's"):
+        load_scenario(scenario="navigation", overrides=["sensors.master.relative.enabled=true"])
+    with pytest.raises(ConfigError, match=r"sensors\.slave\.relative\.enabled: cannot be combined with link"):
+        load_scenario(scenario="navigation", overrides=["link.enabled=true"])
+    with pytest.raises(ConfigError, match=r"history_length: must be >= the relative fix latency"):
+        load_scenario(scenario="navigation", overrides=["sensors.slave.relative.latency=3.0"])
+    with pytest.raises(ConfigError, match=r"navigation\.slave\.pose2_config\[5\]: yaw cannot be fused"):
+        yaw = "navigation.slave.pose2_config=[1,1,0,0,0,1,0,0,0,0,0,0,0,0,0]"
+        load_scenario(scenario="navigation", overrides=[yaw])
+    from auv_sync_ros.launch import Graph
+
+    with pytest.raises(ConfigError, match=r"sensors\.slave\.relative\.enabled: needs a sensor of AUV-M"):
+        Graph(load_scenario(overrides=["sensors.slave.relative.enabled=true"]))
+
+
+# -- the filter in AUV-M's frame ------------------------------------------------------------------
+
+
+def _slave(inputs: tuple[str, ...] = ("pose0", "pose2")) -> Estimator:
+    return Estimator(EstimatorParams(), SC.slave, SC.dt, XS, inputs)
+
+
+def test_a_relative_fix_is_the_fix_of_auv_m_s_estimate_plus_the_difference() -> None:
+    """Fused as the absolute fix ``p_M_hat(t_j) + d`` at its stamp would be (the USBL path, re-fused
+    from t_j), on the axes ``pose2_config`` names (x, y): against a filter given that fix as pose1."""
+    cov_m = np.diag([4e-4, 9e-4, 1e-4])
+    rel = _slave()
+    ref = Estimator(EstimatorParams(pose1_config=EstimatorParams().pose2_config), SC.slave, SC.dt, XS,
+                    ("pose0", "pose1"))  # fmt: skip
+    for k in range(60):
+        rel.reference(k, (4.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), cov_m)  # AUV-M at rest
+        fix = RelativeReading(k - 10, -3.1, -3.8, 2.0, (1e-4,) * 3) if k == 30 else None
+        a = rel.step(k, Readings(relative=fix), (0.0,) * 5)
+        usbl = UsblReading(20, 0.9, -1.8, 3.0, (1e-4,) * 3) if k == 30 else None
+        b = ref.step(k, Readings(usbl=usbl), (0.0,) * 5)
+        if k < 30:
+            np.testing.assert_array_equal(a.cov, b.cov)  # no fix yet: nothing of AUV-M's frame
+        else:
+            np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-12)
+            # The output covariance adds AUV-M's position covariance on the fused axes (x, y).
+            np.testing.assert_allclose(a.cov[:3, :3] - b.cov[:3, :3], np.diag([4e-4, 9e-4, 0.0]), atol=1e-15)
+    assert rel.counts["pose2"].fused == 1 and rel.counts["pose2"].refused == 0
+
+
+def test_the_position_moves_with_auv_m_s_frame_and_a_fix_without_it_is_refused() -> None:
+    """A correction of AUV-M's estimate (its position jumps by 5 cm at sample 40) moves AUV-S's
+    position by the same 5 cm at the same sample, once AUV-S is in the frame (after its first fix);
+    AUV-M's motion at its estimated velocity moves nothing. A fix whose instant has no estimate of
+    AUV-M is refused and counted."""
+    def run(speed: float, jump: float) -> tuple[Estimator, np.ndarray]:
+        est = _slave()
+        xs = []
+        for k in range(80):
+            px = 4.0 + speed * SC.dt * k + (jump if k >= 40 else 0.0)
+            est.reference(k, (px, 2.0, 1.0, 0.0, 0.0, speed, 0.0, 0.0, 0.0, 0.0), np.eye(3) * 1e-4)
+            fix = RelativeReading(0, -3.0, -4.0, 2.0, (1e-4,) * 3) if k == 10 else None
+            xs.append(est.step(k, Readings(relative=fix), (0.0,) * 5).x)
+        return est, np.array(xs)
+
+    est, jumped = run(1.0, 0.05)
+    _, moving = run(1.0, 0.0)
+    _, still = run(0.0, 0.0)
+    np.testing.assert_allclose(moving, still, rtol=0, atol=1e-12)
+    d = jumped - moving
+    np.testing.assert_allclose(d[:40], 0.0, atol=1e-12)
+    np.testing.assert_allclose(d[40:, 0], 0.05, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d[40:, 1:], 0.0, atol=1e-12)
+    est.step(80, Readings(relative=RelativeReading(-500, 0.0, 0.0, 0.0, (1e-4,) * 3)), (0.0,) * 5)
+    assert est.counts["pose2"].refused == 1 and est.counts["pose2"].fused == 1
+
+
+# -- the closed loop ------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_relative_navigation_meets_the_e1_target_where_two_absolute_fixes_do_not() -> None:
+    """`navigation` (200 s, seed 5), OSM-ADP, true states: steady |E1|_x <= 5e-3 m with AUV-S's
+    relative fix (issue 20's target; docs/navigation.md measures 0.0023 m, TV(tau_x) 143) and about
+    ten times that with AUV-S's own USBL instead (two absolute errors: 0.0239 m, TV 376), both
+    estimators consistent."""
+    own = ["sensors.slave.relative.enabled=false", "sensors.slave.usbl.enabled=true",
+           "sensors.slave.usbl.head=[0.0,0.0,2.0]", "navigation.slave.pose1_rejection_threshold=4.0"]
+    out = {}
+    for name, over in (("relative", []), ("own usbl", own)):
+        sc = load_scenario(scenario="navigation", overrides=over)
+        m = compute_metrics(simulate(sc, "osm_adp"), scenario=sc)
+        out[name] = (m["steady_state_abs_error"][0], m["total_variation_tau"][0])
+        assert m["envelope_violations"] == 0
+    print(out)
+    (e_rel, tv_rel), (e_own, tv_own) = out["relative"], out["own usbl"]
+    assert e_rel <= 5e-3 and e_own >= 3 * e_rel
+    assert tv_rel < 0.6 * tv_own  # AUV-M's corrections no longer reach the command
