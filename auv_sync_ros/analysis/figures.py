@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import multiprocessing
+import signal
 import os
 import sys
 import threading
@@ -600,9 +601,17 @@ def write_figure_set(runs: Mapping[str, Trajectory], out_dir: str | os.PathLike[
         # including the middleware threads of rclpy that `threading` cannot see; then spawn.
         threaded = threading.active_count() > 1 or "rclpy" in sys.modules
         ctx = multiprocessing.get_context("spawn" if threaded else "fork")
-        with ctx.Pool(jobs) as pool:
+        with ctx.Pool(jobs, initializer=_quiet_worker) as pool:
             pool.starmap(_render, [(runs, out, stems[i::jobs]) for i in range(jobs)])
     return [out / f"{stem}.png" for stem in stems]
+
+
+def _quiet_worker() -> None:
+    # The pool ends its workers with SIGTERM; a forked worker inherits the CLI's handler, which
+    # raises Stopped (cli.install_stop_handlers), and one idle in the pool's queue then printed a
+    # traceback at the end of every `compare`. Ctrl-C is the parent's to handle.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 MAX_JOBS = 4
