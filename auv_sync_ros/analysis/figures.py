@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import functools
 import multiprocessing
-import signal
 import os
+import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
