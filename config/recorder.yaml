@@ -42,6 +42,7 @@ recorder:
       - /auv_s/usbl/pose
       - /auv_s/sensors/sample
       - /auv_s/odometry/filtered
+      - /auv_s/usbl/relative
     # MCAP chunk size (bytes): a chunk is written and flushed when it reaches this size...
     chunk_size: 1048576
     # ... or after this many wall-clock seconds, whichever comes first: a SIGKILL loses at most
