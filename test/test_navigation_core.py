@@ -378,7 +378,9 @@ def test_chi2_band_is_within_one_percent_of_scipy() -> None:
 
 @pytest.fixture(scope="module")
 def nav_run() -> tuple[Scenario, object]:
-    sc = load_scenario(scenario="navigation", overrides=["duration=40.0"])
+    # The whole 200-s mission the target is of: AUV-S, in AUV-M's frame, inherits AUV-M's
+    # conservative x and y, and 40-80 s windows of it sit at 88-90 % (docs/navigation.md).
+    sc = load_scenario(scenario="navigation")
     return sc, simulate(sc, "osm_adp")
 
 
