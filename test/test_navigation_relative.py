@@ -88,23 +88,31 @@ def _slave(inputs: tuple[str, ...] = ("pose0", "pose2")) -> Estimator:
 
 def test_a_relative_fix_is_the_fix_of_auv_m_s_estimate_plus_the_difference() -> None:
     """Fused as the absolute fix ``p_M_hat(t_j) + d`` at its stamp would be (the USBL path, re-fused
-    from t_j), on the axes ``pose2_config`` names (x, y): against a filter given that fix as pose1."""
+    from t_j), on the axes ``pose2_config`` names (x, y), by a filter already as unsure of its place
+    as AUV-S is of its place in AUV-M's frame: the first fix enters the frame, adding AUV-M's
+    position covariance (a start covariance larger by it is the same: nothing depends on position)."""
     cov_m = np.diag([4e-4, 9e-4, 1e-4])
+    frame = np.diag([4e-4, 9e-4, 0.0])
+    p0 = list(EstimatorParams().initial_estimate_covariance)
+    p0[0] += 4e-4
+    p0[1] += 9e-4
     rel = _slave()
-    ref = Estimator(EstimatorParams(pose1_config=EstimatorParams().pose2_config), SC.slave, SC.dt, XS,
-                    ("pose0", "pose1"))  # fmt: skip
+    ref = Estimator(EstimatorParams(pose1_config=EstimatorParams().pose2_config,
+                                    initial_estimate_covariance=tuple(p0)),
+                    SC.slave, SC.dt, XS, ("pose0", "pose1"))  # fmt: skip
     for k in range(60):
         rel.reference(k, (4.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), cov_m)  # AUV-M at rest
         fix = RelativeReading(k - 10, -3.1, -3.8, 2.0, (1e-4,) * 3) if k == 30 else None
         a = rel.step(k, Readings(relative=fix), (0.0,) * 5)
         usbl = UsblReading(20, 0.9, -1.8, 3.0, (1e-4,) * 3) if k == 30 else None
         b = ref.step(k, Readings(usbl=usbl), (0.0,) * 5)
-        if k < 30:
-            np.testing.assert_array_equal(a.cov, b.cov)  # no fix yet: nothing of AUV-M's frame
+        if k < 30:  # no fix yet: AUV-S's absolute estimate, nothing of AUV-M's frame
+            np.testing.assert_allclose(a.cov[:3, :3] + frame, b.cov[:3, :3], rtol=0, atol=1e-15)
         else:
             np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-12)
-            # The output covariance adds AUV-M's position covariance on the fused axes (x, y).
-            np.testing.assert_allclose(a.cov[:3, :3] - b.cov[:3, :3], np.diag([4e-4, 9e-4, 0.0]), atol=1e-15)
+            # The filter's own covariance is the reference's; what it outputs adds the frame's (x, y).
+            np.testing.assert_allclose(rel.p, b.cov, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(a.cov[:3, :3] - b.cov[:3, :3], frame, rtol=0, atol=1e-15)
     assert rel.counts["pose2"].fused == 1 and rel.counts["pose2"].refused == 0
 
 

@@ -485,7 +485,22 @@ class Counts:
     """Sample of the last reading received (valid or not), -1 before the first."""
 
 
-Fix = UsblReading | RelativeReading
+class FrameFix(NamedTuple):
+    """A relative fix in AUV-M's frame: AUV-S's position (NED, m) at sample ``k``, AUV-M's estimate
+    then plus the relative fix, with the fix's variances; ``entry``: on the first fix, AUV-M's
+    position covariance of that instant (masked to the fused axes), added to AUV-S's covariance
+    before the fix is fused: AUV-S's absolute estimate, re-read in AUV-M's frame, is uncertain by
+    that frame's own error too."""
+
+    k: int
+    x: float
+    y: float
+    z: float
+    var: tuple[float, float, float]
+    entry: Array | None = None
+
+
+Fix = UsblReading | FrameFix
 
 
 @dataclass
@@ -635,9 +650,14 @@ class Estimator:
         """Whether the filter fuses a relative fix (``pose2``): it then wants AUV-M's estimates."""
         return bool(self.fused["pose2"])
 
-    def _referenced(self, rel: RelativeReading, k: int) -> RelativeReading | None:
+    def _referenced(self, rel: RelativeReading, k: int) -> FrameFix | None:
         """The relative fix as a fix of AUV-S in AUV-M's frame (AUV-M's estimate of its instant
-        added), or None, counted as refused, when that estimate was not given."""
+        added), or None, counted as refused, when that estimate was not given.
+
+        The first one enters the frame (:class:`FrameFix` ``entry``): without the frame's own
+        covariance added, AUV-S, sure of its absolute start to 0.1 m, gated out every fix of runs
+        whose two start errors differed by 0.43 m (measured: 2 of 200 campaign runs, steady
+        |E1|_x 0.45 and 0.30 m)."""
         ref = self._refs.get(rel.k)
         if ref is None:
             c = self.counts["pose2"]
@@ -645,9 +665,10 @@ class Estimator:
             c.last_k = k
             c.refused += 1
             return None
-        (mx, my, mz), _, _ = ref
+        (mx, my, mz), _, cov = ref
+        entry = None if self._framed else cov * self._frame_mask
         self._framed = True
-        return RelativeReading(rel.k, mx + rel.x, my + rel.y, mz + rel.z, rel.var)
+        return FrameFix(rel.k, mx + rel.x, my + rel.y, mz + rel.z, rel.var, entry)
 
     def _shift(self, k: int) -> tuple[float, float, float] | None:
         """How far AUV-M's frame moved over ``[t_k-1, t_k]`` beyond AUV-M's own motion: its estimate's
@@ -713,6 +734,9 @@ class Estimator:
 
     def _fuse_fix(self, sensor: str, m: Fix, s: Array, p: Array, count: bool, at: int) -> tuple[Array, Array]:
         ok = max(abs(m.x), abs(m.y), abs(m.z)) <= MAX_POSITION
+        if isinstance(m, FrameFix) and m.entry is not None:  # entering AUV-M's frame
+            p = p.copy()
+            p[:3, :3] += m.entry
         return self._reading(sensor, (m.x, m.y, m.z), m.var, ok, s, p, count, at)
 
     def _reading(self, sensor: str, values: Sequence[float], var: Sequence[float], plausible: bool, s: Array,
