@@ -14,6 +14,7 @@ Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (see :fu
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -208,6 +209,9 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
             aborted = protocol.ABORT_SIGNAL in stop
             flush_publishers(obj.node, ABORT_FLUSH_BUDGET_S if aborted else FLUSH_BUDGET_S)
             print(obj.stats.line(), flush=True)
+            # Only the teardown is left. It hung twice under load past the launcher's SIGKILL (20 s
+            # after the stats line; cause unknown): then the stacks of every thread go to the log.
+            faulthandler.dump_traceback_later(TEARDOWN_DUMP_S, exit=False)
             obj.node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
@@ -229,6 +233,9 @@ def warn_unused_overrides(node: Node) -> list[str]:
     return unused
 
 
+TEARDOWN_DUMP_S = 15.0
+"""After the stats line, how long a node's teardown may take before its threads' stacks are written to
+its log (s): below the launcher's 20-s wait before SIGKILL (launch.process.STOP_TIMEOUT_S)."""
 FLUSH_BUDGET_S = 15.0
 """Longest a stopping node waits for its readers' acknowledgements (s); the launcher waits longer."""
 ABORT_FLUSH_BUDGET_S = 0.25
