@@ -25,6 +25,9 @@ _ODOM_VALUES = struct.Struct("<7d")
 _TWIST_VALUES = struct.Struct("<6d")
 _COV36 = struct.Struct("<36d")
 _ZERO36 = bytes(36 * 8)
+
+MALFORMED = (struct.error, ValueError, IndexError)
+"""What the decoders here raise on bytes that are not their type's (too short, a bad string length)."""
 NS = 1_000_000_000
 
 
@@ -108,12 +111,17 @@ class OdometryEncoder:
         )
 
 
-def decode_odometry(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
-    """``(stamp ns, pose 7 values, twist 6 values)`` of a serialized nav_msgs/Odometry (no covariances)."""
+def _odometry_pose_at(data: bytes) -> tuple[memoryview, int]:
+    """The body of a serialized nav_msgs/Odometry and the offset of its pose (after both frame ids)."""
     body = memoryview(data)[4:]
     off = _skip_string(body, 8)
     off = _skip_string(body, off)
-    off += _pad(off, 8)
+    return body, off + _pad(off, 8)
+
+
+def decode_odometry(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
+    """``(stamp ns, pose 7 values, twist 6 values)`` of a serialized nav_msgs/Odometry (no covariances)."""
+    body, off = _odometry_pose_at(data)
     pose = _ODOM_VALUES.unpack_from(body, off)
     twist = _TWIST_VALUES.unpack_from(body, off + 7 * 8 + 36 * 8)
     return stamp_ns(data), pose, twist
@@ -122,10 +130,7 @@ def decode_odometry(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, .
 def decode_odometry_pose_covariance(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...],
                                                            tuple[float, ...]]:  # fmt: skip
     """``(stamp ns, pose 7 values, pose covariance 36 values, twist 6 values)`` of a nav_msgs/Odometry."""
-    body = memoryview(data)[4:]
-    off = _skip_string(body, 8)
-    off = _skip_string(body, off)
-    off += _pad(off, 8)
+    body, off = _odometry_pose_at(data)
     pose = _ODOM_VALUES.unpack_from(body, off)
     cov = _COV36.unpack_from(body, off + 7 * 8)
     twist = _TWIST_VALUES.unpack_from(body, off + 7 * 8 + 36 * 8)

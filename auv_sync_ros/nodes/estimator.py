@@ -30,7 +30,6 @@ every input is silent). A bad parameter exits 2 with one line.
 from __future__ import annotations
 
 import math
-import struct
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -63,7 +62,6 @@ from auv_sync_ros.ros.runtime import Stats, run_node
 NODE_NAME = "estimator"
 DIAG_PERIOD_NS = 1_000_000_000
 _SOURCE = {"imu": "imu0", "dvl": "twist0", "depth": "pose0", "usbl": "pose1", "relative": "pose2"}
-_MALFORMED = (struct.error, ValueError, IndexError)  # what the CDR codecs raise on bytes that do not fit
 
 
 class EstimatorNode:
@@ -118,7 +116,7 @@ class EstimatorNode:
                    "usbl": sensors.usbl.enabled, "relative": sensors.relative.enabled}  # fmt: skip
         # The relative fix of instant t_j is delivered at t_j + its latency: the marker's sample less this.
         self.rel_lag_ns = delay_samples(sensors.relative.latency, self.dt) * self.dt_ns
-        self.framed = sensors.relative.enabled and self.est.relative
+        self.framed = self.est.relative  # pose2 fused: only with the relative fix enabled (make_estimator)
         self.late_refs = 0
         # Raw CDR in and out (interface.cdr): as message objects the ~100 readings and markers a
         # second and the odometry cost the node more than its filter (docs/performance.md).
@@ -151,7 +149,7 @@ class EstimatorNode:
             self.stats.received[topic] += 1
             try:
                 ns, reading = decode(data)
-            except _MALFORMED as exc:
+            except cdr.MALFORMED as exc:
                 self._malformed(topic, exc)
                 return
             self.readings[(key, ns)] = reading
@@ -164,7 +162,7 @@ class EstimatorNode:
         self.stats.received[topic] += 1
         try:
             ns, sources, usbl_ns = N.sample_marker(data)
-        except _MALFORMED as exc:
+        except cdr.MALFORMED as exc:
             self._malformed(topic, exc)
             return
         self.markers[ns] = (sources, usbl_ns)
@@ -176,7 +174,7 @@ class EstimatorNode:
         self.stats.received[topic] += 1
         try:
             ns, x, c3 = N.odometry_estimate(data, self.enu_out)
-        except _MALFORMED as exc:
+        except cdr.MALFORMED as exc:
             self._malformed(topic, exc)
             return
         if not all(map(math.isfinite, (*x, *c3))):

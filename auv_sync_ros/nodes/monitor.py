@@ -50,7 +50,6 @@ not grow with the mission.
 from __future__ import annotations
 
 import math
-import struct
 import sys
 import time
 from collections.abc import Sequence
@@ -260,7 +259,7 @@ class MonitorNode:
         self.stats.received[T.THRUSTERS_ENVELOPE] += 1
         try:
             env = envelope_of(*self.envelope_reader.read(raw))
-        except (ValueError, IndexError, struct.error):
+        except cdr.MALFORMED:
             env = None
         if env is None:
             self.stats.rejected[T.THRUSTERS_ENVELOPE] += 1

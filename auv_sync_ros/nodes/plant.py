@@ -44,7 +44,6 @@ plant cannot continue: it prints one error line and exits 1.
 from __future__ import annotations
 
 import math
-import struct
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -172,7 +171,7 @@ class PlantNode:
         assert self.peer is not None
         try:
             ns, pose, twist = cdr.decode_odometry(data)
-        except (struct.error, ValueError, IndexError) as exc:
+        except cdr.MALFORMED as exc:
             self.stats.refuse(self.node, T.ODOM_MASTER_TRUTH, 0, f"malformed message ({type(exc).__name__})")
             return
         if self.odom_enu:

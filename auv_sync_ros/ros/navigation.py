@@ -160,9 +160,9 @@ def usbl_reading(data: bytes, enu: bool, dt_ns: int) -> tuple[int, UsblReading]:
 
 
 def relative_reading(data: bytes, enu: bool, dt_ns: int) -> tuple[int, RelativeReading]:
-    m = cdr.decode_pose_with_covariance(data)
-    xyz, var = position(m, enu)
-    return m.stamp_ns, RelativeReading(round(m.stamp_ns / dt_ns), *xyz, (var[0], var[1], var[2]))
+    """The same message as a USBL fix's (a position stamped at its instant), read as AUV-S's relative fix."""
+    ns, fix = usbl_reading(data, enu, dt_ns)
+    return ns, RelativeReading(*fix)
 
 
 def odometry_estimate(data: bytes, enu: bool) -> tuple[int, tuple[float, ...], tuple[float, ...]]:

@@ -21,9 +21,10 @@ Derivation, and why an EKF rather than a UKF: ``docs/navigation.md``.
   estimate of ``t_j`` (:meth:`Estimator.reference`) is a fix of AUV-S in AUV-M's navigation frame,
   fused with the relative fix's own variance: AUV-S navigates relative to AUV-M, so the error of
   the difference the controller regulates is the relative fix's, not the sum of two absolute
-  errors. The covariance it outputs adds AUV-M's position covariance of the last fix's instant on
-  the axes the fix is fused on (``pose2_config``), the uncertainty of that frame, so it stays a
-  covariance of the error against the truth.
+  errors. AUV-S's position is kept in that frame (shifted with AUV-M's corrections), the first fix
+  enters it (AUV-M's covariance added before it is fused), and the covariance it outputs adds
+  AUV-M's position covariance of the sample on the axes the fix is fused on (``pose2_config``),
+  the uncertainty of that frame, so it stays a covariance of the error against the truth.
 * **Bad readings**: NaN/Inf, a negative variance or an absurd value (:data:`MAX_SPEED` and its
   neighbours) is refused
   and counted, never fused.
@@ -678,8 +679,8 @@ class Estimator:
         AUV-S's position is kept in that frame: shifted with it, so a correction of AUV-M's estimate
         moves AUV-S's at the same sample and the difference the controller regulates does not jump
         (measured on ``navigation``: without it, OSM-ADP's TV(tau_x) 411 and AUV-S gating out the fixes
-        of a frame that converged away from it, |E1| 0.08 m on seed 1). What the shift leaves out is
-        AUV-M's velocity error integrated over a sample, ~1e-6 m."""
+        of a frame that converged away from it, steady |E1|_x 0.066 m on seed 1). What the shift
+        leaves out is AUV-M's velocity error integrated over a sample, ~1e-6 m."""
         a, b = self._refs.get(k - 1), self._refs.get(k)
         if a is None or b is None:
             return None
