@@ -17,9 +17,9 @@
     history_length: 2.0
     model_aided: true
     process_noise_covariance: [1.0e-08, 1.0e-08, 1.0e-08, 1.0e-08, 1.0e-08, 1.0e-07,
-      1.0e-07, 1.0e-07, 1.0e-07, 1.0e-07, 4.0e-10, 4.0e-10]
+      1.0e-07, 1.0e-07, 1.0e-07, 1.0e-07, 4.0e-10, 4.0e-10, 2.45e-06, 6.125e-05]
     initial_estimate_covariance: [0.01, 0.01, 0.01, 0.0001, 0.0001, 0.0001, 0.0001,
-      0.0001, 1.0e-06, 1.0e-06, 2.5e-07, 2.5e-07]
+      0.0001, 1.0e-06, 1.0e-06, 2.5e-07, 2.5e-07, 1.225e-05, 0.00030625]
     imu0_config: [0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0,
       0.0, 0.0]
     twist0_config: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0,
@@ -37,8 +37,9 @@
     pose1_rejection_threshold: 1000000.0
     pose2_rejection_threshold: 1000000.0
     sensors:
-      imu: {enabled: false, rate: 100.0, pitch_std: 0.0035, yaw_std: 0.0175, gyro_noise_density: 0.00012,
-        gyro_bias_std: 0.0005, gyro_bias_walk: 2.0e-05}
+      imu: {enabled: false, rate: 100.0, pitch_std: 0.0035, yaw_std: 0.0175, attitude_correlation_time: 10.0,
+        attitude_noise_std: 0.00087, gyro_noise_density: 0.00012, gyro_bias_std: 0.0005,
+        gyro_bias_walk: 2.0e-05}
       dvl:
         enabled: false
         rate: 5.0

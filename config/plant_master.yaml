@@ -43,8 +43,9 @@
       twist_std: [0.0, 0.0, 0.0, 0.0, 0.0]
       twist_bias: [0.0, 0.0, 0.0, 0.0, 0.0]
     sensors:
-      imu: {enabled: false, rate: 100.0, pitch_std: 0.0035, yaw_std: 0.0175, gyro_noise_density: 0.00012,
-        gyro_bias_std: 0.0005, gyro_bias_walk: 2.0e-05}
+      imu: {enabled: false, rate: 100.0, pitch_std: 0.0035, yaw_std: 0.0175, attitude_correlation_time: 10.0,
+        attitude_noise_std: 0.00087, gyro_noise_density: 0.00012, gyro_bias_std: 0.0005,
+        gyro_bias_walk: 2.0e-05}
       dvl:
         enabled: false
         rate: 5.0

@@ -129,7 +129,7 @@ def test_estimator_odometry_carries_the_filter_covariance(enu: bool) -> None:
     from auv_sync_ros.nodes.estimator import _OdometryOut
 
     rng = np.random.default_rng(3)
-    a = rng.normal(size=(12, 12))
+    a = rng.normal(size=(14, 14))
     cov = a @ a.T  # the 10-state and two gyro biases
     x = tuple(rng.normal(size=10) * 0.3)
     m = deserialize_message(_OdometryOut(WORLD, BODY, enu).odometry(NS, x, cov), Odometry)
@@ -151,17 +151,19 @@ def test_estimator_odometry_carries_the_filter_covariance(enu: bool) -> None:
 @conventions
 def test_an_estimate_reads_back_as_its_state_and_position_covariance(enu: bool) -> None:
     """What AUV-S's estimator reads of AUV-M's estimate (the relative fix's frame) is what AUV-M's
-    estimator wrote: the 10-state and the 3 x 3 position block, in either convention."""
+    estimator wrote: the 10-state, the 3 x 3 position block and the heading's variance, in either
+    convention."""
     from auv_sync_ros.nodes.estimator import _OdometryOut
 
     rng = np.random.default_rng(5)
-    a = rng.normal(size=(12, 12))
+    a = rng.normal(size=(14, 14))
     cov = a @ a.T
     x = (1.5, -2.0, 3.0, 0.2, 0.7, 0.9, -0.1, 0.05, 0.01, -0.02)
-    ns, got, c3 = N.odometry_estimate(_OdometryOut(WORLD, BODY, enu).odometry(NS, x, cov), enu)
+    ns, got, c3, yaw_var = N.odometry_estimate(_OdometryOut(WORLD, BODY, enu).odometry(NS, x, cov), enu)
     assert ns == NS
     np.testing.assert_allclose(got, x, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(np.reshape(c3, (3, 3)), cov[:3, :3])
+    assert yaw_var == cov[4, 4]
 
 
 @conventions

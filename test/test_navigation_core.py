@@ -15,6 +15,7 @@ from auv_sync_ros.core import Scenario, body_rhs, plant_step, simulate
 from auv_sync_ros.core.navigation.estimator import (
     Estimator,
     EstimatorParams,
+    N,
     ekf_predict,
     ekf_update,
     process_jacobian,
@@ -82,12 +83,15 @@ def test_sensor_noise_levels_match_their_parameters() -> None:
     x = (0.0, 0.0, 30.0, 0.1, 3.1, 0.5, 0.0, 0.1, 0.0, 0.0)  # 28 m under the USBL head at (0, 0, 2)
     p = replace(ALL, usbl=replace(ALL.usbl, outlier=0.0, head=(0.0, 0.0, 2.0)),
                 dvl=replace(ALL.dvl, dropout=0.0, scale_factor=0.0),
-                imu=replace(ALL.imu, gyro_bias_std=0.0, gyro_bias_walk=0.0))  # fmt: skip
+                imu=replace(ALL.imu, gyro_bias_std=0.0, gyro_bias_walk=0.0,
+                            attitude_correlation_time=0.0))  # white: 1e5 independent samples # fmt: skip
     rd = _series(SensorSuite(p, "master", 3, SC.dt), 100001, x)
     pitch = np.array([r.imu.pitch for r in rd if r.imu])
     yaw = np.array([r.imu.yaw for r in rd if r.imu])
-    assert np.std(pitch) == pytest.approx(p.imu.pitch_std, rel=0.02)
-    assert np.std(np.angle(np.exp(1j * (yaw - 3.1)))) == pytest.approx(p.imu.yaw_std, rel=0.02)
+    n2 = p.imu.attitude_noise_std**2
+    assert np.std(pitch) == pytest.approx(math.sqrt(p.imu.pitch_std**2 + n2), rel=0.02)
+    yaw_err = np.angle(np.exp(1j * (yaw - 3.1)))
+    assert np.std(yaw_err) == pytest.approx(math.sqrt(p.imu.yaw_std**2 + n2), rel=0.02)
     assert np.all(np.abs(yaw) <= math.pi)  # wrapped, as an AHRS gives it
     gyro = np.array([r.imu.q for r in rd if r.imu])
     assert np.std(gyro) == pytest.approx(p.imu.gyro_noise_density * 10.0, rel=0.02)  # density sqrt(100 Hz)
@@ -95,6 +99,39 @@ def test_sensor_noise_levels_match_their_parameters() -> None:
     assert np.std(u) == pytest.approx(0.003, rel=0.05) and np.mean(u) == pytest.approx(0.5, abs=5e-4)
     fx = np.array([r.usbl.x for r in rd if r.usbl])
     assert np.std(fx) == pytest.approx(0.1 + 0.01 * 28.0, rel=0.1)  # grows with the slant range
+
+
+def test_ahrs_attitude_error_is_gauss_markov_plus_white_noise() -> None:
+    """The AHRS's 0.2 / 1 deg are accuracies of a filtered output, not white noise per sample: the
+    error is first-order Gauss-Markov (stationary std = the datasheet's, lag-j autocorrelation
+    exp(-j dt / T_c)) plus a small white noise, whose variance is the one the reading carries (the
+    slowly varying part is the filter's to estimate, as the gyro's bias). T_c = 0 is white."""
+    x = (0.0, 0.0, 30.0, 0.1, 0.3, 0.5, 0.0, 0.1, 0.0, 0.0)
+    tc = 0.2  # 1e4 correlation times in the series, for tight statistics
+    gm = replace(ALL, imu=replace(ALL.imu, attitude_correlation_time=tc, attitude_noise_std=0.0))
+    rd = _series(SensorSuite(gm, "slave", 4, SC.dt), 200001, x)
+    e = np.array([(r.imu.pitch - x[3], r.imu.yaw - x[4]) for r in rd])
+    assert np.std(e, axis=0) == pytest.approx((gm.imu.pitch_std, gm.imu.yaw_std), rel=0.03)
+    for lag in (1, 20, 60):
+        rho = [np.corrcoef(e[:-lag, i], e[lag:, i])[0, 1] for i in (0, 1)]
+        assert rho == pytest.approx([math.exp(-lag * SC.dt / tc)] * 2, abs=0.02)
+    late = SensorSuite(gm, "slave", 4, SC.dt)  # asked out of order (a late block first): the same
+    assert late.sample(150000, x).imu == rd[150000].imu
+    want = (rd[150000].imu.pitch - x[3], rd[150000].imu.yaw - x[4])
+    assert late.attitude_error(150000) == pytest.approx(want, rel=0, abs=1e-15)
+    # The default adds the white part, and the reading's variance is that part's alone.
+    full = replace(ALL, imu=replace(ALL.imu, attitude_correlation_time=tc))
+    suite = SensorSuite(full, "slave", 4, SC.dt)
+    f = np.array([(r.imu.pitch - x[3]) - suite.attitude_error(k)[0]
+                  for k, r in enumerate(_series(suite, 50001, x))])  # fmt: skip
+    assert np.std(f) == pytest.approx(full.imu.attitude_noise_std, rel=0.02)
+    assert abs(np.corrcoef(f[:-1], f[1:])[0, 1]) < 0.02
+    assert rd[0].imu.var[:2] == (0.0, 0.0)
+    assert suite.sample(0, x).imu.var[:2] == (full.imu.attitude_noise_std**2,) * 2
+    white = replace(gm, imu=replace(gm.imu, attitude_correlation_time=0.0))
+    ew = np.array([r.imu.yaw - x[4] for r in _series(SensorSuite(white, "slave", 4, SC.dt), 50001, x)])
+    assert abs(np.corrcoef(ew[:-1], ew[1:])[0, 1]) < 0.02
+    assert np.std(ew) == pytest.approx(white.imu.yaw_std, rel=0.02)
 
 
 def test_dvl_scale_factor_and_usbl_outliers() -> None:
@@ -139,11 +176,11 @@ def test_process_jacobian_matches_finite_differences(vehicle: str) -> None:
 def test_ekf_update_equals_the_textbook_joint_kalman_update() -> None:
     rng = np.random.default_rng(0)
     for _ in range(50):
-        m = rng.standard_normal((12, 12))
-        p = m @ m.T + 0.1 * np.eye(12)
-        s = rng.standard_normal(12)
+        m = rng.standard_normal((N, N))
+        p = m @ m.T + 0.1 * np.eye(N)
+        s = rng.standard_normal(N)
         rows = [(5, -1, 0.3, 0.02, False), (8, 10, -0.1, 0.001, False), (2, -1, 1.0, 0.5, False)]
-        h = np.zeros((3, 12))
+        h = np.zeros((3, N))
         for a, (i, j, *_r) in enumerate(rows):
             h[a, i] = 1.0
             if j >= 0:
@@ -156,7 +193,7 @@ def test_ekf_update_equals_the_textbook_joint_kalman_update() -> None:
         s2, p2, d2, ok = ekf_update(s, p, rows, 1e6)
         assert ok
         np.testing.assert_allclose(s2, s + k @ y, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(p2, (np.eye(12) - k @ h) @ p, rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(p2, (np.eye(N) - k @ h) @ p, rtol=1e-8, atol=1e-10)
         assert d2 == pytest.approx(float(y @ np.linalg.solve(sm, y)), rel=1e-9)
         # The gate: rejected (state untouched) when d2 >= gate^2.
         s3, p3, _, ok = ekf_update(s, p, rows, math.sqrt(d2) * 0.999)
@@ -178,9 +215,9 @@ def test_the_filter_runs_its_own_kernels_compiled() -> None:
     consts = VehicleConsts.of(SC.slave)
     spec = np.array([[0, 3, -1, 0], [1, 4, -1, 1], [2, 8, 10, 0], [3, 9, 11, 0]], dtype=np.int64)
     for _ in range(20):
-        m = rng.standard_normal((12, 12))
-        p = m @ m.T + 0.1 * np.eye(12)
-        s = rng.standard_normal(12) * 0.1
+        m = rng.standard_normal((N, N))
+        p = m @ m.T + 0.1 * np.eye(N)
+        s = rng.standard_normal(N) * 0.1
         u = tuple(rng.standard_normal(5).tolist())
         for aided in (True, False):
             got = k.predict(s, p, u, consts, 0.01, p, aided)
@@ -199,13 +236,13 @@ def test_the_filter_runs_its_own_kernels_compiled() -> None:
 def test_filter_equals_a_textbook_ekf_in_numpy() -> None:
     """The kinematic EKF against an independent one: numpy matrices, the Jacobian by central
     differences of the kinematics, the joint update ``K = P H^T (H P H^T + R)^-1``."""
-    dt, q = 0.1, np.full(12, 1e-5)
+    dt, q = 0.1, np.full(N, 1e-5)
 
     def kin(x: np.ndarray) -> np.ndarray:
         th, ps, u, v, w = x[3], x[4], x[5], x[6], x[7]
         rz = np.array([[np.cos(ps), -np.sin(ps), 0], [np.sin(ps), np.cos(ps), 0], [0, 0, 1]])
         ry = np.array([[np.cos(th), 0, np.sin(th)], [0, 1, 0], [-np.sin(th), 0, np.cos(th)]])
-        out = np.zeros(12)
+        out = np.zeros(N)
         out[:3] = rz @ ry @ np.array([u, v, w])
         out[3], out[4] = x[8], x[9] / np.cos(th)
         return out
@@ -217,28 +254,28 @@ def test_filter_equals_a_textbook_ekf_in_numpy() -> None:
         k4 = kin(x + dt * k3)
         return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
-    s = np.zeros(12)
+    s = np.zeros(N)
     s[5], s[8], s[9] = 0.5, 0.002, 0.02
-    p = np.eye(12) * 0.01
+    p = np.eye(N) * 0.01
     sk, pk = s.copy(), p.copy()
     rng = np.random.default_rng(1)
-    h = np.zeros((3, 12))
+    h = np.zeros((3, N))
     h[0, 0] = h[1, 6] = h[2, 9] = h[2, 11] = 1.0  # x, v, and the gyro r + b_r
     for k in range(200):
         s, p = ekf_predict(s, p, (0.0,) * 5, SC.master, dt, np.diag(q), aided=False)
-        a = np.zeros((12, 12))
-        for j in range(12):
-            d = np.zeros(12)
+        a = np.zeros((N, N))
+        for j in range(N):
+            d = np.zeros(N)
             d[j] = 1e-6
             a[:, j] = (kin(sk + d) - kin(sk - d)) / 2e-6
-        f = np.eye(12) + a * dt
+        f = np.eye(N) + a * dt
         sk, pk = rk4(sk), f @ pk @ f.T + np.diag(q) * dt
         if k % 3 == 0:
             z = np.array([0.05 * k + rng.normal(), rng.normal() * 0.1, 0.02 + rng.normal() * 0.01])
             s, p, _, _ = ekf_update(s, p, [(0, -1, z[0], 1.0, False), (6, -1, z[1], 0.01, False),
                                            (9, 11, z[2], 1e-4, False)], 1e6)  # fmt: skip
             kk = pk @ h.T @ np.linalg.inv(h @ pk @ h.T + np.diag([1.0, 0.01, 1e-4]))
-            sk, pk = sk + kk @ (z - h @ sk), (np.eye(12) - kk @ h) @ pk
+            sk, pk = sk + kk @ (z - h @ sk), (np.eye(N) - kk @ h) @ pk
         np.testing.assert_allclose(s, sk, rtol=1e-6, atol=1e-7)  # central differences: ~1e-10 per entry
         np.testing.assert_allclose(p, pk, rtol=1e-6, atol=1e-7)
 
@@ -327,11 +364,11 @@ def test_estimator_parameters_give_one_line_errors() -> None:
 
 
 def test_a_diverged_estimate_is_a_model_error() -> None:
-    s = np.zeros(12)
+    s = np.zeros(N)
     s[3] = 1.55
     s[8] = 10.0
     with pytest.raises(ModelError, match="estimator: the predicted state left the model's domain"):
-        ekf_predict(s, np.eye(12), (0.0,) * 5, SC.master, 0.01, np.eye(12), True)
+        ekf_predict(s, np.eye(N), (0.0,) * 5, SC.master, 0.01, np.eye(N), True)
 
 
 def test_nees_is_the_linear_solve_of_a_positive_definite_covariance() -> None:
@@ -341,8 +378,8 @@ def test_nees_is_the_linear_solve_of_a_positive_definite_covariance() -> None:
 
     rng = np.random.default_rng(3)
     for _ in range(50):
-        q, _ = np.linalg.qr(rng.normal(size=(12, 12)))
-        cov = q @ np.diag(10.0 ** rng.uniform(-10, 0, 12)) @ q.T
+        q, _ = np.linalg.qr(rng.normal(size=(N, N)))
+        cov = q @ np.diag(10.0 ** rng.uniform(-10, 0, N)) @ q.T
         x = tuple(rng.normal(size=10))
         e = Estimate(tuple(np.add(x, rng.normal(size=10) * 1e-3)), cov)
         d = np.subtract(e.x, x)
@@ -356,14 +393,14 @@ def test_nees_of_a_singular_covariance_is_a_number_not_an_exception() -> None:
     its NEES is the least-squares e^T P^+ e, and the mission goes on."""
     from auv_sync_ros.core.navigation import Estimate, nees
 
-    cov = np.eye(12)
+    cov = np.eye(N)
     cov[3, 3] = cov[8, 8] = cov[3, 8] = cov[8, 3] = 1.0  # theta and q known only as their sum
     x = (0.0,) * 10
     e = Estimate((0.1, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.2, 0.0), cov)
     with pytest.raises(np.linalg.LinAlgError):
         np.linalg.solve(cov[:10, :10], np.ones(10))
     assert nees(x, e) == pytest.approx(0.1**2 + (0.2 + 0.2) ** 2 / 4)  # P+ of [[1, 1], [1, 1]] is it / 4
-    assert nees(x, Estimate(e.x, np.eye(12))) == pytest.approx(0.01 + 0.04 + 0.04)
+    assert nees(x, Estimate(e.x, np.eye(N))) == pytest.approx(0.01 + 0.04 + 0.04)
 
 
 def test_chi2_band_is_within_one_percent_of_scipy() -> None:

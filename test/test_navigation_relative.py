@@ -143,15 +143,41 @@ def test_the_position_moves_with_auv_m_s_frame_and_a_fix_without_it_is_refused()
     assert est.counts["pose2"].refused == 1 and est.counts["pose2"].fused == 1
 
 
+def test_the_heading_turns_with_auv_m_s_frame_and_its_variance_is_added() -> None:
+    """A correction of AUV-M's heading (its estimate jumps by 0.02 rad at sample 40) turns AUV-S's
+    heading by the same 0.02 rad at the same sample, once AUV-S is in the frame; AUV-M turning at its
+    estimated rate turns nothing. AUV-S's heading is AUV-M's frame's, so the variance it outputs adds
+    AUV-M's heading variance, as its position's adds AUV-M's position covariance."""
+    def run(rate: float, jump: float) -> tuple[np.ndarray, list[float]]:
+        est = _slave()
+        xs, var = [], []
+        for k in range(80):
+            psi = rate * SC.dt * k + (jump if k >= 40 else 0.0)
+            est.reference(k, (4.0, 2.0, 1.0, 0.0, psi, 0.0, 0.0, 0.0, 0.0, rate), np.eye(3) * 1e-4, 4e-5)
+            fix = RelativeReading(0, -3.0, -4.0, 2.0, (1e-4,) * 3) if k == 10 else None
+            e = est.step(k, Readings(relative=fix), (0.0,) * 5)
+            xs.append(e.x)
+            var.append(e.cov[4, 4] - est.p[4, 4])
+        return np.array(xs), var
+
+    jumped, var = run(0.1, 0.02)
+    turning, _ = run(0.1, 0.0)
+    still, _ = run(0.0, 0.0)
+    np.testing.assert_allclose(turning[:, 4], still[:, 4], rtol=0, atol=1e-12)
+    d = jumped[:, 4] - turning[:, 4]
+    np.testing.assert_allclose(d[:40], 0.0, atol=1e-12)
+    np.testing.assert_allclose(d[40:], 0.02, rtol=0, atol=1e-12)
+    assert var[:10] == [0.0] * 10 and var[10:] == pytest.approx([4e-5] * 70, rel=1e-9)
+
+
 # -- the closed loop ------------------------------------------------------------------------------
 
 
 @pytest.mark.slow
 def test_relative_navigation_meets_the_e1_target_where_two_absolute_fixes_do_not() -> None:
     """`navigation` (200 s, seed 5), OSM-ADP, true states: steady |E1|_x <= 5e-3 m with AUV-S's
-    relative fix (issue 20's target; docs/navigation.md measures 0.0023 m, TV(tau_x) 143) and about
-    ten times that with AUV-S's own USBL instead (two absolute errors: 0.0239 m, TV 376), both
-    estimators consistent."""
+    relative fix (issue 20's target; docs/navigation.md measures 0.0012 m, TV(tau_x) 160) and many
+    times that with AUV-S's own USBL instead (two absolute errors: 0.0203 m, TV 509)."""
     own = ["sensors.slave.relative.enabled=false", "sensors.slave.usbl.enabled=true",
            "sensors.slave.usbl.head=[0.0,0.0,2.0]", "navigation.slave.pose1_rejection_threshold=4.0"]
     out = {}

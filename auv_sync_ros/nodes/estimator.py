@@ -173,14 +173,14 @@ class EstimatorNode:
         topic = T.FILTERED["master"]
         self.stats.received[topic] += 1
         try:
-            ns, x, c3 = N.odometry_estimate(data, self.enu_out)
+            ns, x, c3, yaw_var = N.odometry_estimate(data, self.enu_out)
         except cdr.MALFORMED as exc:
             self._malformed(topic, exc)
             return
-        if not all(map(math.isfinite, (*x, *c3))):
+        if not all(map(math.isfinite, (*x, *c3, yaw_var))):
             self.stats.refuse(self.node, topic, ns, "non-finite estimate of AUV-M")
             return
-        self.est.reference(round(ns / self.dt_ns), x, c3)
+        self.est.reference(round(ns / self.dt_ns), x, c3, yaw_var)
         self._progress()
 
     def _malformed(self, topic: str, exc: Exception) -> None:

@@ -165,17 +165,17 @@ def relative_reading(data: bytes, enu: bool, dt_ns: int) -> tuple[int, RelativeR
     return ns, RelativeReading(*fix)
 
 
-def odometry_estimate(data: bytes, enu: bool) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
-    """``(stamp ns, 10-state (NED/FRD), 3 x 3 position covariance (NED, row-major))`` of an estimate's
-    nav_msgs/Odometry published in ``enu`` or NED (the estimator's own output: AUV-M's, the frame of
-    AUV-S's relative fix)."""
+def odometry_estimate(data: bytes, enu: bool) -> tuple[int, tuple[float, ...], tuple[float, ...], float]:
+    """``(stamp ns, 10-state (NED/FRD), 3 x 3 position covariance (NED, row-major), heading variance)``
+    of an estimate's nav_msgs/Odometry published in ``enu`` or NED (the estimator's own output:
+    AUV-M's, the frame of AUV-S's relative fix); ENU's yaw, pi/2 - psi, has psi's variance."""
     ns, pose, cov, twist = cdr.decode_odometry_pose_covariance(data)
     if enu:  # x and y swap, z changes sign: C_ned = P C_enu P with P the same map
         pose, twist = swap_pose_twist(pose, twist)
         c3 = (cov[7], cov[6], -cov[8], cov[1], cov[0], -cov[2], -cov[13], -cov[12], cov[14])
     else:
         c3 = (cov[0], cov[1], cov[2], cov[6], cov[7], cov[8], cov[12], cov[13], cov[14])
-    return ns, pose_twist_to_state(pose, twist), c3
+    return ns, pose_twist_to_state(pose, twist), c3, cov[35]
 
 
 def sample_marker(data: bytes) -> tuple[int, set[str], int]:

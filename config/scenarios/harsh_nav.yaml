@@ -73,9 +73,9 @@ navigation:
   # by its chattering command, needs a large velocity process noise to stay consistent.
   master:
     model_aided: false
-    process_noise_covariance: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 0.05, 0.05, 0.05, 0.01, 0.01, 4.0e-10, 4.0e-10]
+    process_noise_covariance: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 0.05, 0.05, 0.05, 0.01, 0.01, 4.0e-10, 4.0e-10, 2.45e-6, 6.125e-5]
     pose1_rejection_threshold: 4.0
   slave:
     model_aided: false
-    process_noise_covariance: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 5.0, 5.0, 5.0, 1.0, 1.0, 4.0e-10, 4.0e-10]
+    process_noise_covariance: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 5.0, 5.0, 5.0, 1.0, 1.0, 4.0e-10, 4.0e-10, 2.45e-6, 6.125e-5]
     pose1_rejection_threshold: 4.0

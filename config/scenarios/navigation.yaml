@@ -1,7 +1,7 @@
 # Navigation in the loop (docs/navigation.md): calm sea, exact models, and each vehicle fed its own
 # EKF of realistic sensors instead of the plants' odometry. Sensor levels are the datasheet defaults
-# of sensors.* (Xsens MTi-630-class AHRS at 100 Hz, Nortek DVL1000 / Teledyne Pathfinder-class DVL at
-# 5 Hz with 2 % dropouts, Bar30-class depth at 10 Hz, Micro-Ranger 2 / S2C-class USBL at 1 Hz, 1 % of
+# of sensors.* (Xsens MTi-630-class AHRS at 100 Hz, its 0.2 / 1 deg error varying over 10 s; Nortek
+# DVL1000 / Teledyne Pathfinder-class DVL at 5 Hz with 2 % dropouts, Bar30-class depth at 10 Hz, Micro-Ranger 2 / S2C-class USBL at 1 Hz, 1 % of
 # slant range, 0.5 s latency, 2 % outliers, on AUV-M; its transceiver hangs 2 m under a surface
 # vessel); AUV-S has a relative fix to AUV-M instead of its own USBL.
 seed: 5
@@ -24,7 +24,7 @@ sensors:
   # AUV-S fixes itself against AUV-M, as a recovery does: an inverted USBL on AUV-S ranging AUV-M's
   # transponder at docking range (1 cm + 0.5 % of the range, 1 Hz, 0.1 s, 2 % outliers). Its filter
   # fuses the fix in AUV-M's frame (its estimate of the fix's instant added) and keeps its position
-  # in that frame, so the difference the controller regulates carries the relative fix's error, not
+  # and heading in that frame, so the difference the controller regulates carries the relative fix's error, not
   # the two absolute USBL errors (docs/navigation.md, "Relative navigation").
   slave:
     imu: {enabled: true}

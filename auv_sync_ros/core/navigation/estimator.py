@@ -1,18 +1,22 @@
 """The navigation filter of one vehicle: a multi-rate EKF with delayed-fix re-fusion and gating.
 
-State (12): ``s = (x, y, z, theta, psi, u, v, w, q, r, b_q, b_r)``: the vehicle's 10-state (NED
-pose, FRD body velocity; psi unwrapped, as the controller wants it) and the gyro biases of q, r.
+State (14): ``s = (x, y, z, theta, psi, u, v, w, q, r, b_q, b_r, e_theta, e_psi)``: the vehicle's
+10-state (NED pose, FRD body velocity; psi unwrapped, as the controller wants it), the gyro biases
+of q, r and the AHRS's slowly varying pitch and yaw errors (the AHRS reads ``theta + e_theta``).
 Derivation, and why an EKF rather than a UKF: ``docs/navigation.md``.
 
 * **Prediction** over ``[t_k-1, t_k)`` (:func:`ekf_predict`): model-aided, one RK4 step of the
   vehicle's own model, Eq. (1) (:func:`~auv_sync_ros.core.vehicle.body_rhs`), under the body
   wrench the vehicle commanded over the sample (AUV-S: its controller's command; AUV-M: its fixed
-  input); or kinematic, ``eta_dot = R(eta) nu``, ``nu_dot = 0``. Biases are random walks.
+  input); or kinematic, ``eta_dot = R(eta) nu``, ``nu_dot = 0``. Biases and the AHRS's errors are
+  random walks (for a Gauss-Markov error of std sigma and correlation time T_c, ``Q = 2 sigma^2 / T_c``
+  matches its increments over times short against T_c).
   Covariance ``P <- F P F^T + Q dt``, ``F = I + A dt``, ``A = df/ds`` (:func:`process_jacobian`).
-* **Measurements** are linear in the state (AHRS pitch/yaw, gyro ``q + b_q``, ``r + b_r``, DVL
-  ``u v w``, depth ``z``, USBL ``x y z``): ``z = H s + v``; yaw innovations are wrapped to
-  (-pi, pi]. Each sensor's rows are fused jointly (:func:`ekf_update`, row by row), gated by its
-  squared Mahalanobis distance ``y^T S^-1 y >= threshold^2`` (robot_localization's rule).
+* **Measurements** are linear in the state (AHRS ``theta + e_theta``, ``psi + e_psi``, gyro
+  ``q + b_q``, ``r + b_r``, DVL ``u v w``, depth ``z``, USBL ``x y z``): ``z = H s + v``; yaw
+  innovations are wrapped to (-pi, pi]. Each sensor's rows are fused jointly (:func:`ekf_update`,
+  row by row), gated by its squared Mahalanobis distance ``y^T S^-1 y >= threshold^2``
+  (robot_localization's rule).
 * **Delayed fixes** (USBL and relative, stamped ``t_j``, arriving at ``t_k``): the filter keeps its
   history (posterior, input and readings of each sample, ``history_length`` seconds), goes back to
   the posterior at ``t_j``, fuses the fix there and re-runs ``j+1 .. k`` (robot_localization's
@@ -61,7 +65,7 @@ from auv_sync_ros.errors import ConfigError, ModelError
 
 Array = NDArray[np.float64]
 Spec = NDArray[np.int64]
-N = 12
+N = 14
 """State dimension."""
 
 SENSORS = ("imu0", "twist0", "pose0", "pose1", "pose2")
@@ -127,14 +131,16 @@ class EstimatorParams:
     model_aided: bool = param(True, "predict with the vehicle's model under its own command (else "
                               "kinematic: constant body velocity)", read_only=True)  # fmt: skip
     process_noise_covariance: tuple[float, ...] = param(
-        (1e-8, 1e-8, 1e-8, 1e-8, 1e-8, 1e-7, 1e-7, 1e-7, 1e-7, 1e-7, 4e-10, 4e-10),
-        "diagonal of the process noise spectral density Q of x y z theta psi u v w q r b_q b_r "
-        "(Q dt per sample)", unit="state unit^2/s", length=12, lo=0.0, hi=1e6, read_only=True,
+        (1e-8, 1e-8, 1e-8, 1e-8, 1e-8, 1e-7, 1e-7, 1e-7, 1e-7, 1e-7, 4e-10, 4e-10, 2.45e-6, 6.125e-5),
+        "diagonal of the process noise spectral density Q of x y z theta psi u v w q r b_q b_r e_theta "
+        "e_psi (Q dt per sample; the AHRS errors': 2 sigma^2 / T_c of sensors.*.imu's defaults)",
+        unit="state unit^2/s", length=14, lo=0.0, hi=1e6, read_only=True,
     )  # fmt: skip
     initial_estimate_covariance: tuple[float, ...] = param(
-        (0.01, 0.01, 0.01, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6, 2.5e-7, 2.5e-7),
-        "diagonal of the initial covariance P0 of x y z theta psi u v w q r b_q b_r", unit="state unit^2",
-        length=12, lo=0.0, lo_open=True, hi=1e6, read_only=True,
+        (0.01, 0.01, 0.01, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6, 2.5e-7, 2.5e-7, 1.225e-5, 3.0625e-4),
+        "diagonal of the initial covariance P0 of x y z theta psi u v w q r b_q b_r e_theta e_psi (the AHRS "
+        "errors': sigma^2 of sensors.*.imu's defaults)", unit="state unit^2", length=14, lo=0.0,
+        lo_open=True, hi=1e6, read_only=True,
     )  # fmt: skip
     imu0_config: tuple[float, ...] = param(
         _mask("pitch", "yaw", "vpitch", "vyaw"), "AHRS/IMU: which of robot_localization's 15 variables to "
@@ -232,10 +238,11 @@ def _kinematic_rhs(
 
 
 def process_jacobian(x: Sequence[float], params: VehicleParams, aided: bool) -> Array:
-    """``A = df/ds`` (12 x 12) of the process model at ``x`` (the 10-state; the biases do not enter).
+    """``A = df/ds`` (14 x 14) of the process model at ``x`` (the 10-state; the biases and the AHRS's
+    errors do not enter).
 
     Kinematics ``eta_dot = R(eta) nu`` (rows 0-4); kinetics of Eq. (1) for diagonal M and D
-    (rows 5-9, ``d(n |v| v)/dv = 2 n |v|``) when ``aided``; zero rows for the biases.
+    (rows 5-9, ``d(n |v| v)/dv = 2 n |v|``) when ``aided``; zero rows for the biases and errors.
     """
     th, ps, uu, vv, ww, qq, rr = x[3], x[4], x[5], x[6], x[7], x[8], x[9]
     ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ps), math.sin(ps)
@@ -470,7 +477,8 @@ class Estimate(NamedTuple):
     x: tuple[float, ...]
     """(x, y, z, theta, psi, u, v, w, q, r): NED pose (psi unwrapped), FRD body velocity."""
     cov: Array
-    """12 x 12 covariance of the state (the last two: gyro biases); the filter's own array, do not modify."""
+    """14 x 14 covariance of the state (after the 10-state: the gyro biases, the AHRS's errors); the
+    filter's own array, do not modify."""
 
 
 @dataclass
@@ -512,8 +520,9 @@ class _Record:
     delayed: list[tuple[str, Fix]]
     s: Array
     p: Array
-    shift: tuple[float, float, float] | None = None
-    """AUV-M's frame's own move over the sample (relative navigation), added to the predicted position."""
+    shift: tuple[float, float, float, float] | None = None
+    """AUV-M's frame's own move over the sample (relative navigation: x y z, psi), added to the
+    predicted position and heading."""
 
 
 class Estimator:
@@ -563,7 +572,7 @@ class Estimator:
         self._kpredict, self._kupdate = k.predict, k.update
         self._consts = k.consts(model)
         self._dt = float(dt)
-        self._refs: dict[int, tuple[tuple[float, float, float], tuple[float, float, float], Array]] = {}
+        self._refs: dict[int, tuple[tuple[float, ...], tuple[float, ...], Array, float]] = {}
         self._keep: int = self.history.maxlen or 1
         # Only the axes the relative fix is fused on are in AUV-M's frame (the others stay absolute).
         axes = np.array([n in self.fused["pose2"] for n in ("x", "y", "z")], dtype=float)
@@ -571,6 +580,12 @@ class Estimator:
         self._frame_mask = np.outer(axes, axes)
         self._framed = False  # a relative fix was fused: the position is in AUV-M's frame from then on
         self._frame = np.zeros((3, 3))  # AUV-M's position covariance (the frame's uncertainty)
+        # ... and its heading's: AUV-S, whose fixes are AUV-M's estimate plus the relative fix, sees
+        # AUV-M's heading error as its own (AUV-M's track, drifting with it, is AUV-S's), and keeps it
+        # when both move alike: its heading is AUV-M's frame's (measured: mean (e/sigma)^2 of psi 24
+        # without this term, the AHRS's 1 deg error correlated over 10 s).
+        self._frame_yaw = 0.0
+        self._yaw_framed = bool(axes[0] or axes[1])
 
     # -- per sample ---------------------------------------------------------------------------
 
@@ -606,17 +621,20 @@ class Estimator:
         ref = self._refs.get(k)
         if ref is not None:
             self._frame = ref[2] * self._frame_mask
+            self._frame_yaw = ref[3] if self._yaw_framed else 0.0
         cov = self.p.copy()
         cov[:3, :3] += self._frame
+        cov[4, 4] += self._frame_yaw
         return Estimate(tuple(self.s[:10].tolist()), cov)
 
-    def reference(self, k: int, estimate: Sequence[float], cov: Any) -> None:
-        """AUV-M's estimate at sample k (its 10-state, the 3 x 3 covariance of its position): the
-        frame AUV-S's relative fixes of instant k are fused in and its position is kept in. Give
-        it before stepping to k (any order)."""
+    def reference(self, k: int, estimate: Sequence[float], cov: Any, yaw_var: float = 0.0) -> None:
+        """AUV-M's estimate at sample k (its 10-state, the 3 x 3 covariance of its position, the
+        variance of its heading): the frame AUV-S's relative fixes of instant k are fused in and its
+        position and heading are kept in. Give it before stepping to k (any order)."""
         e = _floats(estimate[:10])
         v = _kinematic_rhs(0.0, e, (), self.model)
-        self._refs[k] = ((e[0], e[1], e[2]), (v[0], v[1], v[2]), np.array(cov, dtype=float).reshape(3, 3))
+        self._refs[k] = ((e[0], e[1], e[2], e[4]), (v[0], v[1], v[2], v[4]),
+                         np.array(cov, dtype=float).reshape(3, 3), float(yaw_var))  # fmt: skip
         keep = self._keep
         if len(self._refs) > 2 * keep:  # older than the history: a fix of then is refused anyway
             for j in [j for j in self._refs if j < self.k - keep]:
@@ -630,7 +648,7 @@ class Estimator:
     # -- internals ----------------------------------------------------------------------------
 
     def _predict(
-        self, s: Array, p: Array, u: tuple[float, ...], shift: tuple[float, float, float] | None = None
+        self, s: Array, p: Array, u: tuple[float, ...], shift: tuple[float, float, float, float] | None = None
     ) -> tuple[Array, Array]:
         sn, pn, ok = self._kpredict(s, p, u, self._consts, self._dt, self.q, self.aided)
         if not ok:
@@ -640,6 +658,7 @@ class Estimator:
             sn[0] += shift[0]
             sn[1] += shift[1]
             sn[2] += shift[2]
+            sn[4] += shift[3]
         return sn, pn
 
     def has_reference(self, k: int) -> bool:
@@ -666,28 +685,38 @@ class Estimator:
             c.last_k = k
             c.refused += 1
             return None
-        (mx, my, mz), _, cov = ref
+        (mx, my, mz, _), _, cov, _ = ref
         entry = None if self._framed else cov * self._frame_mask
         self._framed = True
         return FrameFix(rel.k, mx + rel.x, my + rel.y, mz + rel.z, rel.var, entry)
 
-    def _shift(self, k: int) -> tuple[float, float, float] | None:
+    def _shift(self, k: int) -> tuple[float, float, float, float] | None:
         """How far AUV-M's frame moved over ``[t_k-1, t_k]`` beyond AUV-M's own motion: its estimate's
         step less the trapezoid of its estimated velocity, ``p_M(k) - p_M(k-1) - (v_M(k-1) + v_M(k)) dt / 2``
-        (AUV-M's corrections: its fixes, their re-fusion), or None without both estimates.
+        (AUV-M's corrections: its fixes, their re-fusion), and the same of its heading,
+        ``psi_M(k) - psi_M(k-1) - (psi_dot_M(k-1) + psi_dot_M(k)) dt / 2``; or None without both
+        estimates.
 
         AUV-S's position is kept in that frame: shifted with it, so a correction of AUV-M's estimate
         moves AUV-S's at the same sample and the difference the controller regulates does not jump
         (measured on ``navigation``: without it, OSM-ADP's TV(tau_x) 411 and AUV-S gating out the fixes
         of a frame that converged away from it, steady |E1|_x 0.066 m on seed 1). What the shift
-        leaves out is AUV-M's velocity error integrated over a sample, ~1e-6 m."""
+        leaves out is AUV-M's velocity error integrated over a sample, ~1e-6 m.
+
+        The heading's shift is the same argument for E2: AUV-S's heading is AUV-M's frame's (see
+        ``_frame_yaw``), so a correction of AUV-M's heading turns AUV-S's with it and the two earth
+        velocities the controller differences stay in one frame (measured on ``navigation``, the
+        AHRS's error correlated over 10 s: without it, steady |E1|_x 0.0125 m); AUV-S's AHRS error
+        state takes up the difference. The frame's turn about AUV-M also moves AUV-S by the turn
+        times their distance, left out: at docking range the distance is what the controller
+        drives to zero."""
         a, b = self._refs.get(k - 1), self._refs.get(k)
         if a is None or b is None:
             return None
         h = 0.5 * self.dt
-        (p0, v0, _), (p1, v1, _) = a, b
-        m = self._axes
-        return tuple(m[i] * (p1[i] - p0[i] - h * (v0[i] + v1[i])) for i in range(3))
+        (p0, v0, _, _), (p1, v1, _, _) = a, b
+        m = (*self._axes, 1.0 if self._yaw_framed else 0.0)
+        return tuple(m[i] * (p1[i] - p0[i] - h * (v0[i] + v1[i])) for i in range(4))
 
     def _delayed(self, sensor: str, fix: Fix, k: int) -> None:
         c = self.counts[sensor]
@@ -767,14 +796,15 @@ class Estimator:
 
 
 _READING = {
-    "imu0": (("pitch", 0, 3, -1, False), ("yaw", 1, 4, -1, True), ("vpitch", 2, 8, 10, False),
+    "imu0": (("pitch", 0, 3, 12, False), ("yaw", 1, 4, 13, True), ("vpitch", 2, 8, 10, False),
              ("vyaw", 3, 9, 11, False)),
     "twist0": (("vx", 0, 5, -1, False), ("vy", 1, 6, -1, False), ("vz", 2, 7, -1, False)),
     "pose0": (("z", 0, 2, -1, False),),
     "pose1": (("x", 0, 0, -1, False), ("y", 1, 1, -1, False), ("z", 2, 2, -1, False)),
     "pose2": (("x", 0, 0, -1, False), ("y", 1, 1, -1, False), ("z", 2, 2, -1, False)),
 }  # fmt: skip
-"""Per input: variable, its index in the reading's values, the state index (and the gyro bias's), angle."""
+"""Per input: variable, its index in the reading's values, the state index (and the gyro bias's or the
+AHRS error's), angle."""
 
 
 def _blocks(

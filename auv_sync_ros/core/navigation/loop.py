@@ -64,7 +64,7 @@ class NavigationLoop:
             master = suite is self.suites[0]
             e = est.step(k, suite.sample(k, x, None if master else self._truth_m.get), u)
             if master and relative:  # ... and AUV-S's filter AUV-M's estimate of it
-                self.estimators[1].reference(k, e.x, e.cov[:3, :3])
+                self.estimators[1].reference(k, e.x, e.cov[:3, :3], e.cov[4, 4])
             self.rows.append(nees(x, e))
             self.rows.extend(np.sqrt(np.diag(e.cov)[:10]).tolist())
             out.append(e.x)

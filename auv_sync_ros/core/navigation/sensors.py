@@ -38,15 +38,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from auv_sync_ros.core.conditions import BLOCK, _BlockSeries, _Normals
+from auv_sync_ros.core.conditions import BLOCK, _BlockSeries, _Normals, _recursion
 from auv_sync_ros.core.schema import param, validate
 
 STREAM_SENSORS = 100
-"""First stream id of the sensors: ``STREAM_SENSORS + 8 role + i``, i = imu, gyro bias, dvl, depth, usbl."""
+"""First stream id of the sensors: ``STREAM_SENSORS + 8 role + i``, i = imu, gyro bias, dvl, depth, usbl,
+initial estimate, relative fix, AHRS attitude error."""
 
 _ROLE = {"master": 0, "slave": 1}
 _I_IMU, _I_BIAS, _I_DVL, _I_DEPTH, _I_USBL = range(5)
 _I_RELATIVE = 6  # 5 is the initial estimate's (initial_estimate)
+_I_ATTITUDE = 7
 _TWO_PI = 2.0 * math.pi
 GRAVITY = 9.80665
 """Standard gravity (m/s^2), for the pressure <-> depth conversion."""
@@ -60,10 +62,19 @@ class ImuParams:
     enabled: bool = param(False, "publish and fuse the AHRS/IMU", read_only=True)
     rate: float = param(100.0, "output rate (rounded to a whole number of controller samples)", unit="Hz",
                         lo=0.0, lo_open=True, hi=1000.0, read_only=True)  # fmt: skip
-    pitch_std: float = param(0.0035, "white noise std of the pitch output (MTi-630: 0.2 deg RMS)", unit="rad",
-                             lo=0.0, hi=1.0, read_only=True)  # fmt: skip
-    yaw_std: float = param(0.0175, "white noise std of the yaw output (MTi-630: 1 deg RMS, magnetic)",
-                           unit="rad", lo=0.0, hi=1.0, read_only=True)  # fmt: skip
+    pitch_std: float = param(0.0035, "std of the pitch output's slowly varying error (MTi-630: 0.2 deg RMS "
+                             "accuracy)", unit="rad", lo=0.0, hi=1.0, read_only=True)  # fmt: skip
+    yaw_std: float = param(0.0175, "std of the yaw output's slowly varying error (MTi-630: 1 deg RMS "
+                           "accuracy, magnetic)", unit="rad", lo=0.0, hi=1.0, read_only=True)  # fmt: skip
+    attitude_correlation_time: float = param(
+        10.0, "correlation time of the pitch and yaw errors (first-order Gauss-Markov: magnetic deviation "
+        "and tilt residuals change as the vehicle turns; 0: white)", unit="s", lo=0.0, hi=3600.0,
+        read_only=True,
+    )  # fmt: skip
+    attitude_noise_std: float = param(
+        8.7e-4, "white noise std of the pitch and yaw outputs per sample (0.05 deg: Xsens's angular "
+        "resolution); the variance the reading carries", unit="rad", lo=0.0, hi=1.0, read_only=True,
+    )  # fmt: skip
     gyro_noise_density: float = param(
         1.2e-4, "gyro white-noise density (MTi-630: 0.007 deg/s/sqrt(Hz)); per sample: density sqrt(rate)",
         unit="rad/s/sqrt(Hz)", lo=0.0, hi=1.0, read_only=True,
@@ -316,6 +327,37 @@ class _BiasWalk(_BlockSeries):
         return out
 
 
+class _AttitudeError(_BlockSeries):
+    """The AHRS's slowly varying pitch and yaw errors at sample k: first-order Gauss-Markov on the
+    controller grid, ``e[k] = a e[k-1] + sigma sqrt(1 - a^2) n[k]``, ``a = exp(-dt / T_c)``,
+    ``e[0] = sigma n[0]`` (stationary from the start); ``T_c = 0`` is white, ``e[k] = sigma n[k]``."""
+
+    def __init__(self, p: ImuParams, seed: int, stream: int, dt: float) -> None:
+        super().__init__()
+        self.normals = _Normals(seed, stream, 2)
+        self.sigma = np.array([p.pitch_std, p.yaw_std])
+        self.tc = p.attitude_correlation_time
+        self.dt = dt
+        self.a = math.exp(-dt / self.tc) if self.tc > 0.0 else 0.0
+        self.restart()
+
+    def restart(self) -> None:
+        self.e = np.zeros(2)
+
+    def block_array(self, b: int) -> np.ndarray:
+        n = self.normals.array(b)
+        if self.a == 0.0:
+            return self.sigma * n
+        d = self.sigma * math.sqrt(1.0 - self.a * self.a) * n
+        prev = self.e
+        if b == 0:
+            prev = self.sigma * n[0] / self.a
+            d[0] = 0.0
+        e = _recursion(prev, -1.0 / self.tc, self.dt, d)
+        self.e = e[-1]
+        return e
+
+
 class SensorSuite:
     """The sensors of one vehicle, sample by sample: the one implementation that
     :func:`~auv_sync_ros.core.sim.simulate` and the plant node both call.
@@ -349,13 +391,17 @@ class SensorSuite:
         self.relative_missed = 0
         """Relative fixes not delivered: AUV-M's truth of their instant was not there (realtime graph)."""
         self._n_imu = _Normals(seed, base + _I_IMU, 4)
+        self._attitude = _AttitudeError(imu, seed, base + _I_ATTITUDE, dt)
         self._bias = _BiasWalk(imu, seed, base + _I_BIAS, dt)
         self._n_dvl = _Normals(seed, base + _I_DVL, 4)
         self._n_depth = _Normals(seed, base + _I_DEPTH, 1)
         self._n_usbl = _Normals(seed, base + _I_USBL, 7)
         gyro = imu.gyro_noise_density * math.sqrt(1.0 / (self.m_imu * dt)) if imu.enabled else 0.0
-        self._imu_std = (imu.pitch_std, imu.yaw_std, gyro, gyro)
-        self.imu_var = (imu.pitch_std**2, imu.yaw_std**2, gyro * gyro, gyro * gyro)
+        self._imu_std = (imu.attitude_noise_std, imu.attitude_noise_std, gyro, gyro)
+        # The reading's variances are of its white noise only: the attitude's slowly varying error,
+        # like the gyro's bias, is not independent from sample to sample, and a filter that fused it
+        # as if it were would count every reading as new information (it models both as states).
+        self.imu_var = (imu.attitude_noise_std**2, imu.attitude_noise_std**2, gyro * gyro, gyro * gyro)
         sv = dvl.velocity_std
         self.dvl_var = (sv[0] * sv[0], sv[1] * sv[1], sv[2] * sv[2])
         self._dvl_drop = NormalDist().inv_cdf(1.0 - dvl.dropout) if dvl.dropout > 0.0 else math.inf
@@ -365,6 +411,11 @@ class SensorSuite:
     @property
     def on(self) -> bool:
         return self.p.on
+
+    def attitude_error(self, k: int) -> tuple[float, float]:
+        """The AHRS's true slowly varying pitch and yaw errors at sample k (rad)."""
+        e = self._attitude.at(k)
+        return e[0], e[1]
 
     def gyro_bias(self, k: int) -> tuple[float, float]:
         """The true gyro bias of (q, r) at sample k (rad/s)."""
@@ -394,9 +445,10 @@ class SensorSuite:
         if self.m_imu and k % self.m_imu == 0:
             n = self._n_imu.row(k)
             s = self._imu_std
+            eth, eps = self._attitude.at(k)
             bq, br = self.gyro_bias(k)
-            imu = ImuReading(x[3] + s[0] * n[0], wrap(x[4] + s[1] * n[1]), x[8] + bq + s[2] * n[2],
-                             x[9] + br + s[3] * n[3], self.imu_var)  # fmt: skip
+            imu = ImuReading(x[3] + eth + s[0] * n[0], wrap(x[4] + eps + s[1] * n[1]),
+                             x[8] + bq + s[2] * n[2], x[9] + br + s[3] * n[3], self.imu_var)  # fmt: skip
         if self.m_dvl and k % self.m_dvl == 0:
             n = self._n_dvl.row(k)
             if n[3] <= self._dvl_drop:
