@@ -101,8 +101,10 @@ def test_watchdog_zero_wrench_then_resume(domain: int, tmp_path) -> None:
     zero = [ns for ns, ft in wrenches if ns % 10_000_000 != 0 or not any(ft)]
     assert zero, "the watchdog published no zero wrench while the master was frozen"
     assert all(not any(ft) for ns, ft in wrenches if ns % 10_000_000 != 0)
-    # Control resumed: non-zero commands after the freeze.
-    assert any(any(ft) for ns, ft in wrenches if ns > max(zero))
+    # Control resumed: non-zero commands after the watchdog's first zero. Not after its last: on a
+    # loaded machine a realtime graph can let the watchdog fire again later (seen once in a CI run
+    # beside a campaign), which says nothing about the resumption after the freeze.
+    assert any(any(ft) for ns, ft in wrenches if ns > min(zero))
     ctrl = g.stats["controller"]
     assert ctrl["stale_events"] >= 1
     assert ctrl["frozen_steps"] >= 1
