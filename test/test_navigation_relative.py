@@ -148,11 +148,13 @@ def test_the_heading_turns_with_auv_m_s_frame_and_its_variance_is_added() -> Non
     heading by the same 0.02 rad at the same sample, once AUV-S is in the frame; AUV-M turning at its
     estimated rate turns nothing. AUV-S's heading is AUV-M's frame's, so the variance it outputs adds
     AUV-M's heading variance, as its position's adds AUV-M's position covariance."""
-    def run(rate: float, jump: float) -> tuple[np.ndarray, list[float]]:
+    def run(rate: float, jump: float, offset: float | None = None) -> tuple[np.ndarray, list[float]]:
         est = _slave()
         xs, var = [], []
         for k in range(80):
             psi = rate * SC.dt * k + (jump if k >= 40 else 0.0)
+            if offset is not None:  # AUV-M's heading offset so that it crosses pi, then wrapped
+                psi = math.remainder(psi + offset, 2.0 * math.pi)
             est.reference(k, (4.0, 2.0, 1.0, 0.0, psi, 0.0, 0.0, 0.0, 0.0, rate), np.eye(3) * 1e-4, 4e-5)
             fix = RelativeReading(0, -3.0, -4.0, 2.0, (1e-4,) * 3) if k == 10 else None
             e = est.step(k, Readings(relative=fix), (0.0,) * 5)
@@ -164,6 +166,10 @@ def test_the_heading_turns_with_auv_m_s_frame_and_its_variance_is_added() -> Non
     turning, _ = run(0.1, 0.0)
     still, _ = run(0.0, 0.0)
     np.testing.assert_allclose(turning[:, 4], still[:, 4], rtol=0, atol=1e-12)
+    # AUV-M's heading as the graph gives it, wrapped to (-pi, pi] from its quaternion, turns
+    # AUV-S's as the unwrapped one does (across the wrap, a step of 2 pi less the turn).
+    wrapped = run(0.1, 0.0, offset=math.pi - 0.5 * 0.1 * SC.dt * 80)[0]
+    np.testing.assert_allclose(wrapped[:, 4], turning[:, 4], rtol=0, atol=1e-12)
     d = jumped[:, 4] - turning[:, 4]
     np.testing.assert_allclose(d[:40], 0.0, atol=1e-12)
     np.testing.assert_allclose(d[40:], 0.02, rtol=0, atol=1e-12)

@@ -716,7 +716,14 @@ class Estimator:
         h = 0.5 * self.dt
         (p0, v0, _, _), (p1, v1, _, _) = a, b
         m = (*self._axes, 1.0 if self._yaw_framed else 0.0)
-        return tuple(m[i] * (p1[i] - p0[i] - h * (v0[i] + v1[i])) for i in range(4))
+        d = [m[i] * (p1[i] - p0[i] - h * (v0[i] + v1[i])) for i in range(4)]
+        # AUV-M's heading comes wrapped from a quaternion in the graph (unwrapped offline): a step
+        # across +-pi is a turn of the difference less 2 pi, not of 2 pi.
+        if d[3] > math.pi:
+            d[3] -= 2.0 * math.pi
+        elif d[3] < -math.pi:
+            d[3] += 2.0 * math.pi
+        return d[0], d[1], d[2], d[3]
 
     def _delayed(self, sensor: str, fix: Fix, k: int) -> None:
         c = self.counts[sensor]
