@@ -164,7 +164,9 @@ def test_stats_zero_loss(lockstep_run) -> None:
     # The lockstep clock publishes every lockstep_publish_every-th sample and the last.
     every = P.LOCKSTEP_PUBLISH_EVERY
     n_clock = len([k for k in range(n) if k % every == 0 or k == n - 1])
-    assert published[T.CLOCK] == n_clock, (published[T.CLOCK], n_clock)
+    # ... and t_0 again while nothing answers it (nodes/clock.py, RESEND_T0_S; 0 on an idle machine).
+    resent = stats["clock"].get("t0_resent", 0)
+    assert published[T.CLOCK] == n_clock + resent, (published[T.CLOCK], n_clock, resent)
     for topic in (
         T.ODOM_MASTER,
         T.ODOM_SLAVE,
@@ -184,8 +186,10 @@ def test_stats_zero_loss(lockstep_run) -> None:
     assert stats["clock"]["received"] == {T.SYNC_PROGRESS: published[T.SYNC_PROGRESS]}
     assert 0 < published[T.SYNC_PROGRESS] < n
     # The slave steps on the command; the master (fixed input) only on the clock's window.
-    assert stats["auv_s_plant"]["received"] == {T.CLOCK: n_clock, T.WRENCH_CMD: n}
-    assert stats["auv_m_plant"]["received"] == {T.CLOCK: n_clock}
+    for plant in ("auv_s_plant", "auv_m_plant"):
+        got = dict(stats[plant]["received"])
+        assert n_clock <= got.pop(T.CLOCK) <= n_clock + resent
+        assert got == ({T.WRENCH_CMD: n} if plant == "auv_s_plant" else {})
     recorded = stats["recorder"]["received"]
     for topic, count in published.items():
         if topic in T.TOPIC_TYPES:

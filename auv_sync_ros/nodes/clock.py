@@ -10,7 +10,9 @@ Modes (parameter ``mode``):
     monitor's outputs for t_k are out and the controller's status stamped t_k (published right
     after its command) is in (ARCHITECTURE.md, lockstep protocol). ROS time thus never runs ahead
     of what the monitor has checked, and the mission ends (exit 0 at t_N = duration) only once
-    the monitor has everything. The monitor sends its progress at most every 2 ms of wall time:
+    the monitor has everything. While nothing has answered t_0 it is sent again every
+    :data:`RESEND_T0_S` (a reader whose match completed after the unpause would never get it).
+    The monitor sends its progress at most every 2 ms of wall time:
     following the status and ``/sync/e1`` sample by sample cost the loop two message hops per
     step. The clock publishes every ``lockstep_publish_every``-th sample (and the last): every
     node reads ``/clock``, so each message costs a wake-up in every process, and the time does
@@ -35,6 +37,7 @@ import time
 from collections.abc import Sequence
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -49,13 +52,23 @@ from auv_sync_ros.ros.conversions import seconds_to_ns
 from auv_sync_ros.ros.runtime import Stats, run_node
 
 NODE_NAME = "clock"
+
+RESEND_T0_S = 2.0
+"""Lockstep: t_0 is sent again after this long (wall time) while no progress has come back. The
+launcher unpauses the clock once every node has matched its peers, but the clock's count of
+``/clock`` readers is a lower bound (rclpy's own time-source subscriptions add to it), so it may
+be unpaused before its writer has matched a plant's reader; a volatile sample written then never
+reaches that reader, and the loop, whose first step waits for t_0, stalls (seen once: a fresh
+clone's relative-fix graph, both plants at 0 ``/clock`` messages after 30 s). A later sample is
+delivered once the match completes; t_0 again changes nothing for a node that had it."""
 class ClockNode:
     """The clock's logic bound to an rclpy node (see the module docstring)."""
 
-    def __init__(self) -> None:
+    def __init__(self, context: Context | None = None) -> None:
         # The time source must not follow /clock itself.
         self.node = Node(
-            NODE_NAME, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, False)]
+            NODE_NAME, context=context,
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, False)],
         )
         self.stats = Stats(NODE_NAME)
         self.specs = {s.name: s for s in P.clock_specs(Scenario())}
@@ -75,6 +88,7 @@ class ClockNode:
         self.finished: int | None = None  # exit code once the mission is over
         self._lock = threading.Lock()
         self._last_progress = time.monotonic()
+        self._t0_sent = 0.0  # wall time t_0 was last sent (lockstep)
         if self.mode == "lockstep":
             # The latest t_k the monitor reports done: its outputs for t_k out and the
             # controller's status stamped t_k in (raw: interface.cdr reads the stamp).
@@ -128,6 +142,8 @@ class ClockNode:
             return
         self.pub.publish(cdr.encode_clock(k * self.dt_ns))
         self.stats.published[T.CLOCK] += 1
+        if k == 0:
+            self._t0_sent = time.monotonic()
 
     # -- lockstep ------------------------------------------------------------------------------
 
@@ -149,6 +165,12 @@ class ClockNode:
                 self.finished = 0
 
     def _on_lockstep_timer(self) -> None:
+        now = time.monotonic()
+        if self.k == 0 and self.progress_ns < 0 and not self.paused and now - self._t0_sent > RESEND_T0_S:
+            self.pub.publish(cdr.encode_clock(0))
+            self.stats.published[T.CLOCK] += 1
+            self.stats.extra["t0_resent"] = int(self.stats.extra.get("t0_resent", 0)) + 1
+            self._t0_sent = now
         if (
             self.stall_timeout > 0
             and not self.done
