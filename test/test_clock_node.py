@@ -3,6 +3,8 @@ while no progress comes back, and only then (``nodes/clock.py``, ``RESEND_T0_S``
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import pytest
 
 from auv_sync_ros.interface import cdr
@@ -25,7 +27,8 @@ def test_lockstep_clock_resends_t0_until_the_loop_answers(
     try:
         sent: list[int] = []
         now = [1000.0]
-        monkeypatch.setattr(clock_mod.time, "monotonic", lambda: now[0])
+        # The clock module's wall clock only (not the process's: xdist's threads keep theirs).
+        monkeypatch.setattr(clock_mod, "time", SimpleNamespace(monotonic=lambda: now[0]))
         node = clock_mod.ClockNode(context=ctx)
         monkeypatch.setattr(node.pub, "publish", lambda data: sent.append(cdr.stamp_ns(data)))
         node._set_paused(False)  # what the launcher's unpause does: t_0 out
