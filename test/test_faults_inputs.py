@@ -30,7 +30,9 @@ DT_NS = seconds_to_ns(SC.dt)
 
 @pytest.mark.graph
 def test_bad_states_are_refused_counted_diagnosed_and_never_reach_the_weights(tmp_path: Path) -> None:
-    duration = 12.0  # long enough for 20+ injections at the lockstep graph's full speed
+    # Long enough for 20+ injections at the lockstep graph's full speed: the count is the injector's
+    # 4-ms loop against the graph's real-time factor, and 12 s once gave 19 (fresh clone, 2026-12-24).
+    duration = 30.0
     sent = {T.ODOM_MASTER: 0, T.ODOM_SLAVE: 0}
     frames = {T.ODOM_MASTER: T.FRAME_MASTER, T.ODOM_SLAVE: T.FRAME_SLAVE}
     kinds = itertools.cycle(BAD_ODOMETRY_KINDS)
