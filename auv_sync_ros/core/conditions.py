@@ -284,6 +284,22 @@ def _recursion(prev: np.ndarray, rate: complex, dt: float, d: np.ndarray) -> np.
     return out
 
 
+def _gauss_markov(prev: Any, n: np.ndarray, sigma: Any, tc: float, dt: float, first: bool) -> np.ndarray:
+    """One block of a stationary first-order Gauss-Markov series, rows of ``n`` (normals):
+    ``e[k] = a e[k-1] + sigma sqrt(1 - a^2) n[k]``, ``a = exp(-dt / T_c)``, after ``e[-1] = prev``;
+    ``first``: the block starts the series at its stationary law, ``e[0] = sigma n[0]`` (the
+    variation is "in progress" at t = 0, not at rest). ``T_c = 0`` is white noise, ``sigma n``.
+    ``sigma`` is a float or one per column of ``n``."""
+    if tc == 0.0:
+        return sigma * n
+    a = math.exp(-dt / tc)
+    d = sigma * math.sqrt(1.0 - a * a) * n
+    if first:
+        prev = sigma * n[0] / a
+        d[0] = 0.0
+    return _recursion(prev, -1.0 / tc, dt, d)
+
+
 class _BlockSeries:
     """A sequential random series tabulated :data:`BLOCK` samples at a time: blocks are computed
     in order (the state carries over), and asking for an earlier block recomputes from block 0,
@@ -325,8 +341,8 @@ class _BlockSeries:
 class _CurrentSeries(_BlockSeries):
     """``v_c[k]`` (NED) of :class:`Current` at ``t_k = k dt``: the same for both vehicles.
 
-    ``e[k] = a e[k-1] + b n[k]``, ``a = exp(-dt/T_c)``, ``b = sigma_V sqrt(1 - a^2)``; ``e[0]`` is
-    drawn from the stationary law (the variation is "in progress" at t = 0, not at rest).
+    The speed's variation is a stationary first-order Gauss-Markov series of std sigma_V and
+    correlation time T_c (:func:`_gauss_markov`).
     """
 
     def __init__(self, c: Current, seed: int, dt: float) -> None:
@@ -334,24 +350,16 @@ class _CurrentSeries(_BlockSeries):
         self.c = c
         self.dt = dt
         self.normals = _Normals(seed, STREAM_CURRENT, 1)
-        a = math.exp(-dt / c.time_constant)
-        self.a = a
-        self.b = c.variation * math.sqrt(1.0 - a * a)
         self.cos_b, self.sin_b = math.cos(c.direction), math.sin(c.direction)
         self.restart()
 
     def restart(self) -> None:
-        self.e = np.zeros(1)
+        self.e = 0.0
 
     def block_array(self, b: int) -> np.ndarray:
         n = self.normals.array(b)[:, 0]
-        d = self.b * n
-        prev = self.e
-        if b == 0:
-            prev = np.array([self.c.variation * n[0] / self.a])
-            d[0] = 0.0
-        e = _recursion(prev[0], -1.0 / self.c.time_constant, self.dt, d)
-        self.e = e[-1:]
+        e = _gauss_markov(self.e, n, self.c.variation, self.c.time_constant, self.dt, b == 0)
+        self.e = e[-1]
         v = np.clip(self.c.speed + e, 0.0, self.c.max_speed)
         return np.column_stack([v * self.cos_b, v * self.sin_b, np.full(BLOCK, self.c.vertical)])
 

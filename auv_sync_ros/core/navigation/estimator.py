@@ -586,6 +586,7 @@ class Estimator:
         # without this term, the AHRS's 1 deg error correlated over 10 s).
         self._frame_yaw = 0.0
         self._yaw_framed = bool(axes[0] or axes[1])
+        self._shift_mask = (*self._axes, 1.0 if self._yaw_framed else 0.0)  # x y z, psi
 
     # -- per sample ---------------------------------------------------------------------------
 
@@ -715,10 +716,11 @@ class Estimator:
             return None
         h = 0.5 * self.dt
         (p0, v0, _, _), (p1, v1, _, _) = a, b
-        m = (*self._axes, 1.0 if self._yaw_framed else 0.0)
+        m = self._shift_mask
         d = [m[i] * (p1[i] - p0[i] - h * (v0[i] + v1[i])) for i in range(4)]
         # AUV-M's heading comes wrapped from a quaternion in the graph (unwrapped offline): a step
-        # across +-pi is a turn of the difference less 2 pi, not of 2 pi.
+        # across +-pi is a turn of the difference less 2 pi, not of 2 pi. Not wrap(): it rounds
+        # every step, and offline, where no step crosses, the figures would move in the last bit.
         if d[3] > math.pi:
             d[3] -= 2.0 * math.pi
         elif d[3] < -math.pi:

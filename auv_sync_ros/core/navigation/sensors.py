@@ -38,7 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from auv_sync_ros.core.conditions import BLOCK, _BlockSeries, _Normals, _recursion
+from auv_sync_ros.core.conditions import BLOCK, _BlockSeries, _gauss_markov, _Normals
 from auv_sync_ros.core.schema import param, validate
 
 STREAM_SENSORS = 100
@@ -328,9 +328,9 @@ class _BiasWalk(_BlockSeries):
 
 
 class _AttitudeError(_BlockSeries):
-    """The AHRS's slowly varying pitch and yaw errors at sample k: first-order Gauss-Markov on the
-    controller grid, ``e[k] = a e[k-1] + sigma sqrt(1 - a^2) n[k]``, ``a = exp(-dt / T_c)``,
-    ``e[0] = sigma n[0]`` (stationary from the start); ``T_c = 0`` is white, ``e[k] = sigma n[k]``."""
+    """The AHRS's slowly varying pitch and yaw errors at sample k: stationary first-order
+    Gauss-Markov on the controller grid (:func:`~auv_sync_ros.core.conditions._gauss_markov`), std
+    ``pitch_std``, ``yaw_std``, correlation time ``attitude_correlation_time`` (0: white)."""
 
     def __init__(self, p: ImuParams, seed: int, stream: int, dt: float) -> None:
         super().__init__()
@@ -338,22 +338,13 @@ class _AttitudeError(_BlockSeries):
         self.sigma = np.array([p.pitch_std, p.yaw_std])
         self.tc = p.attitude_correlation_time
         self.dt = dt
-        self.a = math.exp(-dt / self.tc) if self.tc > 0.0 else 0.0
         self.restart()
 
     def restart(self) -> None:
         self.e = np.zeros(2)
 
     def block_array(self, b: int) -> np.ndarray:
-        n = self.normals.array(b)
-        if self.a == 0.0:
-            return self.sigma * n
-        d = self.sigma * math.sqrt(1.0 - self.a * self.a) * n
-        prev = self.e
-        if b == 0:
-            prev = self.sigma * n[0] / self.a
-            d[0] = 0.0
-        e = _recursion(prev, -1.0 / self.tc, self.dt, d)
+        e = _gauss_markov(self.e, self.normals.array(b), self.sigma, self.tc, self.dt, b == 0)
         self.e = e[-1]
         return e
 
