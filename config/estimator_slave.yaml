@@ -15,6 +15,7 @@
     frequency: 100.0
     sensor_timeout: 2.0
     history_length: 2.0
+    output_time_constant: 0.25
     model_aided: true
     process_noise_covariance: [1.0e-08, 1.0e-08, 1.0e-08, 1.0e-08, 1.0e-08, 1.0e-07,
       1.0e-07, 1.0e-07, 1.0e-07, 1.0e-07, 4.0e-10, 4.0e-10, 2.45e-06, 6.125e-05]

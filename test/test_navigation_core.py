@@ -16,6 +16,7 @@ from auv_sync_ros.core.navigation.estimator import (
     Estimator,
     EstimatorParams,
     N,
+    check_estimator,
     ekf_predict,
     ekf_update,
     process_jacobian,
@@ -291,15 +292,17 @@ def _readings(vs: VehicleSensors, n: int, seed: int = 4) -> tuple[list[Readings]
 
 
 def test_a_delayed_fix_is_fused_at_its_stamp_not_as_current() -> None:
-    """The re-fusion gives exactly the filter that had each fix at its own stamp (latency 0)."""
+    """The re-fusion gives exactly the filter that had each fix at its own stamp (latency 0); of the
+    filter's state, no output lag (there the correction reaches the output from its arrival on)."""
     rd, _ = _readings(ALL, 450)
-    est = Estimator(EstimatorParams(), SC.master, SC.dt, SC.x0_master)
+    raw = EstimatorParams(output_time_constant=0.0)
+    est = Estimator(raw, SC.master, SC.dt, SC.x0_master)
     at_stamp = [r._replace(usbl=None) for r in rd]
     for r in rd:
         if r.usbl is not None:
             at_stamp[r.usbl.k] = at_stamp[r.usbl.k]._replace(usbl=r.usbl)
-    ref = Estimator(EstimatorParams(), SC.master, SC.dt, SC.x0_master)
-    naive = Estimator(EstimatorParams(), SC.master, SC.dt, SC.x0_master)
+    ref = Estimator(raw, SC.master, SC.dt, SC.x0_master)
+    naive = Estimator(raw, SC.master, SC.dt, SC.x0_master)
     for k in range(450):
         e = est.step(k, rd[k], SC.master_input)
         f = ref.step(k, at_stamp[k], SC.master_input)
@@ -310,6 +313,41 @@ def test_a_delayed_fix_is_fused_at_its_stamp_not_as_current() -> None:
             np.testing.assert_allclose(e.cov, f.cov, rtol=0, atol=1e-15)
     assert est.counts["pose1"].fused == ref.counts["pose1"].fused == 4
     assert max(abs(a - b) for a, b in zip(e.x, g.x, strict=True)) > 1e-6  # fused as current: not the same
+
+
+def test_the_output_passes_each_correction_through_a_lag_and_publishes_its_covariance() -> None:
+    """``output_time_constant`` (docs/navigation.md, "The published estimate"): one fix at sample 50,
+    nothing else fused, so its correction ``c = s_50 - s_50^-`` is the only one. The published
+    estimate is the filter's state less ``a^(k-49) c`` from sample 50 on, ``a = 1 - dt / tau``, its
+    covariance ``P_k + a^(2 (k-49)) (P_50^- - P_50)``; before the fix, and for tau = 0, the filter's
+    own; the filter itself is the same with or without the lag. A tau inside (0, dt) is refused."""
+    tau, n = 0.25, 250
+    a = 1.0 - SC.dt / tau
+    fix = UsblReading(50, 0.3, -0.2, 0.1, (1e-3,) * 3)
+    lagged = Estimator(EstimatorParams(output_time_constant=tau), SC.master, SC.dt, SC.x0_master)
+    raw = Estimator(EstimatorParams(output_time_constant=0.0), SC.master, SC.dt, SC.x0_master)
+    unfixed = Estimator(EstimatorParams(output_time_constant=0.0), SC.master, SC.dt, SC.x0_master)
+    for k in range(n):
+        r = Readings(usbl=fix if k == 50 else None)
+        e, f = lagged.step(k, r, SC.master_input), raw.step(k, r, SC.master_input)
+        unfixed.step(k, Readings(), SC.master_input)
+        np.testing.assert_array_equal(lagged.s, raw.s)  # the filter is untouched by its output
+        np.testing.assert_array_equal(lagged.p, raw.p)
+        if k < 50:
+            assert e.x == f.x
+            np.testing.assert_array_equal(e.cov, f.cov)
+            continue
+        if k == 50:
+            c = raw.s[:10] - unfixed.s[:10]  # the correction: the posterior less the prediction
+            dp = unfixed.p - raw.p  # the covariance it removed
+            assert np.max(np.abs(c[:3])) > 0.05
+        w = a ** (k - 49)
+        np.testing.assert_allclose(e.x, np.asarray(f.x) - w * c, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(e.cov, f.cov + w * w * dp, rtol=0, atol=1e-15)
+    assert abs(e.x[0] - f.x[0]) < 1e-3 * abs(c[0])  # faded: 200 samples of a = 0.96
+    with pytest.raises(ConfigError, match=r"navigation.slave.output_time_constant: must be 0 \(off\) or >= "
+                       r"the sample period 0.01 s, got 0.005"):  # fmt: skip
+        check_estimator(EstimatorParams(name="navigation.slave", output_time_constant=0.005), ALL, SC.dt)
 
 
 def test_gating_and_refusal_are_counted() -> None:
@@ -331,7 +369,9 @@ def test_gating_and_refusal_are_counted() -> None:
 
 def test_a_silent_sensor_is_reported_and_the_covariance_grows() -> None:
     rd, _ = _readings(ALL, 800)
-    est = Estimator(EstimatorParams(sensor_timeout=2.0), SC.master, SC.dt, SC.x0_master)
+    # The filter's own covariance (no output lag, whose held-back part of each fix fades over ~1 s).
+    est = Estimator(EstimatorParams(sensor_timeout=2.0, output_time_constant=0.0), SC.master, SC.dt,
+                    SC.x0_master)
     var = []
     for k in range(800):
         r = rd[k] if k < 300 else rd[k]._replace(usbl=None)  # the USBL stops at 3 s

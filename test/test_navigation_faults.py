@@ -79,9 +79,10 @@ def test_refused_readings_and_a_silent_sensor_are_reported(domain: int, tmp_path
             mark.publish(N.sample_msg(ns, src, 0, T.FRAME_WORLD))
             time.sleep(0.003)
         deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline and not any(
-            m.header.stamp.sec == 3 for _, m in out.got(T.FILTERED["master"])
-        ):
+        while time.monotonic() < deadline and not (
+            any(m.header.stamp.sec == 3 for _, m in out.got(T.FILTERED["master"]))
+            and any(m.header.stamp.sec == 3 for _, m in out.got(T.DIAGNOSTICS))
+        ):  # the last sample's estimate and then its diagnostics (published after it)
             time.sleep(0.05)
         odom = out.got(T.FILTERED["master"])
         diags = [s for _, m in out.got(T.DIAGNOSTICS) for s in m.status]
@@ -95,7 +96,9 @@ def test_refused_readings_and_a_silent_sensor_are_reported(domain: int, tmp_path
     assert msgs[1.0].level == WARN and "imu0 (1 refused" in msgs[1.0].message, msgs[1.0].message
     assert msgs[2.0].level == WARN and "silent longer than sensor_timeout: pose1" in msgs[2.0].message
     assert dict((v.key, v.value) for v in msgs[3.0].values)["imu0.refused"] == "1"
-    # Without position aiding the position covariance grows (the prediction alone).
+    # Without position aiding the position covariance grows (the prediction alone), once the fix's
+    # held-back correction, whose covariance the published one carries, has faded (a^2 per sample,
+    # output_time_constant 0.25 s: 3e-4 of it left 1 s after the fix).
     # (The test's own reader is keep-last 10: on a loaded machine it may miss a few.)
     var_x = {round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e7): m.pose.covariance[0]
              for _, m in odom}  # fmt: skip
@@ -104,6 +107,6 @@ def test_refused_readings_and_a_silent_sensor_are_reported(domain: int, tmp_path
     def at(lo: int, hi: int) -> float:
         return next(var_x[k] for k in range(lo, hi) if k in var_x)
 
-    assert at(290, 301) > at(100, 120) > at(51, 70)
+    assert at(290, 301) > at(200, 220) > at(150, 170)
 
 

@@ -82,23 +82,25 @@ def test_relative_fix_errors_are_one_line() -> None:
 # -- the filter in AUV-M's frame ------------------------------------------------------------------
 
 
-def _slave(inputs: tuple[str, ...] = ("pose0", "pose2")) -> Estimator:
-    return Estimator(EstimatorParams(), SC.slave, SC.dt, XS, inputs)
+def _slave(inputs: tuple[str, ...] = ("pose0", "pose2"), lag: float = 0.25) -> Estimator:
+    return Estimator(EstimatorParams(output_time_constant=lag), SC.slave, SC.dt, XS, inputs)
 
 
 def test_a_relative_fix_is_the_fix_of_auv_m_s_estimate_plus_the_difference() -> None:
     """Fused as the absolute fix ``p_M_hat(t_j) + d`` at its stamp would be (the USBL path, re-fused
     from t_j), on the axes ``pose2_config`` names (x, y), by a filter already as unsure of its place
     as AUV-S is of its place in AUV-M's frame: the first fix enters the frame, adding AUV-M's
-    position covariance (a start covariance larger by it is the same: nothing depends on position)."""
+    position covariance (a start covariance larger by it is the same: nothing depends on position).
+    Of the filter's state: no output lag (the reference's correction would reach the output at its
+    own stamp's sample, not at the relative fix's arrival)."""
     cov_m = np.diag([4e-4, 9e-4, 1e-4])
     frame = np.diag([4e-4, 9e-4, 0.0])
     p0 = list(EstimatorParams().initial_estimate_covariance)
     p0[0] += 4e-4
     p0[1] += 9e-4
-    rel = _slave()
+    rel = _slave(lag=0.0)
     ref = Estimator(EstimatorParams(pose1_config=EstimatorParams().pose2_config,
-                                    initial_estimate_covariance=tuple(p0)),
+                                    initial_estimate_covariance=tuple(p0), output_time_constant=0.0),
                     SC.slave, SC.dt, XS, ("pose0", "pose1"))  # fmt: skip
     for k in range(60):
         rel.reference(k, (4.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), cov_m)  # AUV-M at rest
@@ -180,10 +182,11 @@ def test_the_heading_turns_with_auv_m_s_frame_and_its_variance_is_added() -> Non
 
 
 @pytest.mark.slow
-def test_relative_navigation_meets_the_e1_target_where_two_absolute_fixes_do_not() -> None:
-    """`navigation` (200 s, seed 5), OSM-ADP, true states: steady |E1|_x <= 5e-3 m with AUV-S's
-    relative fix (issue 20's target; docs/navigation.md measures 0.0012 m, TV(tau_x) 160) and many
-    times that with AUV-S's own USBL instead (two absolute errors: 0.0203 m, TV 509)."""
+def test_relative_navigation_meets_the_targets_where_two_absolute_fixes_do_not() -> None:
+    """`navigation` (200 s, seed 5), OSM-ADP, true states: issue 20's targets, steady |E1|_x <= 5e-3 m
+    and TV(tau_x) <= 100, with AUV-S's relative fix and the estimators' output lag
+    (docs/navigation.md measures 0.0017 m and 8; without the lag 0.0012 m and 160), and many times
+    that error with AUV-S's own USBL instead (two absolute errors)."""
     own = ["sensors.slave.relative.enabled=false", "sensors.slave.usbl.enabled=true",
            "sensors.slave.usbl.head=[0.0,0.0,2.0]", "navigation.slave.pose1_rejection_threshold=4.0"]
     out = {}
@@ -194,5 +197,5 @@ def test_relative_navigation_meets_the_e1_target_where_two_absolute_fixes_do_not
         assert m["envelope_violations"] == 0
     print(out)
     (e_rel, tv_rel), (e_own, tv_own) = out["relative"], out["own usbl"]
-    assert e_rel <= 5e-3 and e_own >= 3 * e_rel
-    assert tv_rel < 0.6 * tv_own  # AUV-M's corrections no longer reach the command
+    assert e_rel <= 5e-3 and tv_rel <= 100.0
+    assert e_own >= 3 * e_rel

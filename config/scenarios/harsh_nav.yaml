@@ -71,11 +71,16 @@ navigation:
   # the waves or AUV-S's 0.3 s thruster lag, and model-aided prediction under them was far worse
   # (RMS position 0.49 / 0.63 m over 60 s against 0.05 / 0.21 m; docs/navigation.md). AUV-S, shaken
   # by its chattering command, needs a large velocity process noise to stay consistent.
+  # The filters' state is published as it is (no output lag): a kinematic filter learns every
+  # acceleration from its corrections, and lagging them lags AUV-S's answer to the waves (measured:
+  # a 0.25 s lag loses AUV-S at t = 183.6 s, 0.5 s at 129.4 s; docs/navigation.md).
   master:
+    output_time_constant: 0.0
     model_aided: false
     process_noise_covariance: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 0.05, 0.05, 0.05, 0.01, 0.01, 4.0e-10, 4.0e-10, 2.45e-6, 6.125e-5]
     pose1_rejection_threshold: 4.0
   slave:
+    output_time_constant: 0.0
     model_aided: false
     process_noise_covariance: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 5.0, 5.0, 5.0, 1.0, 1.0, 4.0e-10, 4.0e-10, 2.45e-6, 6.125e-5]
     pose1_rejection_threshold: 4.0

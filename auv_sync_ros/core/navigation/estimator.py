@@ -29,6 +29,10 @@ Derivation, and why an EKF rather than a UKF: ``docs/navigation.md``.
   enters it (AUV-M's covariance added before it is fused), and the covariance it outputs adds
   AUV-M's position covariance of the sample on the axes the fix is fused on (``pose2_config``),
   the uncertainty of that frame, so it stays a covariance of the error against the truth.
+* **Output**: each correction (the step a sample's fusion makes, ``s_k - s_k^-``) reaches the
+  published odometry through a first-order lag of ``output_time_constant`` (PX4 EKF2's output
+  filter); the published covariance adds that of the part held back (:meth:`Estimator._output`).
+  The filter's own state is unchanged by it. 0 publishes the filter's state, as robot_localization does.
 * **Bad readings**: NaN/Inf, a negative variance or an absurd value (:data:`MAX_SPEED` and its
   neighbours) is refused
   and counted, never fused.
@@ -127,6 +131,12 @@ class EstimatorParams:
     history_length: float = param(
         2.0, "how far back a delayed measurement is re-fused (older ones are refused)", unit="s", lo=0.0,
         hi=60.0, read_only=True,
+    )  # fmt: skip
+    output_time_constant: float = param(
+        0.25, "time constant of the first-order lag through which each correction of the filter's state "
+        "reaches the published odometry (PX4 EKF2's output filter, EKF2_TAU_POS/VEL); 0: the filter's "
+        "state itself, as robot_localization publishes it (for a kinematic filter, whose corrections carry "
+        "the vehicle's accelerations)", unit="s", lo=0.0, hi=60.0, read_only=True,
     )  # fmt: skip
     model_aided: bool = param(True, "predict with the vehicle's model under its own command (else "
                               "kinematic: constant body velocity)", read_only=True)  # fmt: skip
@@ -587,6 +597,10 @@ class Estimator:
         self._frame_yaw = 0.0
         self._yaw_framed = bool(axes[0] or axes[1])
         self._shift_mask = (*self._axes, 1.0 if self._yaw_framed else 0.0)  # x y z, psi
+        tau = params.output_time_constant
+        self._a = None if tau == 0.0 else 1.0 - dt / tau
+        self._held = np.zeros(N)  # the corrections not yet published (_output)
+        self._held_cov = np.zeros((N, N))
 
     # -- per sample ---------------------------------------------------------------------------
 
@@ -612,21 +626,44 @@ class Estimator:
         shift = self._shift(k) if self._framed else None
         if k > 0:
             self.s, self.p = self._predict(self.s, self.p, u, shift)
+        s_pred, p_pred = self.s, self.p
         self.k = k
         self._fuse(readings, k, count=True)
         self.history.append(_Record(k, u, readings, [], self.s, self.p, shift))
         for sensor, f in late:
             self._delayed(sensor, f, k)
+        x, cov = self._output(k, s_pred, p_pred)
         if not self._framed:
-            return Estimate(tuple(self.s[:10].tolist()), self.p)
+            return Estimate(x, cov)
         ref = self._refs.get(k)
         if ref is not None:
             self._frame = ref[2] * self._frame_mask
             self._frame_yaw = ref[3] if self._yaw_framed else 0.0
-        cov = self.p.copy()
+        cov = cov.copy()
         cov[:3, :3] += self._frame
         cov[4, 4] += self._frame_yaw
-        return Estimate(tuple(self.s[:10].tolist()), cov)
+        return Estimate(x, cov)
+
+    def _output(self, k: int, s_pred: Array, p_pred: Array) -> tuple[tuple[float, ...], Array]:
+        """The published estimate: the filter's state less the part of its corrections still held
+        back, ``h_k = a (h_k-1 + s_k - s_k^-)``, ``a = 1 - dt / output_time_constant``, and its
+        covariance ``P_k + H_k``, ``H_k = a^2 (H_k-1 + P_k^- - P_k)``.
+
+        Why: the paper's law has a loop gain of ``lambda dt = 1.25`` near s = 0 (equations note §8),
+        so each correction, a step of the state, is a step of tau that rings out with alternating
+        sign (measured on ``navigation``: TV(tau_x) 160 with the filter's state, 8 through this lag
+        of 0.25 s). A correction is a function of its innovation; the filter's error is orthogonal
+        to every innovation so far, so the output's error is the sum of two uncorrelated errors
+        and its covariance the sum of theirs; the correction's covariance is the covariance it
+        removed, ``P^- - P``. AUV-M's frame shift (relative navigation) is prediction here, not
+        correction: AUV-M's output already passed it through this lag, once."""
+        if self._a is None:
+            return tuple(self.s[:10].tolist()), self.p
+        a = self._a
+        if k > 0:  # the first estimate is published as it is
+            self._held = a * (self._held + (self.s - s_pred))
+            self._held_cov = (a * a) * (self._held_cov + (p_pred - self.p))
+        return tuple((self.s[:10] - self._held[:10]).tolist()), self.p + self._held_cov
 
     def reference(self, k: int, estimate: Sequence[float], cov: Any, yaw_var: float = 0.0) -> None:
         """AUV-M's estimate at sample k (its 10-state, the 3 x 3 covariance of its position, the
@@ -832,9 +869,13 @@ def _blocks(
 
 def check_estimator(params: EstimatorParams, sensors: VehicleSensors, dt: float) -> None:
     """ConfigError (naming the key) if the filter cannot work with these sensors at this rate:
-    ``frequency`` other than ``1/dt``, ``history_length`` shorter than the USBL's latency, or no
-    sensor enabled."""
+    ``frequency`` other than ``1/dt``, ``output_time_constant`` inside (0, dt), ``history_length``
+    shorter than the USBL's latency, or no sensor enabled."""
     key = f"{params.name}." if params.name else ""
+    tau = params.output_time_constant
+    if 0.0 < tau < dt:
+        raise ConfigError(f"{key}output_time_constant", f"must be 0 (off) or >= the sample period "
+                          f"{dt:g} s, got {tau:g}")  # fmt: skip
     if abs(params.frequency * dt - 1.0) > 1e-9:
         raise ConfigError(f"{key}frequency", f"must be the controller rate 1/dt = {1.0 / dt:g} Hz, got "
                           f"{params.frequency:g}")  # fmt: skip
