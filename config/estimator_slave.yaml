@@ -71,4 +71,5 @@
     initial_nu: [0.0, 0.0, 0.0, 0.0, 0.0]
     body_input: [1.0, 1.0, 1.0, 1.0, 1.0]
     seed: 0
+    link: {enabled: false}
     use_sim_time: false

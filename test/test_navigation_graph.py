@@ -4,9 +4,9 @@ Two launcher runs, each against ``simulate()`` of the same scenario: both plants
 every wrench, both estimators' odometry (state and covariance), sample by sample; the sensor
 messages counted end to end.
 
-* ``nav_run``: 5 s of ``navigation`` with AUV-S's own USBL instead of its relative fix (every
-  sensor on both vehicles, USBL fixes 0.5 s late) and AUV-M over the acoustic link, which carries
-  its estimate: what the link gave the controller too.
+* ``nav_run``: 5 s of ``navigation`` (every sensor on both vehicles, AUV-M's USBL fixes 0.5 s late,
+  AUV-S's relative fix) with AUV-M over the acoustic link, which carries its estimate: what the
+  link gave the controller, AUV-S's estimator took as its frame.
 * ``rel_run``: 3 s of ``navigation`` as it is: AUV-S's relative fix (its plant reading AUV-M's
   ground truth, its estimator AUV-M's estimate, the fix 0.1 s late).
 """
@@ -31,9 +31,7 @@ pytestmark = pytest.mark.graph
 def nav_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
     link = ["link.enabled=true", "link.rate=2.0", "link.latency=0.3", "link.loss=0.2",
             "master_knowledge=measured"]
-    own_usbl = ["sensors.slave.relative.enabled=false", "sensors.slave.usbl.enabled=true",
-                "sensors.slave.usbl.head=[0.0,0.0,2.0]", "navigation.slave.pose1_rejection_threshold=4.0"]
-    sc = load_scenario(scenario="navigation", overrides=["duration=5.0", *link, *own_usbl])
+    sc = load_scenario(scenario="navigation", overrides=["duration=5.0", *link])
     capture = (T.ODOM_MASTER, T.ODOM_SLAVE, T.WRENCH_CMD, T.FILTERED["master"], T.FILTERED["slave"],
                T.MASTER_LINK)  # fmt: skip
     return run_lockstep(sc, capture, tmp_path_factory.mktemp("nav") / "bag")
@@ -48,15 +46,21 @@ def test_the_estimator_graph_ran_with_zero_loss(nav_run: GraphRun) -> None:
     for role, plant in (("master", "auv_m_plant"), ("slave", "auv_s_plant")):
         est = st[T.ESTIMATORS[role]]
         assert est["published"][T.FILTERED[role]] == n
-        for topic in (T.IMU[role], T.DVL[role], T.DEPTH[role], T.USBL[role], T.SENSOR_SAMPLE[role]):
+        fix = T.USBL[role] if role == "master" else T.USBL_RELATIVE
+        for topic in (T.IMU[role], T.DVL[role], T.DEPTH[role], fix, T.SENSOR_SAMPLE[role]):
             assert st[plant]["published"][topic] == est["received"][topic] > 0, topic
         assert st[plant]["published"][T.SENSOR_SAMPLE[role]] == n
-        assert st[plant]["published"][T.USBL[role]] == 5  # fixes of 0..4 s, delivered at 0.5..4.5 s
+        # Fixes of 0..4 s, delivered at 0.5..4.5 s (AUV-M's USBL) and 0.1..4.1 s (AUV-S's relative fix).
+        assert st[plant]["published"][fix] == 5
     # The controller reads AUV-S's estimate (counted under its input's name, remapped) and AUV-M
     # over the link, whose input is AUV-M's estimate.
     assert st["controller"]["received"][T.ODOM_SLAVE] == st["controller"]["received"][T.MASTER_LINK] == n
     assert st["link"]["received"][T.ODOM_MASTER] == n
     assert st["auv_s_estimator"]["received"][T.WRENCH_CMD] == n
+    # AUV-S's frame: the link's AUV-M of every sample, with AUV-M's estimate's covariance.
+    s = st["auv_s_estimator"]["received"]
+    assert s[T.MASTER_LINK] == s[T.FILTERED["master"]] == n
+    assert nav_run.graph.stats["link"]["link_lost"] > 0  # the frame was made up across a lost packet too
 
 
 def test_estimator_graph_equals_offline(nav_run: GraphRun) -> None:

@@ -12,6 +12,7 @@ from auv_sync_ros.config import load_scenario
 from auv_sync_ros.core import Scenario, simulate
 from auv_sync_ros.core.metrics import compute_metrics
 from auv_sync_ros.core.navigation.estimator import Estimator, EstimatorParams
+from auv_sync_ros.core.navigation.loop import NavigationLoop
 from auv_sync_ros.core.navigation.sensors import (
     DepthParams,
     Readings,
@@ -66,8 +67,6 @@ def test_the_relative_fix_is_of_both_truths_at_its_instant() -> None:
 def test_relative_fix_errors_are_one_line() -> None:
     with pytest.raises(ConfigError, match=r"sensors\.master\.relative\.enabled: the relative fix is AUV-S's"):
         load_scenario(scenario="navigation", overrides=["sensors.master.relative.enabled=true"])
-    with pytest.raises(ConfigError, match=r"sensors\.slave\.relative\.enabled: cannot be combined with link"):
-        load_scenario(scenario="navigation", overrides=["link.enabled=true"])
     with pytest.raises(ConfigError, match=r"history_length: must be >= the relative fix latency"):
         load_scenario(scenario="navigation", overrides=["sensors.slave.relative.latency=3.0"])
     with pytest.raises(ConfigError, match=r"navigation\.slave\.pose2_config\[5\]: yaw cannot be fused"):
@@ -178,6 +177,33 @@ def test_the_heading_turns_with_auv_m_s_frame_and_its_variance_is_added() -> Non
     assert var[:10] == [0.0] * 10 and var[10:] == pytest.approx([4e-5] * 70, rel=1e-9)
 
 
+def test_with_the_link_auv_s_is_kept_in_the_frame_of_auv_m_as_the_link_gives_it() -> None:
+    """With the acoustic link, AUV-S's frame is AUV-M as the link gives it (the controller's AUV-M,
+    ``NavigationLoop.slave(..., frame)``; ``simulate()`` passes the link's output): a jump of that
+    state by 5 cm at sample 150 (a delivery after a lost packet) moves AUV-S's published position
+    by 5 cm at the same sample and from then on, so the E1 the controller regulates does not jump;
+    without a frame given, AUV-S's frame is AUV-M's estimate and nothing moves."""
+    sc = load_scenario(scenario="navigation", overrides=["link.enabled=true", "master_knowledge=measured",
+                                                         "duration=2.5"])  # fmt: skip
+    tr = simulate(sc, "osm_adp")
+    xm, xs = np.hstack([tr.eta_m, tr.nu_m]), np.hstack([tr.eta_s, tr.nu_s])
+
+    def run(jump: float | None) -> np.ndarray:
+        nav, out = NavigationLoop(sc), []
+        for k in range(len(tr)):
+            us = tuple(tr.wrench_s[k - 1]) if k else (0.0,) * 5
+            em = nav.master(k, tuple(xm[k]), sc.master_input)
+            frame = None if jump is None else (em[0] + (jump if k >= 150 else 0.0), *em[1:])
+            out.append(nav.slave(k, tuple(xs[k]), us, frame))
+        return np.array(out)
+
+    base, moved, unframed = run(0.0), run(0.05), run(None)
+    d = moved[:, 0] - base[:, 0]
+    np.testing.assert_array_equal(d[:150], 0.0)
+    np.testing.assert_allclose(d[150:], 0.05, rtol=0, atol=1e-9)  # the fixes of 1 and 2 s in it too
+    np.testing.assert_array_equal(base, unframed)  # the frame given is AUV-M's estimate: the same
+
+
 # -- the closed loop ------------------------------------------------------------------------------
 
 
@@ -196,6 +222,6 @@ def test_relative_navigation_meets_the_targets_where_two_absolute_fixes_do_not()
         out[name] = (m["steady_state_abs_error"][0], m["total_variation_tau"][0])
         assert m["envelope_violations"] == 0
     print(out)
-    (e_rel, tv_rel), (e_own, tv_own) = out["relative"], out["own usbl"]
+    (e_rel, tv_rel), (e_own, _) = out["relative"], out["own usbl"]
     assert e_rel <= 5e-3 and tv_rel <= 100.0
     assert e_own >= 3 * e_rel

@@ -170,8 +170,7 @@ class Scenario(ControllerConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_navigation(self.navigation, self.sensors,
-                         {"master": self.noise.master.on, "slave": self.noise.slave.on}, self.dt,
-                         self.link.enabled)  # fmt: skip
+                         {"master": self.noise.master.on, "slave": self.noise.slave.on}, self.dt)  # fmt: skip
         if self.thrusters.on and self.thruster_lag.on:
             raise ConfigError("thruster_lag.time_constant", "must be 0 with a thrusters.layout (each "
                               "thruster's time_constant is the lag then)")  # fmt: skip

@@ -176,15 +176,20 @@ def simulate(
     for k in range(n + 1):
         t = k * dt
         # True states -> measured (odometry noise) -> [AUV-M over the link] -> controller -> plants.
+        c = None
         if nav is not None:  # sensors -> each vehicle's estimator (core/navigation/)
-            ym, ys = nav.feed(k, xm, xs, um, us)
+            ym = nav.master(k, xm, um)
+            if channel is not None:  # AUV-S's relative fixes are in the frame of AUV-M as it is given
+                c = channel.step(k, ym)
+            ys = nav.slave(k, xs, us, None if c is None else c.x)
         elif noisy:
             ym = xm if sea_m is None else sea_m.measure(k, xm)
             ys = xs if sea_s is None else sea_s.measure(k, xs)
         if channel is None:
             xc, acc = ym, None
         else:  # AUV-M's state over the link (core/link.py); the estimate replaces its model if measured
-            c = channel.step(k, ym)
+            if c is None:
+                c = channel.step(k, ym)
             xc, acc = c.x, c.accel
             seen.extend((*c.x[:5], c.age, *(c.accel or (0.0,) * 5)))
         ref = None if standoff is None else standoff.reference(t, xc, ys)

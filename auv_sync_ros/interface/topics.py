@@ -247,9 +247,11 @@ TOPICS: dict[str, Topic] = {
                   "use it; AUV-S's plant for the relative fix)"),
         Topic(ODOM_SLAVE_TRUTH, "nav_msgs/msg/Odometry", "STATE_QOS", ("auv_s_plant",), (),
               doc="AUV-S true state when /auv_s/odom is noisy (analysis and metrics use it)"),
-        Topic(MASTER_LINK, "std_msgs/msg/Float64MultiArray", "STATE_QOS", (LINK,), ("controller",),
+        Topic(MASTER_LINK, "std_msgs/msg/Float64MultiArray", "STATE_QOS", (LINK,),
+              ("controller", ESTIMATORS["slave"]),
               doc="AUV-M as the controller is given it over the acoustic link: state, acceleration "
-                  "estimate, age, packets (interface/link.py)"),
+                  "estimate, age, packets (interface/link.py); with the relative fix AUV-S's estimator's "
+                  "frame"),
         Topic(WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", "COMMAND_QOS", ("controller",),
               ("auv_s_plant", ALLOCATOR, "auv_s_estimator"),
               doc="body wrench of AUV-S, stamped with the states it was computed from (read by the "
@@ -312,7 +314,7 @@ def graph_readers(t: Topic, graph: Iterable[str], lockstep: bool) -> set[str]:
     readers = set(t.readers(lockstep)) | ({RECORDER} if RECORDER in members else set())
     # With the estimators, the controller (and the link) read them in place of the plants' odometry.
     nav = ESTIMATORS["master"] in members
-    if RELATIVE_FIX not in members and t.name in (ODOM_MASTER_TRUTH, FILTERED["master"]):
+    if RELATIVE_FIX not in members and t.name in (ODOM_MASTER_TRUTH, FILTERED["master"], MASTER_LINK):
         readers -= {"auv_s_plant", ESTIMATORS["slave"]}
     if nav and t.name in (ODOM_MASTER, ODOM_SLAVE):
         readers -= {"controller", LINK}

@@ -19,7 +19,9 @@ AUV-S with the relative fix (``sensors.relative``, ``pose2``; docs/navigation.md
 ``/auv_s/usbl/relative`` and AUV-M's estimate ``/auv_m/odometry/filtered``: the fix is fused in
 AUV-M's frame and AUV-S's position kept in it, so the filter steps to t_k once it also holds AUV-M's
 estimate of t_k (in realtime not beyond two samples: that sample's frame move is then lost, counted
-``late_references``).
+``late_references``). With the acoustic link (``link.enabled``) the frame's state is AUV-M as the link
+gives it, ``/auv_s/master_link`` (what the controller is given of AUV-M), its covariance still AUV-M's
+estimate's of t_k (the link carries none).
 
 Bad input: NaN/Inf or absurd readings are refused and counted (the core's checks), a reading in
 another frame convention is the user's choice (``sensor_convention``); counts, gate rejections
@@ -39,6 +41,7 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStam
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, TimeReference
+from std_msgs.msg import Float64MultiArray
 
 from auv_sync_ros.core import Scenario
 from auv_sync_ros.core.navigation import make_estimator
@@ -47,6 +50,7 @@ from auv_sync_ros.core.navigation.sensors import Readings, delay_samples, initia
 from auv_sync_ros.errors import ConfigError, ModelError
 from auv_sync_ros.interface import cdr
 from auv_sync_ros.interface import topics as T
+from auv_sync_ros.interface.link import LinkDecoder
 from auv_sync_ros.ros import diagnostics as D
 from auv_sync_ros.ros import navigation as N
 from auv_sync_ros.ros import params as P
@@ -124,8 +128,16 @@ class EstimatorNode:
             if enabled[key]:  # the plant publishes only the sensors it has
                 qos.create_subscription(self.node, mtype, table[role], self._reader(key, table[role]))
         qos.create_subscription(self.node, TimeReference, T.SENSOR_SAMPLE[role], self._on_sample)
+        # AUV-M's estimate of each sample: the frame (its covariance always; its state, with the
+        # acoustic link, is AUV-M as the link gives it, the controller's AUV-M: core/navigation/loop.py).
+        self.linked = self.framed and bool(v["link.enabled"])
+        self._frame_x: dict[int, tuple[float, ...]] = {}
+        self._frame_cov: dict[int, tuple[tuple[float, ...], float]] = {}
         if self.framed:
             qos.create_subscription(self.node, Odometry, T.FILTERED["master"], self._on_reference)
+        if self.linked:
+            self._link = LinkDecoder()
+            qos.create_subscription(self.node, Float64MultiArray, T.MASTER_LINK, self._on_link)
         if not self.master:
             qos.create_subscription(self.node, WrenchStamped, T.WRENCH_CMD, self._on_wrench)
 
@@ -180,8 +192,32 @@ class EstimatorNode:
         if not all(map(math.isfinite, (*x, *c3, yaw_var))):
             self.stats.refuse(self.node, topic, ns, "non-finite estimate of AUV-M")
             return
-        self.est.reference(round(ns / self.dt_ns), x, c3, yaw_var)
+        k = round(ns / self.dt_ns)
+        if self.linked:
+            self._frame_cov[k] = (c3, yaw_var)
+            self._framed_by(k)
+        else:
+            self.est.reference(k, x, c3, yaw_var)
         self._progress()
+
+    def _on_link(self, data: bytes) -> None:
+        """AUV-M as the link gives it (what the controller is given): the frame's state."""
+        self.stats.received[T.MASTER_LINK] += 1
+        try:
+            s = self._link.decode(data)
+        except cdr.MALFORMED as exc:
+            self.stats.refuse(self.node, T.MASTER_LINK, 0, f"not a master_link sample ({exc})")
+            return
+        k = round(s.ns / self.dt_ns)
+        self._frame_x[k] = s.x
+        self._framed_by(k)
+        self._progress()
+
+    def _framed_by(self, k: int) -> None:
+        """The frame of sample k once both its state (the link's) and covariance (AUV-M's) are in."""
+        if k in self._frame_x and k in self._frame_cov:
+            c3, yaw_var = self._frame_cov.pop(k)
+            self.est.reference(k, self._frame_x.pop(k), c3, yaw_var)
 
     def _malformed(self, topic: str, exc: Exception) -> None:
         """A message whose bytes are not its type's (too short, a bad string): refused, counted, WARN."""

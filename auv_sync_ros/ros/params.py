@@ -570,6 +570,8 @@ def estimator_specs(sc: Scenario, role: str) -> list[NodeParam]:
         _select(sc, "initial_nu", f"{role}.nu0"),
         _select(sc, "body_input", "master.input"),  # AUV-M's own command (model-aided)
         _select(sc, "seed", "seed"),
+        # With the relative fix AUV-S's frame is AUV-M as the link gives it (/auv_s/master_link).
+        _select(sc, "link.enabled", "link.enabled"),
     ]
 
 

@@ -26,9 +26,7 @@ from auv_sync_ros.errors import ConfigError
 ROLES = ("master", "slave")
 
 
-def check_navigation(
-    nav: Navigation, sensors: Sensors, noisy: dict[str, bool], dt: float, link: bool = False
-) -> None:
+def check_navigation(nav: Navigation, sensors: Sensors, noisy: dict[str, bool], dt: float) -> None:
     """ConfigError unless the navigation groups of a scenario fit together.
 
     The relative fix is AUV-S's (``sensors.master.relative`` cannot be enabled). With
@@ -36,20 +34,13 @@ def check_navigation(
     ``frequency`` is ``1/dt`` and its ``history_length`` covers the fixes' latencies, and the
     odometry noise (``noise.<vehicle>.*``, the odometry mode's model) is off; sensors enabled in
     ``odometry`` mode would be published but fed to nothing, which is allowed (a graph may run a
-    foreign filter on them). AUV-S's filter fuses a relative fix against AUV-M's estimate of the
-    fix's instant, which the acoustic link (``link``: enabled) does not deliver at every instant:
-    the two are not combined.
+    foreign filter on them).
     """
     if sensors.master.relative.enabled:
         raise ConfigError("sensors.master.relative.enabled", "the relative fix is AUV-S's (of itself "
                           "against AUV-M): enable sensors.slave.relative")  # fmt: skip
     if not nav.on:
         return
-    if link and sensors.slave.relative.enabled:
-        raise ConfigError("sensors.slave.relative.enabled", "cannot be combined with link.enabled: AUV-S's "
-                          "filter needs AUV-M's estimate of every fix's instant, which the acoustic link "
-                          "delivers late or not at all (with the link, give AUV-S its own USBL: "
-                          "sensors.slave.relative.enabled=false, sensors.slave.usbl.enabled=true)")
     for role in ROLES:
         if noisy[role]:
             raise ConfigError(f"noise.{role}", "must be off with navigation.mode: estimator (the controller "

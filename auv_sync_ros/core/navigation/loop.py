@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from auv_sync_ros.core.navigation import nees
-from auv_sync_ros.core.navigation.estimator import Estimator, make_estimator
+from auv_sync_ros.core.navigation.estimator import Estimate, Estimator, make_estimator
 from auv_sync_ros.core.navigation.sensors import SensorSuite, initial_estimate
 
 if TYPE_CHECKING:
@@ -49,26 +49,45 @@ class NavigationLoop:
         )
         self.rows = array("d")
         self._truth_m: dict[int, Sequence[float]] = {}
+        self.relative = self.suites[1].m_rel > 0
+        self._em: Estimate | None = None
 
     def feed(
         self, k: int, xm: Sequence[float], xs: Sequence[float], um: Sequence[float], us: Sequence[float]
     ) -> tuple[State, State]:
         """The estimates of AUV-M and AUV-S at sample k from their true states at ``t_k``; ``um``,
         ``us``: their commands over ``[t_k-1, t_k)``."""
-        out = []
-        relative = self.suites[1].m_rel > 0
-        if relative:  # AUV-S's relative fixes need AUV-M's truth of their instant
+        return self.master(k, xm, um), self.slave(k, xs, us)
+
+    def master(self, k: int, xm: Sequence[float], um: Sequence[float]) -> State:
+        """AUV-M's estimate at sample k (call before :meth:`slave` of the same k)."""
+        suite, est = self.suites[0], self.estimators[0]
+        if self.relative:  # AUV-S's relative fixes need AUV-M's truth of their instant
             self._truth_m[k] = xm
             self._truth_m.pop(k - self.suites[1].d_rel - 1, None)
-        for suite, est, x, u in zip(self.suites, self.estimators, (xm, xs), (um, us), strict=True):
-            master = suite is self.suites[0]
-            e = est.step(k, suite.sample(k, x, None if master else self._truth_m.get), u)
-            if master and relative:  # ... and AUV-S's filter AUV-M's estimate of it
-                self.estimators[1].reference(k, e.x, e.cov[:3, :3], e.cov[4, 4])
-            self.rows.append(nees(x, e))
-            self.rows.extend(np.sqrt(np.diag(e.cov)[:10]).tolist())
-            out.append(e.x)
-        return out[0], out[1]
+        e = est.step(k, suite.sample(k, xm, None), um)
+        self._em = e
+        self._row(xm, e)
+        return e.x
+
+    def slave(self, k: int, xs: Sequence[float], us: Sequence[float], frame: Sequence[float] | None = None
+              ) -> State:  # fmt: skip
+        """AUV-S's estimate at sample k. With the relative fix its filter is given AUV-M's estimate of
+        k as its frame, or ``frame``: AUV-M as the acoustic link gives it to AUV-S (the state the
+        controller is given too), with the covariance of AUV-M's estimate of k (the link carries no
+        covariance: what its prediction adds is not in it)."""
+        if self.relative:
+            e = self._em
+            if e is None:
+                raise RuntimeError("NavigationLoop.slave() before master() of the first sample")
+            self.estimators[1].reference(k, e.x if frame is None else frame, e.cov[:3, :3], e.cov[4, 4])
+        e = self.estimators[1].step(k, self.suites[1].sample(k, xs, self._truth_m.get), us)
+        self._row(xs, e)
+        return e.x
+
+    def _row(self, x: Sequence[float], e: Estimate) -> None:
+        self.rows.append(nees(x, e))
+        self.rows.extend(np.sqrt(np.diag(e.cov)[:10]).tolist())
 
     def columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``nees_m``, ``nav_std_m``, ``nees_s``, ``nav_std_s`` of the samples fed: (n,), (n, 10), ..."""
