@@ -210,8 +210,9 @@ def test_the_filter_runs_its_own_kernels_compiled() -> None:
     k = est.kernels()
     assert k.predict.py_func.__code__ is est.predict_kernel.__code__
     assert k.update.py_func.__code__ is est.update_kernel.__code__
+    assert k.output.py_func.__code__ is est.output_kernel.__code__
     e = Estimator(EstimatorParams(), SC.slave, SC.dt, SC.x0_slave)
-    assert e._kpredict is k.predict and e._kupdate is k.update
+    assert e._kpredict is k.predict and e._kupdate is k.update and e._koutput is k.output
     rng = np.random.default_rng(3)
     consts = VehicleConsts.of(SC.slave)
     spec = np.array([[0, 3, -1, 0], [1, 4, -1, 1], [2, 8, 10, 0], [3, 9, 11, 0]], dtype=np.int64)
@@ -232,6 +233,14 @@ def test_the_filter_runs_its_own_kernels_compiled() -> None:
         np.testing.assert_array_equal(got_u[0], want_u[0])
         np.testing.assert_array_equal(got_u[1], want_u[1])
         assert got_u[2:] == want_u[2:]
+        held = [(rng.standard_normal(N), rng.standard_normal((N, N)))]
+        held.append((held[0][0].copy(), held[0][1].copy()))
+        got_o = k.output(*held[0], s, got[0], p, got[1], 0.96)
+        want_o = est.output_kernel(*held[1], s, got[0], p, got[1], 0.96)
+        assert got_o[0] == want_o[0]
+        np.testing.assert_array_equal(got_o[1], want_o[1])
+        np.testing.assert_array_equal(held[0][0], held[1][0])
+        np.testing.assert_array_equal(held[0][1], held[1][1])
 
 
 def test_filter_equals_a_textbook_ekf_in_numpy() -> None:

@@ -313,6 +313,22 @@ def predict_kernel(
     return sn, fm @ p @ fm.T + q * dt, ok
 
 
+def output_kernel(
+    held: Array, held_cov: Array, s: Array, s_pred: Array, p: Array, p_pred: Array, a: float
+) -> tuple[tuple[float, ...], Array]:
+    """The kernel of :meth:`Estimator._output` (compiled, :func:`kernels`): the held-back corrections
+    ``h <- a (h + s - s^-)`` and their covariance ``H <- a^2 (H + P^- - P)``, updated in place; returns
+    the published 10-state ``s - h`` and covariance ``P + H``."""
+    a2 = a * a
+    for i in range(N):
+        held[i] = a * (held[i] + (s[i] - s_pred[i]))
+        for j in range(N):
+            held_cov[i, j] = a2 * (held_cov[i, j] + (p_pred[i, j] - p[i, j]))
+    x = (s[0] - held[0], s[1] - held[1], s[2] - held[2], s[3] - held[3], s[4] - held[4],
+         s[5] - held[5], s[6] - held[6], s[7] - held[7], s[8] - held[8], s[9] - held[9])  # fmt: skip
+    return x, p + held_cov
+
+
 def ekf_predict(
     s: Array, p: Array, u: Sequence[float], params: VehicleParams, dt: float, q: Array, aided: bool
 ) -> tuple[Array, Array]:
@@ -436,11 +452,13 @@ class Kernels(NamedTuple):
     predict: Callable[..., tuple[Array, Array, bool]]
     update: Callable[..., tuple[Array, Array, float, bool]]
     nees: Callable[[Array, Array], float]
+    output: Callable[..., tuple[tuple[float, ...], Array]]
     consts: Callable[[VehicleParams], Any]
     dispatchers: tuple[Any, ...]
 
 
-_KERNELS = ("_kinematic_rhs", "process_jacobian", "predict_kernel", "update_kernel", "nees_kernel")
+_KERNELS = ("_kinematic_rhs", "process_jacobian", "predict_kernel", "update_kernel", "nees_kernel",
+            "output_kernel")
 _kernels: Kernels | None = None
 
 
@@ -457,6 +475,7 @@ def _warm(d: dict[str, Any]) -> None:
     for n in (1, 3, 4):
         d["update_kernel"](s, p, (0.0,) * n, (1.0,) * n, spec, 1.0)
     d["nees_kernel"](np.zeros(10), p)
+    d["output_kernel"](np.zeros(N), np.zeros((N, N)), s, s, p, p, 0.5)
 
 
 def kernels() -> Kernels:
@@ -473,8 +492,8 @@ def kernels() -> Kernels:
         d = jit.compiled_kernels("navigation", mods, ("rk4_step",), _warm)
         compiled = hasattr(d["predict_kernel"], "py_func")
         consts = jit.VehicleConsts.of if compiled else (lambda m: m)
-        _kernels = Kernels(d["predict_kernel"], d["update_kernel"], d["nees_kernel"], consts,
-                           tuple(d.values()))  # fmt: skip
+        _kernels = Kernels(d["predict_kernel"], d["update_kernel"], d["nees_kernel"], d["output_kernel"],
+                           consts, tuple(d.values()))  # fmt: skip
     return _kernels
 
 
@@ -579,7 +598,7 @@ class Estimator:
             for sensor in SENSORS
         }  # fmt: skip
         k = kernels()
-        self._kpredict, self._kupdate = k.predict, k.update
+        self._kpredict, self._kupdate, self._koutput = k.predict, k.update, k.output
         self._consts = k.consts(model)
         self._dt = float(dt)
         self._refs: dict[int, tuple[tuple[float, ...], tuple[float, ...], Array, float]] = {}
@@ -659,11 +678,8 @@ class Estimator:
         correction: AUV-M's output already passed it through this lag, once."""
         if self._a is None:
             return tuple(self.s[:10].tolist()), self.p
-        a = self._a
-        if k > 0:  # the first estimate is published as it is
-            self._held = a * (self._held + (self.s - s_pred))
-            self._held_cov = (a * a) * (self._held_cov + (p_pred - self.p))
-        return tuple((self.s[:10] - self._held[:10]).tolist()), self.p + self._held_cov
+        # The first estimate is published as it is (a = 0 at k = 0: nothing held).
+        return self._koutput(self._held, self._held_cov, self.s, s_pred, self.p, p_pred, self._a if k else 0.0)
 
     def reference(self, k: int, estimate: Sequence[float], cov: Any, yaw_var: float = 0.0) -> None:
         """AUV-M's estimate at sample k (its 10-state, the 3 x 3 covariance of its position, the
