@@ -81,6 +81,13 @@ def _context() -> multiprocessing.context.BaseContext:
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     """Cancel what has not started and end the workers now (a chunk in flight is re-run next time)."""
     procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown() forgets them
+    # The call queue's feeder thread may be inside a write of the next chunk's arguments to a pipe
+    # whose readers are the workers killed below; the executor's manager thread joins the feeder,
+    # and interpreter exit joins the manager: the process printed "interrupted" and never ended
+    # (test_signals_background, a load-only hang). Nothing queued is wanted any more: do not join it.
+    queue = getattr(pool, "_call_queue", None)
+    if queue is not None:
+        queue.cancel_join_thread()
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         if p.is_alive():
