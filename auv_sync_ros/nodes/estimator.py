@@ -218,6 +218,10 @@ class EstimatorNode:
         if k in self._frame_x and k in self._frame_cov:
             c3, yaw_var = self._frame_cov.pop(k)
             self.est.reference(k, self._frame_x.pop(k), c3, yaw_var)
+        for d in (self._frame_x, self._frame_cov):  # halves of a pair that lost its other (realtime)
+            if len(d) > 100:
+                for j in [j for j in d if j < self.k]:
+                    del d[j]
 
     def _malformed(self, topic: str, exc: Exception) -> None:
         """A message whose bytes are not its type's (too short, a bad string): refused, counted, WARN."""

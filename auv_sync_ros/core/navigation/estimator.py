@@ -506,8 +506,9 @@ class Estimate(NamedTuple):
     x: tuple[float, ...]
     """(x, y, z, theta, psi, u, v, w, q, r): NED pose (psi unwrapped), FRD body velocity."""
     cov: Array
-    """14 x 14 covariance of the state (after the 10-state: the gyro biases, the AHRS's errors); the
-    filter's own array, do not modify."""
+    """14 x 14 covariance of the estimate (after the 10-state: the gyro biases, the AHRS's errors): the
+    filter's, plus that of the corrections held back by the output lag; do not modify (without the
+    lag it is the filter's own array)."""
 
 
 @dataclass
@@ -678,8 +679,8 @@ class Estimator:
         correction: AUV-M's output already passed it through this lag, once."""
         if self._a is None:
             return tuple(self.s[:10].tolist()), self.p
-        # The first estimate is published as it is (a = 0 at k = 0: nothing held).
-        return self._koutput(self._held, self._held_cov, self.s, s_pred, self.p, p_pred, self._a if k else 0.0)
+        a = self._a if k else 0.0  # the first estimate is published as it is: nothing held
+        return self._koutput(self._held, self._held_cov, self.s, s_pred, self.p, p_pred, a)
 
     def reference(self, k: int, estimate: Sequence[float], cov: Any, yaw_var: float = 0.0) -> None:
         """AUV-M's estimate at sample k (its 10-state, the 3 x 3 covariance of its position, the
