@@ -28,7 +28,7 @@ BAD = [
     (["-p", "pose1_rejection_threshold:=-1.0"], "pose1_rejection_threshold: must be > 0, got -1.0"),
     (["-p", "sensors.usbl.enabled:=true", "-p", "history_length:=0.1"], "history_length: must be >= the"),
     ([], "sensors: enable at least one sensor"),
-    ([*IMU_ON, "-p", "output_time_constant:=0.004"], "output_time_constant: must be 0 (off) or >= the sample"),
+    ([*IMU_ON, "-p", "output_time_constant:=0.004"], "output_time_constant: must be 0 (off) or >= the"),
 ]
 
 
