@@ -3,7 +3,8 @@
 # of sensors.* (Xsens MTi-630-class AHRS at 100 Hz, its 0.2 / 1 deg error varying over 10 s; Nortek
 # DVL1000 / Teledyne Pathfinder-class DVL at 5 Hz with 2 % dropouts, Bar30-class depth at 10 Hz, Micro-Ranger 2 / S2C-class USBL at 1 Hz, 1 % of
 # slant range, 0.5 s latency, 2 % outliers, on AUV-M; its transceiver hangs 2 m under a surface
-# vessel); AUV-S has a relative fix to AUV-M instead of its own USBL.
+# vessel); AUV-S has a relative fix to AUV-M instead of its own USBL. Each filter's corrections reach
+# the controller through the estimators' default 0.25-s output lag (navigation.*.output_time_constant).
 seed: 5
 # The sea is calm, but not free of the forcing no model has (turbulence, unmodelled hydrodynamics): a
 # white body wrench whose density S per DOF is the one the filters' default process noise assumes,
