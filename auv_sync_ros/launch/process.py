@@ -32,11 +32,13 @@ RECORDER_STOP_TIMEOUT_S = 30.0
 """SIGINT-to-SIGTERM wait of the nodes stopped last (the recorder drains and closes the bag)."""
 ABORT_TIMEOUT_S = 1.5
 """Abort-to-SIGKILL wait (s): above the nodes' abort budget (runtime.ABORT_FLUSH_BUDGET_S) and exit."""
-ABORT_EXIT_TIMEOUT_S = 2.0
+ABORT_EXIT_TIMEOUT_S = 4.0
 """After an abort, how long a node that has printed its stats may take to exit before SIGKILL (s).
 
-A normal stop gives it :data:`STOP_TIMEOUT_S`: under load, tearing down rclpy took over 2 s once,
-and a node killed after a clean flush would still report exit code -9."""
+A normal stop gives it :data:`STOP_TIMEOUT_S`: under load, tearing down rclpy took over 2 s (twice,
+the second in a fresh clone's graph phase: AUV-M's plant killed 2 s after its stats line while its
+controller's death was being handled), and a node killed after a clean flush still reports exit
+code -9. Above ``runtime.ABORT_TEARDOWN_DUMP_S``, so such a teardown leaves its stacks in the log."""
 WAIT_POLL_S = 0.01
 """How often a stop looks at the nodes' state (s)."""
 

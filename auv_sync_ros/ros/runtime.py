@@ -211,7 +211,8 @@ def run_node(name: str, factory: Callable[[], Any], argv: Sequence[str] | None =
             print(obj.stats.line(), flush=True)
             # Only the teardown is left. It hung twice under load past the launcher's SIGKILL (20 s
             # after the stats line; cause unknown): then the stacks of every thread go to the log.
-            faulthandler.dump_traceback_later(TEARDOWN_DUMP_S, exit=False)
+            dump = ABORT_TEARDOWN_DUMP_S if aborted else TEARDOWN_DUMP_S
+            faulthandler.dump_traceback_later(dump, exit=False)
             obj.node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
@@ -236,6 +237,8 @@ def warn_unused_overrides(node: Node) -> list[str]:
 TEARDOWN_DUMP_S = 15.0
 """After the stats line, how long a node's teardown may take before its threads' stacks are written to
 its log (s): below the launcher's 20-s wait before SIGKILL (launch.process.STOP_TIMEOUT_S)."""
+ABORT_TEARDOWN_DUMP_S = 3.0
+"""The same after an abort: below the launcher's 4-s wait then (launch.process.ABORT_EXIT_TIMEOUT_S)."""
 FLUSH_BUDGET_S = 15.0
 """Longest a stopping node waits for its readers' acknowledgements (s); the launcher waits longer."""
 ABORT_FLUSH_BUDGET_S = 0.25
