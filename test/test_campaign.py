@@ -304,6 +304,40 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_completes(sized: tuple[Path, 
     assert read_table(out).equals(reference)
 
 
+class _Term(Exception):
+    pass
+
+
+def _raise_term(signum: int, frame: object) -> None:
+    raise _Term
+
+
+def test_a_stop_signal_inside_the_pool_wait_is_acted_on_after_it() -> None:
+    """The local pool's wait for a chunk holds SIGINT and SIGTERM back to its end (runner._signals_held):
+    a KeyboardInterrupt inside ``concurrent.futures.wait`` could leave futures' locks taken and the
+    interpreter's exit hung. After the wait the handlers of before act, once, and are back."""
+    from auv_sync_ros.campaign import runner
+
+    before = signal.getsignal(signal.SIGINT)
+    reached = []
+    with pytest.raises(KeyboardInterrupt):
+        with runner._signals_held():
+            signal.raise_signal(signal.SIGINT)
+            reached.append("inside, after the signal")  # without the hold: never reached
+    assert reached == ["inside, after the signal"]
+    assert signal.getsignal(signal.SIGINT) is before
+    old_term = signal.signal(signal.SIGTERM, _raise_term)
+    try:
+        with pytest.raises(_Term):
+            with runner._signals_held():
+                signal.raise_signal(signal.SIGTERM)
+                signal.raise_signal(signal.SIGINT)  # a second one: only the first is acted on
+                reached.append("term held")
+        assert reached[-1] == "term held" and signal.getsignal(signal.SIGTERM) is _raise_term
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+
+
 def _campaign_cmd(spec: Path, out: Path, *, workers: int) -> list[str]:
     return [sys.executable, "-m", "auv_sync_ros", "campaign", str(spec), "--out", str(out),
             "--workers", str(workers)]  # fmt: skip

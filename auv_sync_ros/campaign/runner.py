@@ -13,9 +13,11 @@ worker that dies (``distributed.scheduler.allowed-failures``), and ``retries`` c
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -81,19 +83,40 @@ def _context() -> multiprocessing.context.BaseContext:
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     """Cancel what has not started and end the workers now (a chunk in flight is re-run next time)."""
     procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown() forgets them
-    # The call queue's feeder thread may be inside a write of the next chunk's arguments to a pipe
-    # whose readers are the workers killed below; the executor's manager thread joins the feeder,
-    # and interpreter exit joins the manager: the process printed "interrupted" and never ended
-    # (test_signals_background, a load-only hang). Nothing queued is wanted any more: do not join it.
-    queue = getattr(pool, "_call_queue", None)
-    if queue is not None:
-        queue.cancel_join_thread()
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         if p.is_alive():
             p.kill()
     for p in procs:
         p.join(timeout=5)
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+WAIT_POLL_S = 0.2
+"""How long one wait for a finished chunk lasts before a held-back signal is acted on (s)."""
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM that arrive inside are acted on at its end, with the handlers there were.
+
+    Why: ``concurrent.futures.wait`` first takes the lock of every future it waits on (a campaign
+    of chunk 1 has thousands); a KeyboardInterrupt raised while it takes them leaves the ones taken
+    held for ever, and the executor's manager thread, failing those futures when the pool is
+    stopped, blocks on one, which interpreter exit then joins: the campaign printed "interrupted"
+    and never exited (test_signals_background, once in a few fresh clones' suites)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, _frame: got.append(signum)) for s in _STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if got:
+            signal.raise_signal(got[0])  # now, outside the wait: the handler of before raises
 
 
 def local_results(
@@ -110,7 +133,8 @@ def local_results(
         broken = False
         try:
             while futures:
-                done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                with _signals_held():
+                    done, _ = wait(futures, timeout=WAIT_POLL_S, return_when=FIRST_COMPLETED)
                 for f in done:
                     chunk = futures.pop(f)
                     try:
