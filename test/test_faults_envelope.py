@@ -124,8 +124,12 @@ def test_weights_beyond_their_bound_are_refused_held_and_diagnosed(tmp_path: Pat
     weights = np.array([s["weights"] for s in st])
     limit = sc.osm_adp.weight_limit
     assert np.all(np.isfinite(weights)) and np.all(np.abs(weights) <= limit)
-    # Held, as the core documents: the graph's weights are the offline ones (W used at each sample).
-    assert np.max(np.abs(weights - ref.weights)) <= 1e-9
+    # Held, as the core documents: the graph's weights are the offline ones (W used at each sample),
+    # sample by sample for the statuses this test's own reader got (it missed 51 of 301 once, in a
+    # fresh clone's loaded graph phase).
+    ks = np.array([round(s["t"][0] / sc.dt) for s in st])
+    assert len(set(ks.tolist())) >= len(ref.t) // 2, len(ks)
+    assert np.max(np.abs(weights - ref.weights[ks])) <= 1e-9
     assert_commands_sane(inj.wrenches(), sc.wrench_limit)
     # ERROR on /diagnostics: the controller must say its adaptation is refusing updates.
     ctrl_diags = inj.diags(match="controller")
