@@ -99,9 +99,10 @@ def test_runtime_gains_validated_and_applied_between_steps_plant_constants_refus
         switch_after = steps[i0].wall - t_ack
         print(f"params: new gamma in force from t = {steps[i0].fields['t'][0]:.2f} s, "
               f"seen {switch_after * 1000:.0f} ms after the acknowledgement")  # fmt: skip
-        # "Promptly", not a latency target: what the injector sees lags the graph on a loaded machine
-        # (1.6 s once during a CI run beside a numba compile); a gain that never took would fail here.
-        assert switch_after < 5.0
+        # "Promptly", not a latency target (timings live in auv-sync bench): what the injector sees
+        # lags the graph on a loaded machine (1.6 s once beside a numba compile, 5.3 s once in a fresh
+        # clone's graph phase); a gain that never took fails `holds` above, within its 10 s.
+        assert switch_after < 10.0
 
         # Refused: out of range, wrong length/type, non-finite, cross-field, read-only, unknown.
         names = sorted({n for n, _, _ in REFUSED_CONTROLLER if n != "no_such_parameter"})
